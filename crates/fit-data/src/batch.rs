@@ -1,0 +1,131 @@
+//! Batches for the model: samples padded to the largest set of the batch, with masks.
+//!
+//! All buffers are row-major `f32` / `i64` vectors; their shapes are given per field with
+//! `B` = batch size, `G` = most given parts, `C` = most candidates, `K` = most missing parts,
+//! `n` = points per part. Padded slots are zero, with identity poses, and mask 0.
+
+use crate::canonical::extents;
+use crate::prepared::PreparedShape;
+use crate::relations::{DEFAULT_EQUIVALENCE_TOLERANCE, equivalence_classes, position_indices};
+use crate::toolkit::Sample;
+
+/// A padded batch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Batch {
+    /// B.
+    pub size: usize,
+    /// n.
+    pub points: usize,
+    /// G.
+    pub max_given: usize,
+    /// C.
+    pub max_candidates: usize,
+    /// K.
+    pub max_missing: usize,
+    /// `[B, G, n, 3]` given parts at their ground-truth poses (shape frame).
+    pub given_points: Vec<f32>,
+    /// `[B, G, 7]` given parts' poses.
+    pub given_poses: Vec<f32>,
+    /// `[B, G]` 1 for a real given part.
+    pub given_mask: Vec<f32>,
+    /// `[B, G]` index of the part's geometric class within the given set.
+    pub given_inter: Vec<i64>,
+    /// `[B, G]` index of the part among the set's parts of its class.
+    pub given_intra: Vec<i64>,
+    /// `[B, C, n, 3]` candidates in their canonical frames.
+    pub cand_points: Vec<f32>,
+    /// `[B, C]` 1 for a real candidate.
+    pub cand_mask: Vec<f32>,
+    /// `[B, C]` 1 for a correct candidate (same shape and class as a missing part).
+    pub cand_correct: Vec<f32>,
+    /// `[B, C]` geometric class index within the toolkit.
+    pub cand_inter: Vec<i64>,
+    /// `[B, C]` index among the toolkit's candidates of its class.
+    pub cand_intra: Vec<i64>,
+    /// `[B, K, n, 3]` missing parts in their canonical frames.
+    pub missing_points: Vec<f32>,
+    /// `[B, K, 7]` missing parts' ground-truth poses.
+    pub missing_poses: Vec<f32>,
+    /// `[B, K]` 1 for a real missing part.
+    pub missing_mask: Vec<f32>,
+    /// `[B, 4]` each shape's symmetry plane `[nx, ny, nz, d]`.
+    pub sym_plane: Vec<f32>,
+}
+
+const IDENTITY: [f32; 7] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+
+/// Class ids of a set of canonical clouds from geometry alone (no labels), so the same
+/// computation serves a user's unlabelled parts.
+pub fn geometric_classes(clouds: &[&[crate::Point]]) -> Vec<usize> {
+    let ext: Vec<[f32; 3]> = clouds.iter().map(|c| extents(c)).collect();
+    equivalence_classes(&vec![(); clouds.len()], &ext, DEFAULT_EQUIVALENCE_TOLERANCE)
+}
+
+impl Batch {
+    /// Collates samples drawn from `shapes` (indices in the samples refer to `shapes`).
+    pub fn collate(shapes: &[PreparedShape], samples: &[Sample]) -> Batch {
+        let n = shapes.first().map_or(0, PreparedShape::points_per_part);
+        let b = samples.len();
+        let g = samples.iter().map(|s| shapes[s.shape].num_parts() - s.missing.len()).max().unwrap_or(0).max(1);
+        let c = samples.iter().map(|s| s.toolkit.len()).max().unwrap_or(0).max(1);
+        let k = samples.iter().map(|s| s.missing.len()).max().unwrap_or(0).max(1);
+        let mut out = Batch {
+            size: b,
+            points: n,
+            max_given: g,
+            max_candidates: c,
+            max_missing: k,
+            given_points: vec![0.0; b * g * n * 3],
+            given_poses: IDENTITY.repeat(b * g),
+            given_mask: vec![0.0; b * g],
+            given_inter: vec![0; b * g],
+            given_intra: vec![0; b * g],
+            cand_points: vec![0.0; b * c * n * 3],
+            cand_mask: vec![0.0; b * c],
+            cand_correct: vec![0.0; b * c],
+            cand_inter: vec![0; b * c],
+            cand_intra: vec![0; b * c],
+            missing_points: vec![0.0; b * k * n * 3],
+            missing_poses: IDENTITY.repeat(b * k),
+            missing_mask: vec![0.0; b * k],
+            sym_plane: vec![0.0; b * 4],
+        };
+        let put = |dst: &mut [f32], slot: usize, pts: &[crate::Point]| {
+            for (j, p) in pts.iter().enumerate() {
+                dst[(slot * n + j) * 3..(slot * n + j) * 3 + 3].copy_from_slice(p);
+            }
+        };
+        for (bi, s) in samples.iter().enumerate() {
+            let shape = &shapes[s.shape];
+            let given = s.given(shape.num_parts());
+            let clouds: Vec<&[crate::Point]> = given.iter().map(|&p| shape.part_pcs[p].as_slice()).collect();
+            let (inter, intra) = position_indices(&geometric_classes(&clouds));
+            for (gi, &p) in given.iter().enumerate() {
+                let slot = bi * g + gi;
+                put(&mut out.given_points, slot, &shape.posed_part(p));
+                out.given_poses[slot * 7..slot * 7 + 7].copy_from_slice(&shape.part_poses[p].to_array());
+                out.given_mask[slot] = 1.0;
+                out.given_inter[slot] = inter[gi] as i64;
+                out.given_intra[slot] = intra[gi] as i64;
+            }
+            let clouds: Vec<&[crate::Point]> = s.toolkit.iter().map(|cand| shapes[cand.shape].part_pcs[cand.part].as_slice()).collect();
+            let (inter, intra) = position_indices(&geometric_classes(&clouds));
+            for (ci, cand) in s.toolkit.iter().enumerate() {
+                let slot = bi * c + ci;
+                put(&mut out.cand_points, slot, clouds[ci]);
+                out.cand_mask[slot] = 1.0;
+                out.cand_correct[slot] = if cand.correct { 1.0 } else { 0.0 };
+                out.cand_inter[slot] = inter[ci] as i64;
+                out.cand_intra[slot] = intra[ci] as i64;
+            }
+            for (mi, &p) in s.missing.iter().enumerate() {
+                let slot = bi * k + mi;
+                put(&mut out.missing_points, slot, &shape.part_pcs[p]);
+                out.missing_poses[slot * 7..slot * 7 + 7].copy_from_slice(&shape.part_poses[p].to_array());
+                out.missing_mask[slot] = 1.0;
+            }
+            out.sym_plane[bi * 4..bi * 4 + 4].copy_from_slice(&shape.sym_plane);
+        }
+        out
+    }
+}

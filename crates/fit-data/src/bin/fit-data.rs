@@ -1,0 +1,143 @@
+//! `fit-data`: make procedural assemblies, prepare PartNet-layout data, print statistics.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+use fit_data::partnet::Split;
+use fit_data::prepare::{PrepareOptions, prepare};
+use fit_data::prepared::{Dataset, PrepareSettings};
+
+/// Data tools of fit-rs: procedural PartNet-layout furniture, preparation, statistics.
+#[derive(Parser)]
+#[command(name = "fit-data", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Write procedural assemblies in PartNet's release layout.
+    Synth {
+        /// chair, table or lamp.
+        #[arg(long)]
+        category: String,
+        /// Number of shapes.
+        #[arg(long, default_value_t = 100)]
+        count: usize,
+        /// Seed; the same seed gives the same files.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output folder (PartNet root).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Prepare a PartNet-layout folder: sampled, canonicalised parts as .npz per shape.
+    Prepare {
+        /// PartNet root (folders <anno_id>/ with result_after_merging.json, objs/, meta.json).
+        #[arg(long)]
+        partnet: PathBuf,
+        /// Category (chair, table, lamp, ... as in meta.json's model_cat, any case).
+        #[arg(long)]
+        category: String,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Split files folder [default: PARTNET/train_val_test_split].
+        #[arg(long)]
+        splits: Option<PathBuf>,
+        /// Points per part after farthest point sampling.
+        #[arg(long, default_value_t = fit_data::DEFAULT_POINTS_PER_PART)]
+        points: usize,
+        /// Dense surface samples per part before FPS [default: 10 × points].
+        #[arg(long)]
+        dense_points: Option<usize>,
+        /// Keep shapes with more than this many parts (the paper's k in (k, 20]).
+        #[arg(long, default_value_t = 1)]
+        k_max: usize,
+        /// Keep shapes with at most this many parts.
+        #[arg(long, default_value_t = fit_data::MAX_PARTS)]
+        max_parts: usize,
+        /// Parts closer than this (normalised units) are in contact.
+        #[arg(long, default_value_t = fit_data::relations::DEFAULT_CONTACT_THRESHOLD)]
+        contact_threshold: f32,
+        /// Seed of sampling and of the fallback 70/20/10 split.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Recompute shapes that are already prepared.
+        #[arg(long)]
+        force: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Print statistics of a prepared folder.
+    Stats {
+        /// Prepared folder.
+        prep: PathBuf,
+    },
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Synth { category, count, seed, out } => {
+            let splits = fit_data::synth::generate(&category, count, seed, &out)?;
+            println!(
+                "wrote {count} {category} shapes to {} (train {}, val {}, test {})",
+                out.display(),
+                splits[0].len(),
+                splits[1].len(),
+                splits[2].len()
+            );
+        }
+        Command::Prepare { partnet, category, out, splits, points, dense_points, k_max, max_parts, contact_threshold, seed, force, quiet } => {
+            let settings = PrepareSettings {
+                points_per_part: points,
+                dense_points: dense_points.unwrap_or(10 * points),
+                min_parts_exclusive: k_max,
+                max_parts,
+                contact_threshold,
+                seed,
+                ..PrepareSettings::defaults()
+            };
+            let opts = PrepareOptions { partnet: partnet.clone(), category: category.clone(), out: out.clone(), split_dir: splits, settings, force, progress: !quiet };
+            let report = prepare(&opts).with_context(|| format!("preparing {category} from {}", partnet.display()))?;
+            for (split, r) in &report.splits {
+                let skipped: usize = r.skip_counts.values().sum();
+                let reasons: Vec<String> = r.skip_counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
+                println!(
+                    "{:>5}: {} prepared, {} reused, {} skipped{}",
+                    split.name(),
+                    r.prepared,
+                    r.reused,
+                    skipped,
+                    if reasons.is_empty() { String::new() } else { format!(" ({})", reasons.join(", ")) }
+                );
+            }
+            for line in &report.unreadable_meta {
+                eprintln!("skipped folder: {line}");
+            }
+            println!("{} semantic classes; output in {}", report.classes, out.display());
+        }
+        Command::Stats { prep } => {
+            for split in Split::ALL {
+                let data = Dataset::load(&prep, split).with_context(|| format!("loading the {} split of {}", split.name(), prep.display()))?;
+                print!("{}", fit_data::stats::render(&fit_data::stats::split_stats(&data)));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

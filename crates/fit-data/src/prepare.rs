@@ -1,0 +1,421 @@
+//! `fit-data prepare`: PartNet-layout shapes → one `.npz` per shape + a manifest per split.
+//!
+//! Per shape: read the hierarchy, keep shapes whose leaf count is in `(min_parts_exclusive,
+//! max_parts]`, load and merge each leaf's meshes, normalise the shape (bbox centre, unit
+//! diagonal), sample each part's surface (area-weighted, `dense_points`), farthest-point-sample
+//! it to `points_per_part`, canonicalise it with PCA, then compute geometric-equivalence
+//! classes, contacts and the symmetry plane. Shapes run in parallel; files are written
+//! atomically; shapes already prepared with the same settings are reused unless `force`.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::path::{Path, PathBuf};
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::canonical::{Normalisation, canonicalise, extents};
+use crate::error::MeshProblem;
+use crate::mesh::TriMesh;
+use crate::partnet::{self, Leaf, Split};
+use crate::prepared::{Manifest, ManifestShape, PrepareSettings, PreparedShape, SkippedShape};
+use crate::relations::{SYMMETRY_SAMPLE, contact_points, equivalence_classes, fps_prefix_sample, symmetry_plane};
+use crate::{DataError, Result};
+
+/// Why a shape was left out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum SkipReason {
+    /// The shape folder named by a split file does not exist.
+    MissingShape,
+    /// `meta.json` or the hierarchy json cannot be read or parsed.
+    UnreadableJson,
+    /// A mesh file named by the hierarchy does not exist.
+    MissingMesh,
+    /// A mesh file cannot be parsed as OBJ.
+    UnreadableMesh,
+    /// A part has no faces (or no objs).
+    EmptyMesh,
+    /// A mesh has NaN or infinite coordinates.
+    NanMesh,
+    /// A part has zero surface area or broken face indices.
+    DegeneratePart,
+    /// Not more than `min_parts_exclusive` parts.
+    TooFewParts,
+    /// More than `max_parts` parts.
+    TooManyParts,
+}
+
+impl SkipReason {
+    /// The key used in manifests and reports.
+    pub fn key(self) -> &'static str {
+        match self {
+            SkipReason::MissingShape => "missing_shape",
+            SkipReason::UnreadableJson => "unreadable_json",
+            SkipReason::MissingMesh => "missing_mesh",
+            SkipReason::UnreadableMesh => "unreadable_mesh",
+            SkipReason::EmptyMesh => "empty_mesh",
+            SkipReason::NanMesh => "nan_mesh",
+            SkipReason::DegeneratePart => "degenerate_part",
+            SkipReason::TooFewParts => "too_few_parts",
+            SkipReason::TooManyParts => "too_many_parts",
+        }
+    }
+
+    fn of_mesh(problem: &MeshProblem) -> SkipReason {
+        match problem {
+            MeshProblem::Missing => SkipReason::MissingMesh,
+            MeshProblem::Unreadable(_) => SkipReason::UnreadableMesh,
+            MeshProblem::Empty => SkipReason::EmptyMesh,
+            MeshProblem::NonFinite => SkipReason::NanMesh,
+            MeshProblem::Degenerate | MeshProblem::BadIndex(_) => SkipReason::DegeneratePart,
+        }
+    }
+}
+
+/// A skipped shape: why, and a one-line detail naming the file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Skip {
+    /// Reason.
+    pub reason: SkipReason,
+    /// Detail naming the file and the problem.
+    pub detail: String,
+}
+
+impl Skip {
+    fn new(reason: SkipReason, detail: impl std::fmt::Display) -> Skip {
+        Skip { reason, detail: detail.to_string() }
+    }
+}
+
+/// Options of a preparation run.
+#[derive(Debug, Clone)]
+pub struct PrepareOptions {
+    /// PartNet-layout root (`<anno_id>/` folders).
+    pub partnet: PathBuf,
+    /// Category (case-insensitive, e.g. `chair`).
+    pub category: String,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Split files folder; default `partnet/train_val_test_split`.
+    pub split_dir: Option<PathBuf>,
+    /// Sampling and filtering settings.
+    pub settings: PrepareSettings,
+    /// Recompute shapes even when already prepared.
+    pub force: bool,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+impl PrepareSettings {
+    /// The defaults of `fit-data prepare`.
+    pub fn defaults() -> PrepareSettings {
+        PrepareSettings {
+            points_per_part: crate::DEFAULT_POINTS_PER_PART,
+            dense_points: 10 * crate::DEFAULT_POINTS_PER_PART,
+            min_parts_exclusive: 1,
+            max_parts: crate::MAX_PARTS,
+            contact_threshold: crate::relations::DEFAULT_CONTACT_THRESHOLD,
+            equivalence_tolerance: crate::relations::DEFAULT_EQUIVALENCE_TOLERANCE,
+            seed: 0,
+        }
+    }
+
+    fn check(&self) -> Result<()> {
+        if self.points_per_part == 0 || self.dense_points < self.points_per_part {
+            return Err(DataError::Invalid(format!(
+                "points per part must be positive and at most the dense sample count (got {} and {})",
+                self.points_per_part, self.dense_points
+            )));
+        }
+        if self.min_parts_exclusive >= self.max_parts {
+            return Err(DataError::Invalid(format!("part-count bounds ({}, {}] are empty", self.min_parts_exclusive, self.max_parts)));
+        }
+        Ok(())
+    }
+}
+
+/// What a split's preparation did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SplitReport {
+    /// Shapes written (newly prepared).
+    pub prepared: usize,
+    /// Shapes reused from an earlier run.
+    pub reused: usize,
+    /// Skips by reason key.
+    pub skip_counts: BTreeMap<String, usize>,
+}
+
+/// What a whole run did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PrepareReport {
+    /// Per split.
+    pub splits: BTreeMap<Split, SplitReport>,
+    /// Folders whose `meta.json` could not be read (category unknown, so in no split).
+    pub unreadable_meta: Vec<String>,
+    /// Number of semantic classes.
+    pub classes: usize,
+}
+
+struct Candidate {
+    id: String,
+    dir: PathBuf,
+    split: Split,
+    leaves: std::result::Result<Vec<Leaf>, Skip>,
+}
+
+/// Runs the preparation.
+pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
+    opts.settings.check()?;
+    let category = opts.category.to_lowercase();
+    let mut report = PrepareReport::default();
+    let listing = discover(opts, &category, &mut report)?;
+
+    // Phase 1 (cheap): hierarchies and part counts.
+    let s = &opts.settings;
+    let candidates: Vec<Candidate> = listing
+        .into_par_iter()
+        .map(|(id, dir, split)| {
+            let leaves = if !dir.is_dir() {
+                Err(Skip::new(SkipReason::MissingShape, format!("{}: shape folder does not exist", dir.display())))
+            } else {
+                match partnet::read_hierarchy(&dir) {
+                    Err(e) => Err(Skip::new(SkipReason::UnreadableJson, e)),
+                    Ok(roots) => {
+                        let leaves = partnet::leaves(&roots);
+                        if leaves.len() <= s.min_parts_exclusive {
+                            Err(Skip::new(SkipReason::TooFewParts, format!("{}: {} parts, need more than {}", dir.display(), leaves.len(), s.min_parts_exclusive)))
+                        } else if leaves.len() > s.max_parts {
+                            Err(Skip::new(SkipReason::TooManyParts, format!("{}: {} parts, at most {} allowed", dir.display(), leaves.len(), s.max_parts)))
+                        } else {
+                            Ok(leaves)
+                        }
+                    }
+                }
+            };
+            Candidate { id, dir, split, leaves }
+        })
+        .collect();
+    let vocabulary: Vec<String> = candidates
+        .iter()
+        .filter_map(|c| c.leaves.as_ref().ok())
+        .flatten()
+        .map(|l| l.label.clone())
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    report.classes = vocabulary.len();
+    let class_of: HashMap<&str, i64> = vocabulary.iter().enumerate().map(|(i, l)| (l.as_str(), i as i64)).collect();
+
+    // Earlier manifests whose settings and vocabulary match allow reuse.
+    let reusable: HashMap<String, ManifestShape> = if opts.force {
+        HashMap::new()
+    } else {
+        Split::ALL
+            .iter()
+            .filter_map(|&sp| Manifest::read(&opts.out, sp).ok())
+            .filter(|m| m.settings == *s && m.classes == vocabulary && m.category == category)
+            .flat_map(|m| m.shapes.into_iter().map(|sh| (sh.id.clone(), sh)))
+            .collect()
+    };
+
+    let todo = candidates.iter().filter(|c| c.leaves.is_ok()).count();
+    let bar = progress_bar(todo as u64, opts.progress);
+    type Outcome = std::result::Result<(ManifestShape, bool), Skip>;
+    // A skip is about the input shape; a failure to write the output stops the run.
+    let outcomes: Vec<Outcome> = candidates
+        .par_iter()
+        .map(|c| -> Result<Outcome> {
+            let Ok(leaves) = c.leaves.as_ref() else {
+                return Ok(Err(c.leaves.clone().unwrap_err()));
+            };
+            let out_dir = opts.out.join(c.split.name());
+            let file = format!("{}.npz", c.id);
+            let outcome = if let Some(prev) = reusable.get(&c.id).filter(|_| out_dir.join(&file).is_file()) {
+                Ok((prev.clone(), true))
+            } else {
+                match prepare_shape(&c.id, &c.dir, leaves, s, &class_of) {
+                    Ok((shape, residual)) => {
+                        shape.write_npz(&out_dir.join(&file))?;
+                        let labels = leaves.iter().map(|l| l.label.clone()).collect();
+                        Ok((ManifestShape { id: c.id.clone(), file, num_parts: leaves.len(), labels, sym_residual: residual }, false))
+                    }
+                    Err(skip) => Err(skip),
+                }
+            };
+            bar.inc(1);
+            Ok(outcome)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    bar.finish_and_clear();
+
+    for split in Split::ALL {
+        let mut manifest = Manifest {
+            format_version: crate::FORMAT_VERSION,
+            category: category.clone(),
+            split,
+            classes: vocabulary.clone(),
+            normalisation: "bbox centre at the origin, bbox diagonal 1 (p' = (p - c) / s, see `normalisation`)".into(),
+            settings: s.clone(),
+            shapes: Vec::new(),
+            skip_counts: BTreeMap::new(),
+            skipped: Vec::new(),
+        };
+        let mut rep = SplitReport::default();
+        for (c, o) in candidates.iter().zip(&outcomes).filter(|(c, _)| c.split == split) {
+            match o {
+                Ok((shape, reused)) => {
+                    if *reused { rep.reused += 1 } else { rep.prepared += 1 }
+                    manifest.shapes.push(shape.clone());
+                }
+                Err(skip) => {
+                    *manifest.skip_counts.entry(skip.reason.key().to_string()).or_default() += 1;
+                    manifest.skipped.push(SkippedShape { id: c.id.clone(), reason: skip.reason.key().into(), detail: skip.detail.clone() });
+                }
+            }
+        }
+        rep.skip_counts = manifest.skip_counts.clone();
+        crate::io::write_json(&Manifest::path(&opts.out, split), &manifest)?;
+        report.splits.insert(split, rep);
+    }
+    Ok(report)
+}
+
+fn progress_bar(len: u64, show: bool) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} shapes ({per_sec}, eta {eta})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_prefix("prepare");
+    bar
+}
+
+/// The shapes of the category with their split: from the split files when present, else a
+/// seeded 70/20/10 split of the category's folders (sorted by id, shuffled with `seed`).
+fn discover(opts: &PrepareOptions, category: &str, report: &mut PrepareReport) -> Result<Vec<(String, PathBuf, Split)>> {
+    let split_dir = opts.split_dir.clone().unwrap_or_else(|| opts.partnet.join("train_val_test_split"));
+    if let Some(ids) = partnet::read_splits(&split_dir, category)? {
+        return Ok(Split::ALL
+            .iter()
+            .zip(ids)
+            .flat_map(|(&split, list)| list.into_iter().map(move |id| (id, split)))
+            .map(|(id, split)| (id.clone(), opts.partnet.join(&id), split))
+            .collect());
+    }
+    let entries = std::fs::read_dir(&opts.partnet).map_err(|e| DataError::io(&opts.partnet, e))?;
+    let mut ids = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|e| DataError::io(&opts.partnet, e))?;
+        let dir = entry.path();
+        if !dir.join("meta.json").is_file() {
+            continue;
+        }
+        match partnet::read_meta(&dir) {
+            Ok(meta) if meta.model_cat.to_lowercase() == category => ids.push(entry.file_name().to_string_lossy().into_owned()),
+            Ok(_) => {}
+            Err(e) => report.unreadable_meta.push(e.to_string()),
+        }
+    }
+    ids.sort();
+    ids.shuffle(&mut ChaCha8Rng::seed_from_u64(opts.settings.seed));
+    let n = ids.len();
+    let n_train = (n as f64 * 0.7).round() as usize;
+    let n_val = ((n as f64 * 0.2).round() as usize).min(n - n_train);
+    Ok(ids
+        .into_iter()
+        .enumerate()
+        .map(|(i, id)| {
+            let split = if i < n_train { Split::Train } else if i < n_train + n_val { Split::Val } else { Split::Test };
+            (id.clone(), opts.partnet.join(&id), split)
+        })
+        .collect())
+}
+
+/// A stable 64-bit hash (FNV-1a) so seeds do not depend on the platform or the Rust version.
+pub fn stable_hash(parts: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for &b in *p {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        h ^= 0xff;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Loads one leaf's meshes (merged) and validates them.
+pub fn load_leaf(dir: &Path, leaf: &Leaf) -> std::result::Result<TriMesh, Skip> {
+    if leaf.objs.is_empty() {
+        return Err(Skip::new(SkipReason::EmptyMesh, format!("{}: part '{}' (node {}) lists no objs", dir.display(), leaf.label, leaf.node_id)));
+    }
+    let mut mesh = TriMesh::default();
+    for obj in &leaf.objs {
+        let path = dir.join("objs").join(format!("{obj}.obj"));
+        let m = crate::mesh::load_obj(&path).map_err(|e| match &e {
+            DataError::Mesh { problem, .. } => Skip::new(SkipReason::of_mesh(problem), e.to_string()),
+            _ => Skip::new(SkipReason::UnreadableMesh, e.to_string()),
+        })?;
+        mesh.append(&m);
+    }
+    mesh.validate().map_err(|p| {
+        let files: Vec<String> = leaf.objs.iter().map(|o| format!("objs/{o}.obj")).collect();
+        Skip::new(SkipReason::of_mesh(&p), format!("{}/{}: part '{}': {p}", dir.display(), files.join("+"), leaf.label))
+    })?;
+    Ok(mesh)
+}
+
+/// Prepares one shape from its leaves; returns the shape and its symmetry residual.
+pub fn prepare_shape(
+    id: &str,
+    dir: &Path,
+    leaves: &[Leaf],
+    s: &PrepareSettings,
+    class_of: &HashMap<&str, i64>,
+) -> std::result::Result<(PreparedShape, f64), Skip> {
+    let meshes = leaves.iter().map(|l| load_leaf(dir, l)).collect::<std::result::Result<Vec<_>, _>>()?;
+    let labels: Vec<&str> = leaves.iter().map(|l| l.label.as_str()).collect();
+    let part_ids = labels.iter().map(|l| class_of.get(l).copied().unwrap_or(-1)).collect();
+    let (shape, residual) = prepare_meshes(id, &meshes, &labels, s);
+    Ok((PreparedShape { part_ids, ..shape }, residual))
+}
+
+/// The geometric core of preparation, shared with user inputs: meshes of one shape (in any
+/// frame and units) → prepared parts. `part_ids` are left at -1 for the caller to fill.
+pub fn prepare_meshes<K: PartialEq>(id: &str, meshes: &[TriMesh], keys: &[K], s: &PrepareSettings) -> (PreparedShape, f64) {
+    let norm = Normalisation::of_meshes(meshes);
+    let sampled: Vec<(Vec<crate::Point>, Vec<crate::Point>)> = meshes
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let m = m.map_vertices(|p| norm.apply(p));
+            let seed = stable_hash(&[&s.seed.to_le_bytes(), id.as_bytes(), &(i as u64).to_le_bytes()]);
+            crate::sampling::sample_part(&m, s.points_per_part, s.dense_points, &mut ChaCha8Rng::seed_from_u64(seed))
+        })
+        .collect();
+    let canon: Vec<_> = sampled.iter().map(|(fps, _)| canonicalise(fps)).collect();
+    let ext: Vec<[f32; 3]> = canon.iter().map(|c| extents(&c.points)).collect();
+    let geo = equivalence_classes(keys, &ext, s.equivalence_tolerance);
+    let poses: Vec<crate::Pose> = canon.iter().map(|c| c.pose).collect();
+    let fps: Vec<Vec<crate::Point>> = sampled.iter().map(|(f, _)| f.clone()).collect();
+    let dense: Vec<Vec<crate::Point>> = sampled.into_iter().map(|(_, d)| d).collect();
+    let contacts = contact_points(&fps, &dense, &poses, s.contact_threshold);
+    let sym = symmetry_plane(&fps_prefix_sample(&fps, SYMMETRY_SAMPLE));
+    let shape = PreparedShape {
+        id: id.to_string(),
+        part_pcs: canon.into_iter().map(|c| c.points).collect(),
+        part_poses: poses,
+        part_ids: vec![-1; meshes.len()],
+        geo_part_ids: geo.into_iter().map(|g| g as i64).collect(),
+        contact_points: contacts,
+        sym_plane: sym.plane.to_array(),
+        normalisation: [norm.centre[0], norm.centre[1], norm.centre[2], norm.scale],
+    };
+    (shape, sym.residual)
+}

@@ -1,0 +1,263 @@
+//! Relations between the parts of a shape: geometric-equivalence classes, contacts and the
+//! shape's mirror-symmetry plane.
+
+use nalgebra::{Matrix3, Rotation3, SymmetricEigen, Unit, Vector3};
+
+use crate::chamfer::one_sided;
+use crate::geometry::{Plane, Point, Pose, dist2, to_vec};
+use crate::nn::NearestIndex;
+
+/// Default relative tolerance on canonical bounding-box extents for two parts to count as
+/// geometrically identical (10%, as in DGL's `geo_part_ids`).
+pub const DEFAULT_EQUIVALENCE_TOLERANCE: f32 = 0.10;
+
+/// Whether two parts' canonical extents agree within `tol` relative difference on every axis.
+pub fn same_geometry(a: &[f32; 3], b: &[f32; 3], tol: f32) -> bool {
+    // Absolute floor for (near-)flat axes so two flat panels compare by their other extents.
+    let floor = 1e-4 * a.iter().chain(b).fold(0.0f32, |m, x| m.max(*x));
+    (0..3).all(|i| (a[i] - b[i]).abs() <= tol * a[i].max(b[i]) + floor)
+}
+
+/// Geometric-equivalence classes: parts with equal `keys` (semantic labels, or `()` for
+/// unlabelled parts) and extents within `tol` share a class. Greedy: each part joins the first
+/// class whose first member it matches. Classes are numbered 0.. in order of first appearance.
+pub fn equivalence_classes<K: PartialEq>(keys: &[K], extents: &[[f32; 3]], tol: f32) -> Vec<usize> {
+    let mut reps: Vec<usize> = Vec::new();
+    let mut class = Vec::with_capacity(keys.len());
+    for i in 0..keys.len() {
+        match reps.iter().position(|&r| keys[r] == keys[i] && same_geometry(&extents[r], &extents[i], tol)) {
+            Some(c) => class.push(c),
+            None => {
+                reps.push(i);
+                class.push(reps.len() - 1);
+            }
+        }
+    }
+    class
+}
+
+/// Part-aware position indices of a set from its class ids: `(inter, intra)`, where `inter` is
+/// the class' index among the classes of this set (first appearance order) and `intra` the
+/// part's index among the earlier members of its class.
+pub fn position_indices(classes: &[usize]) -> (Vec<usize>, Vec<usize>) {
+    let mut seen: Vec<(usize, usize)> = Vec::new(); // (class id, count so far)
+    let mut inter = Vec::with_capacity(classes.len());
+    let mut intra = Vec::with_capacity(classes.len());
+    for &c in classes {
+        match seen.iter_mut().position(|(id, _)| *id == c) {
+            Some(k) => {
+                inter.push(k);
+                intra.push(seen[k].1);
+                seen[k].1 += 1;
+            }
+            None => {
+                inter.push(seen.len());
+                intra.push(0);
+                seen.push((c, 1));
+            }
+        }
+    }
+    (inter, intra)
+}
+
+/// Default contact threshold (Euclidean distance in the normalised shape frame).
+pub const DEFAULT_CONTACT_THRESHOLD: f32 = 0.01;
+
+/// Contact points, `P × P × 4` row-major: `[flag, x, y, z]` with the point in the canonical
+/// frame of the row's part. Two parts are in contact when their closest sample points are
+/// closer than `threshold`; the contact point is the midpoint of that closest pair, expressed in
+/// each part's own frame, so that at ground-truth poses `T_i(c_ij) = T_j(c_ji)` exactly (DGL's
+/// convention).
+///
+/// `query[i]` are part i's points in the shape frame (its FPS points), `dense[i]` a denser
+/// sampling of the same surface, used as the search target.
+pub fn contact_points(query: &[Vec<Point>], dense: &[Vec<Point>], poses: &[Pose], threshold: f32) -> Vec<f32> {
+    let p = query.len();
+    let mut out = vec![0.0f32; p * p * 4];
+    let boxes: Vec<(Point, Point)> = dense.iter().map(|d| crate::geometry::bbox(d)).collect();
+    let near = |a: usize, b: usize| (0..3).all(|k| boxes[a].0[k] - threshold <= boxes[b].1[k] && boxes[b].0[k] - threshold <= boxes[a].1[k]);
+    let indexes: Vec<NearestIndex> = dense.iter().map(|d| NearestIndex::new(d)).collect();
+    for i in 0..p {
+        for j in i + 1..p {
+            if !near(i, j) {
+                continue;
+            }
+            let mut best: Option<(f32, Point, Point)> = None;
+            for (from, to) in [(i, j), (j, i)] {
+                // Only points inside the other part's box grown by the threshold can be in contact.
+                let (lo, hi) = boxes[to];
+                let inside = |q: &&Point| (0..3).all(|k| q[k] >= lo[k] - threshold && q[k] <= hi[k] + threshold);
+                for q in query[from].iter().filter(inside) {
+                    if let Some((k, d)) = indexes[to].nearest(q) {
+                        if best.is_none_or(|b| d < b.0) {
+                            let other = indexes[to].points()[k];
+                            let (a, b) = if from == i { (*q, other) } else { (other, *q) };
+                            best = Some((d, a, b));
+                        }
+                    }
+                }
+            }
+            let Some((d2, a, b)) = best else { continue };
+            if d2.sqrt() >= threshold {
+                continue;
+            }
+            let mid = [(a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5, (a[2] + b[2]) * 0.5];
+            for (row, col) in [(i, j), (j, i)] {
+                let c = poses[row].apply_inverse(&[mid])[0];
+                let o = (row * p + col) * 4;
+                out[o..o + 4].copy_from_slice(&[1.0, c[0], c[1], c[2]]);
+            }
+        }
+    }
+    out
+}
+
+/// A shape's mirror-symmetry plane and how well it fits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Symmetry {
+    /// The plane.
+    pub plane: Plane,
+    /// Chamfer distance between the shape's sample and its mirror image (0 = perfectly symmetric).
+    pub residual: f64,
+}
+
+/// Points used for the symmetry search (a subsample keeps it to milliseconds per shape).
+pub const SYMMETRY_SAMPLE: usize = 2048;
+
+/// Searches the mirror plane that best maps `points` onto themselves: candidates are the
+/// planes through the centroid normal to the coordinate axes and to the principal axes; the
+/// best one is refined by a pattern search over the normal's direction and the offset.
+/// The residual is the Chamfer distance between the points and their mirror image.
+pub fn symmetry_plane(points: &[Point]) -> Symmetry {
+    let index = NearestIndex::new(points);
+    let score = |plane: &Plane| 2.0 * one_sided(&plane.mirror(points), &index);
+    let centroid = to_vec(&crate::canonical::centroid(points));
+    let mut cov = Matrix3::<f64>::zeros();
+    for p in points {
+        let d = to_vec(p) - centroid;
+        cov += d * d.transpose();
+    }
+    let eig = SymmetricEigen::new(cov);
+    let mut normals: Vec<Vector3<f64>> = vec![Vector3::x(), Vector3::y(), Vector3::z()];
+    normals.extend((0..3).map(|i| eig.eigenvectors.column(i).into_owned()));
+    let mut best = normals
+        .iter()
+        .map(|n| {
+            let plane = Plane::through(*n, centroid);
+            (score(&plane), plane)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .expect("six candidates");
+    let extent = points.iter().map(|p| dist2(p, &crate::geometry::to_point(centroid)).sqrt()).fold(0.0f32, f32::max) as f64;
+    let (mut angle, mut shift) = (4.0f64.to_radians(), 0.02 * extent.max(1e-6));
+    for _level in 0..5 {
+        for _iter in 0..8 {
+            let n = Vector3::from(best.1.n);
+            let helper = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+            let u = n.cross(&helper).normalize();
+            let v = n.cross(&u);
+            let mut moves: Vec<Plane> = Vec::with_capacity(6);
+            for axis in [u, v] {
+                for s in [angle, -angle] {
+                    let rot = Rotation3::from_axis_angle(&Unit::new_normalize(axis), s);
+                    let m = rot * n;
+                    moves.push(Plane { n: [m.x, m.y, m.z], d: best.1.d });
+                }
+            }
+            moves.push(Plane { d: best.1.d + shift, ..best.1 });
+            moves.push(Plane { d: best.1.d - shift, ..best.1 });
+            let step = moves.into_iter().map(|pl| (score(&pl), pl)).min_by(|a, b| a.0.total_cmp(&b.0)).expect("six moves");
+            if step.0 < best.0 {
+                best = step;
+            } else {
+                break;
+            }
+        }
+        angle *= 0.5;
+        shift *= 0.5;
+    }
+    // Canonical orientation of the plane: the normal's largest component positive.
+    let mut plane = best.1;
+    let big = (0..3).max_by(|&a, &b| plane.n[a].abs().total_cmp(&plane.n[b].abs())).unwrap_or(0);
+    if plane.n[big] < 0.0 {
+        plane = Plane { n: plane.n.map(|c| -c), d: -plane.d };
+    }
+    Symmetry { plane, residual: best.0 }
+}
+
+/// Takes up to `budget` points spread over the parts: the first points of each part's FPS
+/// ordering, which are themselves a farthest-point subsample of that part.
+pub fn fps_prefix_sample(parts: &[Vec<Point>], budget: usize) -> Vec<Point> {
+    if parts.is_empty() {
+        return Vec::new();
+    }
+    let per = budget.div_ceil(parts.len()).max(1);
+    parts.iter().flat_map(|p| p.iter().take(per).copied()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equivalence_respects_labels_and_tolerance() {
+        let ext = [[1.0, 0.1, 0.1], [1.05, 0.1, 0.1], [1.0, 0.1, 0.1], [0.5, 0.1, 0.1]];
+        let labels = ["leg", "leg", "bar", "leg"];
+        assert_eq!(equivalence_classes(&labels, &ext, 0.1), vec![0, 0, 1, 2]);
+        assert_eq!(equivalence_classes(&[(); 4], &ext, 0.1), vec![0, 0, 0, 1]);
+        assert_eq!(equivalence_classes(&[(); 2], &[[1.0, 0.1, 0.1], [1.2, 0.1, 0.1]], 0.1), vec![0, 1]);
+    }
+
+    #[test]
+    fn position_indices_by_hand() {
+        let (inter, intra) = position_indices(&[5, 2, 5, 5, 9, 2]);
+        assert_eq!(inter, vec![0, 1, 0, 0, 2, 1]);
+        assert_eq!(intra, vec![0, 0, 1, 2, 0, 1]);
+    }
+
+    fn grid(x0: f32, x1: f32, n: usize) -> Vec<Point> {
+        let mut v = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let t = i as f32 / (n - 1) as f32;
+                v.push([x0 + (x1 - x0) * t, j as f32 / (n - 1) as f32 * 0.3, 0.0]);
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn contacts_found_for_touching_parts_and_consistent_at_ground_truth() {
+        let a = grid(0.0, 0.5, 20);
+        let b = grid(0.505, 1.0, 20);
+        let c: Vec<Point> = grid(0.0, 0.5, 20).iter().map(|p| [p[0], p[1], 0.5]).collect();
+        let poses = [Pose::IDENTITY, Pose { t: [0.2, 0.0, 0.0], ..Pose::IDENTITY }, Pose::IDENTITY];
+        // Canonical clouds would be poses⁻¹(shape points); contacts only need the shape frame.
+        let parts = vec![a, b, c];
+        let cp = contact_points(&parts, &parts, &poses, 0.02);
+        let at = |i: usize, j: usize| &cp[(i * 3 + j) * 4..(i * 3 + j) * 4 + 4];
+        assert_eq!(at(0, 1)[0], 1.0);
+        assert_eq!(at(1, 0)[0], 1.0);
+        assert_eq!(at(0, 2)[0], 0.0, "0.5 apart: no contact");
+        // T_0(c_01) == T_1(c_10)
+        let p0 = poses[0].apply(&[[at(0, 1)[1], at(0, 1)[2], at(0, 1)[3]]])[0];
+        let p1 = poses[1].apply(&[[at(1, 0)[1], at(1, 0)[2], at(1, 0)[3]]])[0];
+        assert!(dist2(&p0, &p1) < 1e-10);
+        assert!((p0[0] - 0.5025).abs() < 1e-4, "midpoint of the closest pair, got {p0:?}");
+    }
+
+    #[test]
+    fn symmetry_of_a_mirrored_cloud_is_found() {
+        // An asymmetric half cloud plus its mirror across the plane x = 0.3.
+        let half: Vec<Point> = (0..400).map(|i| {
+            let t = i as f32 / 400.0;
+            [0.35 + 0.4 * t * t, (t * 13.0).sin() * 0.2, (t * 7.0).cos() * 0.1 + t * 0.3]
+        }).collect();
+        let mut pts = half.clone();
+        pts.extend(half.iter().map(|p| [0.6 - p[0], p[1], p[2]]));
+        let s = symmetry_plane(&pts);
+        assert!(s.residual < 1e-5, "residual {}", s.residual);
+        assert!((s.plane.n[0] - 1.0).abs() < 1e-3, "normal {:?}", s.plane.n);
+        assert!((s.plane.d + 0.3).abs() < 1e-3, "offset {}", s.plane.d);
+    }
+}

@@ -1,0 +1,245 @@
+//! Missing-part combinations and toolkits (paper, "Toolkit Construction" and "Implementation
+//! Details").
+//!
+//! - **Original toolkit** (M = 10): the k missing parts plus `m1 = 10 − k` parts sampled from
+//!   the same assembly.
+//! - **Blended toolkit** (M = 30): the k missing parts, `m1 = 10 − k` from the same assembly and
+//!   `m2 = 20` from the negative assembly, the previous one of the split taken as a circular
+//!   queue.
+//! - **Training toolkit** (M = 30): `m1 = 10 − k` from the assembly and `m2 = 20` from the other
+//!   assemblies of the same batch.
+//!
+//! Choices where the paper is silent:
+//! - "Sampled from the same assembly" draws from its *given* parts (the assembly minus the
+//!   missing parts), as from a duplicate of the toy: each missing part is in the toolkit once.
+//! - Class-balanced sampling: items are grouped by class (geometric-equivalence class within a
+//!   shape, `(shape, class)` across shapes), then drawn round-robin — each round visits the
+//!   classes in a fresh random order and takes one unused item of each — so a major class
+//!   (legs) cannot crowd out the others.
+//! - When a pool has fewer items than asked, the draw continues with replacement (the same
+//!   round-robin over all items again), so a toolkit always has its full size; an empty pool
+//!   (e.g. a batch of one shape) contributes nothing.
+//! - A candidate is *correct* when it comes from the same shape and has the same geometric
+//!   class as one of the missing parts; candidates from other shapes never are.
+
+use std::collections::{BTreeMap, HashSet};
+
+use rand::seq::SliceRandom;
+use rand::{Rng, RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::prepared::PreparedShape;
+
+/// At most this many missing-part combinations per assembly when k > 2.
+pub const MAX_COMBINATIONS: usize = 500;
+/// Candidates of the original toolkit.
+pub const ORIGINAL_SIZE: usize = 10;
+/// Parts from the negative assembly (blended) or the other batch shapes (training).
+pub const NEGATIVES: usize = 20;
+
+/// A candidate part of a toolkit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Candidate {
+    /// Index of the source shape in the dataset.
+    pub shape: usize,
+    /// Part index within that shape.
+    pub part: usize,
+    /// Same shape and same geometric class as a missing part.
+    pub correct: bool,
+}
+
+/// One sample: an incomplete assembly and its toolkit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    /// Index of the assembly in the dataset.
+    pub shape: usize,
+    /// Indices of its missing parts (sorted).
+    pub missing: Vec<usize>,
+    /// Shuffled candidates.
+    pub toolkit: Vec<Candidate>,
+}
+
+impl Sample {
+    /// Indices of the given (not missing) parts.
+    pub fn given(&self, num_parts: usize) -> Vec<usize> {
+        (0..num_parts).filter(|i| !self.missing.contains(i)).collect()
+    }
+}
+
+/// The toolkit kinds used at evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ToolkitKind {
+    /// M = 10, all from the assembly itself.
+    Original,
+    /// M = 30, 20 of them from the negative assembly.
+    Blended,
+}
+
+impl ToolkitKind {
+    /// `original` or `blended`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ToolkitKind::Original => "original",
+            ToolkitKind::Blended => "blended",
+        }
+    }
+}
+
+impl std::str::FromStr for ToolkitKind {
+    type Err = crate::DataError;
+    fn from_str(s: &str) -> crate::Result<Self> {
+        match s {
+            "original" => Ok(ToolkitKind::Original),
+            "blended" => Ok(ToolkitKind::Blended),
+            _ => Err(crate::DataError::Invalid(format!("unknown toolkit '{s}' (expected original or blended)"))),
+        }
+    }
+}
+
+/// Binomial coefficient C(n, k), saturating.
+pub fn binomial(n: usize, k: usize) -> u128 {
+    if k > n {
+        return 0;
+    }
+    let k = k.min(n - k);
+    (0..k).fold(1u128, |acc, i| acc.saturating_mul((n - i) as u128) / (i as u128 + 1))
+}
+
+/// The combinations of `k` missing parts of an `n`-part assembly: all of them when `k ≤ 2` or
+/// when there are at most `cap`, else `cap` distinct ones drawn uniformly (seeded). Sorted
+/// lexicographically. Empty unless `0 < k < n` (an assembly needs a given part).
+pub fn missing_combinations(n: usize, k: usize, cap: usize, rng: &mut impl Rng) -> Vec<Vec<usize>> {
+    if k == 0 || k >= n {
+        return Vec::new();
+    }
+    let total = binomial(n, k);
+    if k <= 2 || total <= cap as u128 {
+        let mut out = Vec::new();
+        let mut c: Vec<usize> = (0..k).collect();
+        loop {
+            out.push(c.clone());
+            // Next combination in lexicographic order.
+            let Some(i) = (0..k).rev().find(|&i| c[i] < n - k + i) else { break };
+            c[i] += 1;
+            for j in i + 1..k {
+                c[j] = c[j - 1] + 1;
+            }
+        }
+        return out;
+    }
+    let mut seen = HashSet::new();
+    let mut all: Vec<usize> = (0..n).collect();
+    while seen.len() < cap {
+        all.shuffle(rng);
+        let mut c = all[..k].to_vec();
+        c.sort_unstable();
+        seen.insert(c);
+    }
+    let mut out: Vec<Vec<usize>> = seen.into_iter().collect();
+    out.sort();
+    out
+}
+
+/// Class-balanced draw of `count` items (see the module documentation).
+pub fn balanced_sample<K: Ord + Clone, T: Copy>(pool: &[(K, T)], count: usize, rng: &mut impl Rng) -> Vec<T> {
+    if pool.is_empty() {
+        return Vec::new();
+    }
+    let mut classes: BTreeMap<K, Vec<T>> = BTreeMap::new();
+    for (k, t) in pool {
+        classes.entry(k.clone()).or_default().push(*t);
+    }
+    let mut groups: Vec<Vec<T>> = classes.into_values().collect();
+    let mut out = Vec::with_capacity(count);
+    while out.len() < count {
+        // One pass over the pool without replacement, then again (with replacement overall).
+        groups.iter_mut().for_each(|g| g.shuffle(rng));
+        let mut next = vec![0usize; groups.len()];
+        let mut remaining: usize = groups.iter().map(Vec::len).sum();
+        while remaining > 0 && out.len() < count {
+            let mut order: Vec<usize> = (0..groups.len()).filter(|&g| next[g] < groups[g].len()).collect();
+            order.shuffle(rng);
+            for g in order {
+                if out.len() == count {
+                    break;
+                }
+                out.push(groups[g][next[g]]);
+                next[g] += 1;
+                remaining -= 1;
+            }
+        }
+    }
+    out
+}
+
+/// Builds a toolkit for `shape` missing `missing`: the missing parts, `m1` parts drawn from the
+/// shape's given parts and `m2` drawn from the shapes `others`, all class-balanced, shuffled.
+pub fn build_toolkit(
+    shapes: &[PreparedShape],
+    shape: usize,
+    missing: &[usize],
+    m1: usize,
+    others: &[usize],
+    m2: usize,
+    rng: &mut impl Rng,
+) -> Vec<Candidate> {
+    let s = &shapes[shape];
+    let missing_classes: Vec<i64> = missing.iter().map(|&i| s.geo_part_ids[i]).collect();
+    let correct = |src: usize, part: usize| src == shape && missing_classes.contains(&shapes[src].geo_part_ids[part]);
+    let mut out: Vec<Candidate> = missing.iter().map(|&p| Candidate { shape, part: p, correct: true }).collect();
+    let own: Vec<(i64, usize)> = (0..s.num_parts()).filter(|i| !missing.contains(i)).map(|i| (s.geo_part_ids[i], i)).collect();
+    out.extend(balanced_sample(&own, m1, rng).into_iter().map(|p| Candidate { shape, part: p, correct: correct(shape, p) }));
+    let pool: Vec<((usize, i64), (usize, usize))> = others
+        .iter()
+        .flat_map(|&o| (0..shapes[o].num_parts()).map(move |p| ((o, shapes[o].geo_part_ids[p]), (o, p))))
+        .collect();
+    out.extend(balanced_sample(&pool, m2, rng).into_iter().map(|(o, p)| Candidate { shape: o, part: p, correct: correct(o, p) }));
+    out.shuffle(rng);
+    out
+}
+
+/// The negative assembly of `shape`: the previous one in the split, circularly.
+pub fn negative_of(shape: usize, count: usize) -> usize {
+    (shape + count - 1) % count
+}
+
+/// Every evaluation sample of a split for `k` missing parts and a toolkit kind: each shape with
+/// more than `k` parts, each of its missing-part combinations (≤ 500 when k > 2), each with a
+/// toolkit drawn from a generator seeded by `(seed, shape, combination)`.
+pub fn eval_samples(shapes: &[PreparedShape], k: usize, kind: ToolkitKind, seed: u64) -> Vec<Sample> {
+    let mut out = Vec::new();
+    for (si, s) in shapes.iter().enumerate() {
+        let h = |tag: &[u8], c: usize| crate::prepare::stable_hash(&[tag, &seed.to_le_bytes(), &(si as u64).to_le_bytes(), &(k as u64).to_le_bytes(), &(c as u64).to_le_bytes()]);
+        let combos = missing_combinations(s.num_parts(), k, MAX_COMBINATIONS, &mut ChaCha8Rng::seed_from_u64(h(b"combos", 0)));
+        for (ci, missing) in combos.into_iter().enumerate() {
+            let mut rng = ChaCha8Rng::seed_from_u64(h(kind.name().as_bytes(), ci));
+            let m1 = ORIGINAL_SIZE.saturating_sub(k);
+            let toolkit = match kind {
+                ToolkitKind::Original => build_toolkit(shapes, si, &missing, m1, &[], 0, &mut rng),
+                ToolkitKind::Blended => build_toolkit(shapes, si, &missing, m1, &[negative_of(si, shapes.len())], NEGATIVES, &mut rng),
+            };
+            out.push(Sample { shape: si, missing, toolkit });
+        }
+    }
+    out
+}
+
+/// Training samples for one batch of shape indices: for each shape, k drawn uniformly from
+/// `1..=k_max` (and below its part count), a random k-subset missing, and a training toolkit
+/// (`m1 = 10 − k` own parts, `m2 = 20` from the other shapes of the batch).
+pub fn training_samples(shapes: &[PreparedShape], batch: &[usize], k_max: usize, rng: &mut impl Rng) -> Vec<Sample> {
+    batch
+        .iter()
+        .map(|&si| {
+            let n = shapes[si].num_parts();
+            let k = rng.random_range(1..=k_max.clamp(1, n.saturating_sub(1).max(1)));
+            let mut idx: Vec<usize> = (0..n).collect();
+            idx.shuffle(rng);
+            let mut missing = idx[..k.min(n)].to_vec();
+            missing.sort_unstable();
+            let others: Vec<usize> = batch.iter().copied().filter(|&o| o != si).collect();
+            let toolkit = build_toolkit(shapes, si, &missing, ORIGINAL_SIZE.saturating_sub(k), &others, NEGATIVES, rng);
+            Sample { shape: si, missing, toolkit }
+        })
+        .collect()
+}
