@@ -82,6 +82,12 @@ pub fn canonicalise(points: &[Point]) -> Canonical {
     for (k, &i) in order.iter().enumerate() {
         axes[k] = eig.eigenvectors.column(i).into_owned().normalize();
     }
+    let lambdas = order.map(|i| eig.eigenvalues[i].max(0.0));
+    for pair in [(0usize, 1usize), (1, 2)] {
+        if lambdas[pair.1] > DEGENERATE_RATIO * lambdas[pair.0] {
+            align_degenerate_pair(points, &centroid, &mut axes, pair);
+        }
+    }
     for axis in axes.iter_mut().take(2) {
         if sign_of_axis(points, &centroid, axis) < 0.0 {
             *axis = -*axis;
@@ -93,6 +99,62 @@ pub fn canonicalise(points: &[Point]) -> Canonical {
     // Use the stored (f32) pose to express the points, so R·p + t reproduces them to f32 accuracy.
     let canonical = pose.apply_inverse(points);
     Canonical { points: canonical, pose }
+}
+
+/// Two principal variances closer than this ratio leave their axes poorly defined (a square or
+/// round cross-section, and sampling noise of a few percent on top): such a pair is turned
+/// within its plane to fit the part's faces. Below it, PCA's axes are clear.
+const DEGENERATE_RATIO: f64 = 0.5;
+
+/// Turns axes `pair` within their plane to the angle whose projected bounding rectangle has the
+/// least area (coarse-to-fine search over a quarter turn), so a square leg's frame follows its
+/// faces and its canonical bounding box is well defined.
+fn align_degenerate_pair(points: &[Point], centroid: &Vector3<f64>, axes: &mut [Vector3<f64>; 3], pair: (usize, usize)) {
+    let (a, b) = (axes[pair.0], axes[pair.1]);
+    let proj: Vec<(f64, f64)> = points.iter().map(|p| {
+        let d = to_vec(p) - centroid;
+        (d.dot(&a), d.dot(&b))
+    }).collect();
+    let area = |t: f64| {
+        let (c, s) = (t.cos(), t.sin());
+        let (mut lo_u, mut hi_u, mut lo_v, mut hi_v) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for &(u, v) in &proj {
+            let (ru, rv) = (c * u + s * v, -s * u + c * v);
+            lo_u = lo_u.min(ru);
+            hi_u = hi_u.max(ru);
+            lo_v = lo_v.min(rv);
+            hi_v = hi_v.max(rv);
+        }
+        (hi_u - lo_u) * (hi_v - lo_v)
+    };
+    let quarter = std::f64::consts::FRAC_PI_2;
+    let mut best = (area(0.0), 0.0);
+    for k in 1..90 {
+        let t = quarter * k as f64 / 90.0;
+        let v = area(t);
+        if v < best.0 - 1e-12 {
+            best = (v, t);
+        }
+    }
+    let mut step = quarter / 90.0;
+    for _ in 0..12 {
+        step *= 0.5;
+        for t in [best.1 - step, best.1 + step] {
+            let v = area(t);
+            if v < best.0 - 1e-12 {
+                best = (v, t);
+            }
+        }
+    }
+    let (c, s) = (best.1.cos(), best.1.sin());
+    let (mut u, mut v) = (a * c + b * s, b * c - a * s);
+    // Keep the larger spread first.
+    let spread = |w: &Vector3<f64>| points.iter().map(|p| (to_vec(p) - centroid).dot(w).powi(2)).sum::<f64>();
+    if spread(&v) > spread(&u) {
+        std::mem::swap(&mut u, &mut v);
+    }
+    axes[pair.0] = u;
+    axes[pair.1] = v;
 }
 
 fn sign_of_axis(points: &[Point], centroid: &Vector3<f64>, axis: &Vector3<f64>) -> f64 {
@@ -185,6 +247,20 @@ mod tests {
             let worst = a.points.iter().zip(&b.points).map(|(p, q)| dist2(p, q).sqrt()).fold(0.0, f32::max);
             assert!(worst < 1e-4, "pose {i}: canonical clouds differ by {worst}");
         }
+    }
+
+    #[test]
+    fn square_cross_section_gets_face_aligned_extents() {
+        // Surface samples of a 0.05 x 1.0 x 0.05 square bar, turned 30° about its long axis
+        // and tilted: its canonical extents must be the bar's, not the √2-larger diagonal box.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let bar = crate::synth::primitives::cuboid([0.025, 0.5, 0.025]);
+        let rot = Rotation3::from_euler_angles(0.2, 0.5236, 0.1);
+        let moved = bar.map_vertices(|p| to_point(rot * to_vec(p)));
+        let pts = crate::sampling::sample_surface(&moved, 2000, &mut rng);
+        let e = extents(&canonicalise(&pts).points);
+        assert!((e[0] - 1.0).abs() < 0.02, "{e:?}");
+        assert!((e[1] - 0.05).abs() < 0.002 && (e[2] - 0.05).abs() < 0.002, "{e:?}");
     }
 
     #[test]

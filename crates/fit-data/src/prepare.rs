@@ -362,7 +362,13 @@ pub fn load_leaf(dir: &Path, leaf: &Leaf) -> std::result::Result<TriMesh, Skip> 
             DataError::Mesh { problem, .. } => Skip::new(SkipReason::of_mesh(problem), e.to_string()),
             _ => Skip::new(SkipReason::UnreadableMesh, e.to_string()),
         })?;
-        mesh.append(&m);
+        // An empty or NaN file is a problem of that file, even when other objs of the part are fine.
+        match m.validate() {
+            Err(p @ (MeshProblem::Empty | MeshProblem::NonFinite | MeshProblem::BadIndex(_))) => {
+                return Err(Skip::new(SkipReason::of_mesh(&p), format!("{}: part '{}': {p}", path.display(), leaf.label)));
+            }
+            _ => mesh.append(&m),
+        }
     }
     mesh.validate().map_err(|p| {
         let files: Vec<String> = leaf.objs.iter().map(|o| format!("objs/{o}.obj")).collect();

@@ -1,0 +1,66 @@
+//! The procedural generator makes the task real: varied structure and dimensions, identical
+//! parts, symmetry, contact, valid closed meshes, and determinism.
+
+use fit_data::partnet;
+
+#[test]
+fn generated_shapes_have_the_promised_properties() {
+    let tmp = tempfile::tempdir().unwrap();
+    for category in fit_data::synth::CATEGORIES {
+        let pn = tmp.path().join(category);
+        let splits = fit_data::synth::generate(category, 40, 11, &pn).unwrap();
+        assert_eq!(splits.iter().map(Vec::len).sum::<usize>(), 40);
+        let mut part_counts = std::collections::BTreeSet::new();
+        let mut structures = std::collections::BTreeSet::new();
+        let mut heights: Vec<[f32; 3]> = Vec::new();
+        for id in splits.iter().flatten() {
+            let dir = pn.join(id);
+            let meta = partnet::read_meta(&dir).unwrap();
+            assert_eq!(meta.model_cat.to_lowercase(), category);
+            assert_eq!(&meta.anno_id, id);
+            let leaves = partnet::leaves(&partnet::read_hierarchy(&dir).unwrap());
+            assert!((3..=20).contains(&leaves.len()), "{category} {id}: {} parts", leaves.len());
+            part_counts.insert(leaves.len());
+            let mut labels: Vec<&str> = leaves.iter().map(|l| l.label.as_str()).collect();
+            labels.sort();
+            labels.dedup();
+            structures.insert(labels.join(","));
+            let mut all = Vec::new();
+            for leaf in &leaves {
+                all.extend(fit_data::prepare::load_leaf(&dir, leaf).unwrap().vertices);
+            }
+            let (lo, hi) = fit_data::geometry::bbox(&all);
+            heights.push([hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]);
+        }
+        assert!(part_counts.len() >= 5, "{category}: part counts {part_counts:?}");
+        assert!(structures.len() >= 4, "{category}: only {} structures", structures.len());
+        // Dimensions vary between shapes: on every axis the largest is 15% above the smallest.
+        for axis in 0..3 {
+            let (lo, hi) = heights.iter().fold((f32::MAX, f32::MIN), |(l, h), e| (l.min(e[axis]), h.max(e[axis])));
+            assert!(hi > 1.15 * lo, "{category}: axis {axis} extents barely vary ({lo}..{hi})");
+        }
+    }
+}
+
+#[test]
+fn generation_is_deterministic_for_a_seed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let read_all = |dir: &std::path::Path| {
+        let mut files = Vec::new();
+        let mut stack = vec![dir.to_path_buf()];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() { stack.push(p) } else { files.push((p.strip_prefix(dir).unwrap().to_path_buf(), std::fs::read(&p).unwrap())) }
+            }
+        }
+        files.sort();
+        files
+    };
+    for (name, seed) in [("a", 3), ("b", 3), ("c", 4)] {
+        fit_data::synth::generate("chair", 6, seed, &tmp.path().join(name)).unwrap();
+    }
+    assert!(read_all(&tmp.path().join("a")) == read_all(&tmp.path().join("b")));
+    assert!(read_all(&tmp.path().join("a")) != read_all(&tmp.path().join("c")));
+    assert!(fit_data::synth::generate("sofa", 1, 0, tmp.path()).unwrap_err().to_string().contains("sofa"));
+}

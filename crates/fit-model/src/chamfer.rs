@@ -1,0 +1,177 @@
+//! Chamfer distance as differentiable tensor ops.
+//!
+//! Convention (DGL's): squared Euclidean distances, **mean** over each cloud's points in each
+//! direction, the two directions **summed**:
+//! `d_c(X, Y) = mean_x min_y ‖x − y‖² + mean_y min_x ‖x − y‖²`.
+//!
+//! - [`chamfer_dense`] builds the full distance matrix: for part-sized clouds (≈1000 points).
+//! - [`chamfer_nn`] is for whole assemblies (10 000–20 000 points), where that matrix would be
+//!   gigabytes: nearest neighbours are found outside the autodiff graph with a k-d tree on the
+//!   CPU, then the neighbours are gathered and the distances computed with tensor ops. The
+//!   value equals the dense form, and so does the gradient (the min's gradient flows only
+//!   through the arg-min pair in both forms).
+
+use burn::prelude::*;
+use burn::tensor::TensorData;
+use rayon::prelude::*;
+
+use fit_data::nn::NearestIndex;
+
+/// Squared distances between every pair of points.
+///
+/// # Shapes
+/// - a: `[N, P, 3]`, b: `[N, Q, 3]` → `[N, P, Q]`
+pub fn pairwise_sq_dist(a: Tensor<3>, b: Tensor<3>) -> Tensor<3> {
+    let aa = a.clone().square().sum_dim(2); // [N,P,1]
+    let bb = b.clone().square().sum_dim(2).swap_dims(1, 2); // [N,1,Q]
+    let ab = a.matmul(b.swap_dims(1, 2)); // [N,P,Q]
+    (aa + bb - ab.mul_scalar(2.0)).clamp_min(0.0)
+}
+
+/// Chamfer distance per pair of clouds, with the dense distance matrix.
+///
+/// # Shapes
+/// - a: `[N, P, 3]`, b: `[N, Q, 3]` → `[N]`
+pub fn chamfer_dense(a: Tensor<3>, b: Tensor<3>) -> Tensor<1> {
+    let [n, _, _] = a.dims();
+    let d = pairwise_sq_dist(a, b);
+    let ab = d.clone().min_dim(2).mean_dim(1); // [N,1,1]
+    let ba = d.min_dim(1).mean_dim(2); // [N,1,1]
+    (ab + ba).reshape([n])
+}
+
+/// For each valid point of `from[b]`, the flat index `b·M + j` of its nearest valid point in
+/// `to[b]`, and the per-point weights `1 / (valid count)` (0 for invalid points).
+fn nearest_indices(from: &[f32], from_valid: &[bool], to: &[f32], to_valid: &[bool], b: usize, n: usize, m: usize) -> (Vec<i64>, Vec<f32>) {
+    let rows: Vec<(Vec<i64>, Vec<f32>)> = (0..b)
+        .into_par_iter()
+        .map(|bi| {
+            let keep: Vec<usize> = (0..m).filter(|&j| to_valid[bi * m + j]).collect();
+            let pts: Vec<fit_data::Point> = keep.iter().map(|&j| {
+                let o = (bi * m + j) * 3;
+                [to[o], to[o + 1], to[o + 2]]
+            }).collect();
+            let index = NearestIndex::new(&pts);
+            let count = (0..n).filter(|&i| from_valid[bi * n + i]).count();
+            let w = if count > 0 && !keep.is_empty() { 1.0 / count as f32 } else { 0.0 };
+            let fallback = (bi * m) as i64;
+            (0..n)
+                .map(|i| {
+                    if !from_valid[bi * n + i] {
+                        return (fallback, 0.0);
+                    }
+                    let o = (bi * n + i) * 3;
+                    match index.nearest(&[from[o], from[o + 1], from[o + 2]]) {
+                        Some((k, _)) => ((bi * m + keep[k]) as i64, w),
+                        None => (fallback, 0.0),
+                    }
+                })
+                .unzip()
+        })
+        .collect();
+    let mut idx = Vec::with_capacity(b * n);
+    let mut wts = Vec::with_capacity(b * n);
+    for (i, w) in rows {
+        idx.extend(i);
+        wts.extend(w);
+    }
+    (idx, wts)
+}
+
+fn host(t: &Tensor<3>) -> Vec<f32> {
+    t.clone().detach().into_data().convert::<f32>().try_to_vec::<f32>().expect("float data")
+}
+
+/// One direction: mean over valid `from` points of the squared distance to the nearest valid
+/// `to` point, with the neighbours found on the CPU and the distances in tensor ops.
+fn one_direction(from: Tensor<3>, from_valid: &[bool], to: Tensor<3>, to_valid: &[bool]) -> Tensor<1> {
+    let [b, n, _] = from.dims();
+    let [_, m, _] = to.dims();
+    let device = from.device();
+    let (idx, w) = nearest_indices(&host(&from), from_valid, &host(&to), to_valid, b, n, m);
+    let idx = Tensor::<1, Int>::from_data(TensorData::new(idx, [b * n]), &device);
+    let w = Tensor::<2>::from_data(TensorData::new(w, [b, n]), &device);
+    let nn = to.reshape([b * m, 3]).select(0, idx).reshape([b, n, 3]);
+    let d = (from - nn).square().sum_dim(2).reshape([b, n]);
+    (d * w).sum_dim(1).reshape([b])
+}
+
+/// Chamfer distance between masked clouds, neighbours by k-d tree (see the module docs).
+/// `x_valid` / `y_valid` are row-major `[B, N]` / `[B, M]` flags; a cloud with no valid point
+/// contributes 0.
+///
+/// # Shapes
+/// - x: `[B, N, 3]`, y: `[B, M, 3]` → `[B]`
+pub fn chamfer_nn(x: Tensor<3>, x_valid: &[bool], y: Tensor<3>, y_valid: &[bool]) -> Tensor<1> {
+    one_direction(x.clone(), x_valid, y.clone(), y_valid) + one_direction(y, y_valid, x, x_valid)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn cloud(n: usize, seed: u64) -> Vec<fit_data::Point> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n).map(|_| [rng.random(), rng.random(), rng.random()]).collect()
+    }
+
+    fn tensor(pts: &[fit_data::Point], device: &Device) -> Tensor<3> {
+        crate::input::float(&pts.iter().flatten().copied().collect::<Vec<_>>(), [1, pts.len(), 3], device)
+    }
+
+    fn scalar(t: Tensor<1>) -> f64 {
+        t.into_data().try_to_vec::<f32>().unwrap()[0] as f64
+    }
+
+    #[test]
+    fn dense_and_nn_equal_the_double_loop() {
+        let device = Device::default();
+        let (a, b) = (cloud(120, 1), cloud(90, 2));
+        let reference = fit_data::chamfer::chamfer_dense(&a, &b);
+        let dense = scalar(chamfer_dense(tensor(&a, &device), tensor(&b, &device)));
+        let nn = scalar(chamfer_nn(tensor(&a, &device), &[true; 120], tensor(&b, &device), &[true; 90]));
+        assert!((dense - reference).abs() < 1e-5, "{dense} vs {reference}");
+        assert!((nn - reference).abs() < 1e-6, "{nn} vs {reference}");
+        assert!(scalar(chamfer_dense(tensor(&a, &device), tensor(&a, &device))) < 1e-6);
+        let swapped = scalar(chamfer_dense(tensor(&b, &device), tensor(&a, &device)));
+        assert!((swapped - dense).abs() < 1e-6);
+        let mut rev = a.clone();
+        rev.reverse();
+        assert!((scalar(chamfer_dense(tensor(&rev, &device), tensor(&b, &device))) - dense).abs() < 1e-6);
+    }
+
+    #[test]
+    fn masked_points_are_ignored() {
+        let device = Device::default();
+        let (a, b) = (cloud(50, 3), cloud(40, 4));
+        let reference = fit_data::chamfer::chamfer_dense(&a[..30], &b[..25]);
+        let mut va = vec![true; 50];
+        va[30..].iter_mut().for_each(|v| *v = false);
+        let mut vb = vec![true; 40];
+        vb[25..].iter_mut().for_each(|v| *v = false);
+        let nn = scalar(chamfer_nn(tensor(&a, &device), &va, tensor(&b, &device), &vb));
+        assert!((nn - reference).abs() < 1e-6, "{nn} vs {reference}");
+    }
+
+    #[test]
+    fn nn_gradient_equals_dense_gradient() {
+        let device = Device::default().autodiff();
+        let (a, b) = (cloud(60, 5), cloud(45, 6));
+        let grads_of = |nn: bool| {
+            let x = tensor(&a, &device).require_grad();
+            let y = tensor(&b, &device).require_grad();
+            let loss = if nn { chamfer_nn(x.clone(), &[true; 60], y.clone(), &[true; 45]) } else { chamfer_dense(x.clone(), y.clone()) };
+            let g = loss.sum().backward();
+            let gx: Vec<f32> = x.grad(&g).unwrap().into_data().try_to_vec().unwrap();
+            let gy: Vec<f32> = y.grad(&g).unwrap().into_data().try_to_vec().unwrap();
+            (gx, gy)
+        };
+        let (dx, dy) = grads_of(false);
+        let (nx, ny) = grads_of(true);
+        for (p, q) in dx.iter().chain(&dy).zip(nx.iter().chain(&ny)) {
+            assert!((p - q).abs() < 1e-4, "{p} vs {q}");
+        }
+    }
+}

@@ -1,0 +1,75 @@
+//! The decoder: candidates as queries; self-attention among the candidates (switchable), then
+//! cross-attention to the memory of the given parts, then a feed-forward block (post-norm).
+
+use burn::nn::attention::{MhaInput, MultiHeadAttention};
+use burn::nn::transformer::PositionWiseFeedForward;
+use burn::nn::{Dropout, LayerNorm};
+use burn::prelude::*;
+
+use crate::encoder::LayerShape;
+
+/// One decoder layer.
+#[derive(Module, Debug)]
+pub struct DecoderLayer {
+    self_attention: Option<MultiHeadAttention>,
+    norm_self: Option<LayerNorm>,
+    cross_attention: MultiHeadAttention,
+    norm_cross: LayerNorm,
+    ffn: PositionWiseFeedForward,
+    norm_ffn: LayerNorm,
+    dropout: Dropout,
+}
+
+impl DecoderLayer {
+    /// Builds a layer; `self_attention` switches the candidates' self-attention.
+    pub fn new(shape: &LayerShape, self_attention: bool, device: &Device) -> DecoderLayer {
+        DecoderLayer {
+            self_attention: self_attention.then(|| shape.attention(device)),
+            norm_self: self_attention.then(|| shape.norm(device)),
+            cross_attention: shape.attention(device),
+            norm_cross: shape.norm(device),
+            ffn: shape.ffn(device),
+            norm_ffn: shape.norm(device),
+            dropout: shape.dropout(),
+        }
+    }
+
+    /// # Shapes
+    /// - q: `[B, C, d]`, q_pad: `[B, C]`, memory: `[B, G, d]`, memory_pad: `[B, G]` → `[B, C, d]`
+    pub fn forward(&self, q: Tensor<3>, q_pad: Tensor<2, Bool>, memory: Tensor<3>, memory_pad: Tensor<2, Bool>) -> Tensor<3> {
+        let q = match (&self.self_attention, &self.norm_self) {
+            (Some(attn), Some(norm)) => {
+                let a = attn.forward(MhaInput::self_attn(q.clone()).mask_pad(q_pad)).context;
+                norm.forward(q + self.dropout.forward(a))
+            }
+            _ => q,
+        };
+        let a = self.cross_attention.forward(MhaInput::new(q.clone(), memory.clone(), memory).mask_pad(memory_pad)).context;
+        let q = self.norm_cross.forward(q + self.dropout.forward(a));
+        let f = self.ffn.forward(q.clone());
+        self.norm_ffn.forward(q + self.dropout.forward(f))
+    }
+}
+
+/// The decoder.
+#[derive(Module, Debug)]
+pub struct Decoder {
+    layers: Vec<DecoderLayer>,
+}
+
+impl Decoder {
+    /// Builds `layers` layers.
+    pub fn new(shape: &LayerShape, layers: usize, self_attention: bool, device: &Device) -> Decoder {
+        Decoder { layers: (0..layers).map(|_| DecoderLayer::new(shape, self_attention, device)).collect() }
+    }
+
+    /// # Shapes
+    /// - q: `[B, C, d]`, q_pad: `[B, C]`, memory: `[B, G, d]`, memory_pad: `[B, G]` → `[B, C, d]`
+    pub fn forward(&self, q: Tensor<3>, q_pad: Tensor<2, Bool>, memory: Tensor<3>, memory_pad: Tensor<2, Bool>) -> Tensor<3> {
+        let mut q = q;
+        for layer in &self.layers {
+            q = layer.forward(q, q_pad.clone(), memory.clone(), memory_pad.clone());
+        }
+        q
+    }
+}

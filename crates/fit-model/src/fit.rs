@@ -1,0 +1,175 @@
+//! The whole model (paper Fig. 1): PointNet features + part-aware positions → encoder over the
+//! given parts (memory) → decoder with the candidates as queries → score and pose predictors.
+
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::decoder::Decoder;
+use crate::encoder::{Encoder, LayerShape};
+use crate::heads::{Mlp3, pose_from_raw};
+use crate::input::FitInput;
+use crate::pointnet::{PointNet, PointNetConfig};
+use crate::position::part_position_encoding;
+
+/// Where the given parts' poses are concatenated (paper Table 4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PoseConcat {
+    /// Nowhere.
+    None,
+    /// At the input of every encoder layer.
+    Encoder,
+    /// To the memory (the encoder's output).
+    Memory,
+    /// Both.
+    Both,
+}
+
+/// Model hyper-parameters. Parsed from the `[model]` table of a TOML config; every field has
+/// an explicit default (the paper's settings where it gives them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FitConfig {
+    /// PointNet widths (paper: a vanilla PointNet to 256-d).
+    pub pointnet: Vec<usize>,
+    /// Channels of each of the two positional encodings (inter, intra); 0 disables them.
+    pub position_dim: usize,
+    /// Attention heads; must divide the model width `pointnet[-1] + 2·position_dim`.
+    pub heads: usize,
+    /// Encoder layers (paper: 3).
+    pub encoder_layers: usize,
+    /// Decoder layers (paper: 3).
+    pub decoder_layers: usize,
+    /// Feed-forward width inside the transformer layers.
+    pub ff_dim: usize,
+    /// Dropout in the transformer layers (Burn's default, 0.1).
+    pub dropout: f64,
+    /// Pose concatenation (paper: both).
+    pub pose_concat: PoseConcat,
+    /// Self-attention among the candidates in the decoder (paper: on).
+    pub decoder_self_attention: bool,
+    /// Hidden width of the two predictors (paper: 256).
+    pub head_hidden: usize,
+}
+
+impl Default for FitConfig {
+    fn default() -> Self {
+        FitConfig {
+            pointnet: vec![64, 128, 256],
+            position_dim: 16,
+            heads: 8,
+            encoder_layers: 3,
+            decoder_layers: 3,
+            ff_dim: 1024,
+            dropout: 0.1,
+            pose_concat: PoseConcat::Both,
+            decoder_self_attention: true,
+            head_hidden: 256,
+        }
+    }
+}
+
+impl FitConfig {
+    /// Width of the transformer: PointNet feature plus the two positional encodings.
+    pub fn d_model(&self) -> usize {
+        self.pointnet.last().copied().unwrap_or(3) + 2 * self.position_dim
+    }
+
+    /// Checks the configuration; the message names the offending field.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.pointnet.is_empty() || self.pointnet.contains(&0) {
+            return Err(format!("model.pointnet must be non-empty positive widths, got {:?}", self.pointnet));
+        }
+        if self.position_dim % 2 != 0 {
+            return Err(format!("model.position_dim must be even, got {}", self.position_dim));
+        }
+        if self.heads == 0 || self.d_model() % self.heads != 0 {
+            return Err(format!("model.heads = {} must divide the model width {} (pointnet[-1] + 2·position_dim)", self.heads, self.d_model()));
+        }
+        if !(0.0..1.0).contains(&self.dropout) {
+            return Err(format!("model.dropout must be in [0, 1), got {}", self.dropout));
+        }
+        if self.ff_dim == 0 || self.head_hidden == 0 {
+            return Err("model.ff_dim and model.head_hidden must be positive".into());
+        }
+        Ok(())
+    }
+
+    /// Builds the model. Panics on an invalid configuration (call [`FitConfig::validate`]
+    /// first when the configuration comes from a user).
+    pub fn init(&self, device: &Device) -> Fit {
+        if let Err(e) = self.validate() {
+            panic!("invalid FiT configuration: {e}");
+        }
+        let shape = LayerShape { d_model: self.d_model(), heads: self.heads, d_ff: self.ff_dim, dropout: self.dropout };
+        let (pose_layers, pose_memory) = match self.pose_concat {
+            PoseConcat::None => (false, false),
+            PoseConcat::Encoder => (true, false),
+            PoseConcat::Memory => (false, true),
+            PoseConcat::Both => (true, true),
+        };
+        Fit {
+            pointnet: PointNetConfig { widths: self.pointnet.clone() }.init(device),
+            encoder: Encoder::new(&shape, self.encoder_layers, pose_layers, pose_memory, device),
+            decoder: Decoder::new(&shape, self.decoder_layers, self.decoder_self_attention, device),
+            score_head: Mlp3::new(shape.d_model, self.head_hidden, 1, device),
+            pose_head: Mlp3::new(shape.d_model, self.head_hidden, 7, device),
+            position_dim: self.position_dim,
+        }
+    }
+}
+
+/// FiT.
+#[derive(Module, Debug)]
+pub struct Fit {
+    pointnet: PointNet,
+    encoder: Encoder,
+    decoder: Decoder,
+    score_head: Mlp3,
+    pose_head: Mlp3,
+    position_dim: usize,
+}
+
+/// The model's predictions.
+#[derive(Debug, Clone)]
+pub struct FitOutput {
+    /// `[B, C]` classification logits.
+    pub logits: Tensor<2>,
+    /// `[B, C, 7]` poses `[t ; unit q]` in the assembly's (normalised) frame.
+    pub poses: Tensor<3>,
+    /// `[B, G, d]` the encoder's memory (exposed for the ablation tests).
+    pub memory: Tensor<3>,
+}
+
+impl FitOutput {
+    /// `[B, C]` scores in (0, 1).
+    pub fn scores(&self) -> Tensor<2> {
+        burn::tensor::activation::sigmoid(self.logits.clone())
+    }
+}
+
+impl Fit {
+    fn features(&self, points: Tensor<4>, inter: Tensor<2, Int>, intra: Tensor<2, Int>) -> Tensor<3> {
+        let f = self.pointnet.forward(points);
+        if self.position_dim == 0 {
+            return f;
+        }
+        Tensor::cat(vec![f, part_position_encoding(inter, intra, self.position_dim)], 2)
+    }
+
+    /// Scores and poses for every candidate of every sample.
+    ///
+    /// # Shapes
+    /// - input: see [`FitInput`] (`B` samples, `G` given slots, `C` candidate slots)
+    /// - output: logits `[B, C]`, poses `[B, C, 7]`, memory `[B, G, d]`
+    pub fn forward(&self, input: &FitInput) -> FitOutput {
+        let given = self.features(input.given_points.clone(), input.given_inter.clone(), input.given_intra.clone());
+        let memory = self.encoder.forward(given, input.given_poses.clone(), input.given_pad.clone());
+        let cands = self.features(input.cand_points.clone(), input.cand_inter.clone(), input.cand_intra.clone());
+        let q = self.decoder.forward(cands, input.cand_pad.clone(), memory.clone(), input.given_pad.clone());
+        let [b, c, _] = q.dims();
+        let logits = self.score_head.forward(q.clone()).reshape([b, c]);
+        let poses = pose_from_raw(self.pose_head.forward(q));
+        FitOutput { logits, poses, memory }
+    }
+}

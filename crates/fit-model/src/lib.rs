@@ -1,0 +1,32 @@
+//! # fit-model
+//!
+//! FiT (Finishing the incomplete 3D assembly with Transformer) as Burn modules, plus the
+//! training objective. Nothing here reads files.
+//!
+//! - [`pointnet`]: the shared per-part PointNet.
+//! - [`position`]: part-aware positional encoding (inter- / intra-class), concatenated.
+//! - [`encoder`]: self-attention over the given parts, with pose concatenation.
+//! - [`decoder`]: candidates as queries, self-attention and cross-attention to the memory.
+//! - [`heads`]: score and pose predictors.
+//! - [`fit`]: the whole model and its configuration.
+//! - [`input`]: fit-data batches as tensors.
+//! - [`geometry`]: quaternions, poses and mirrors as differentiable tensor ops.
+//! - [`chamfer`]: part-level (dense) and shape-level (nearest neighbours + gather) Chamfer.
+//! - [`matcher`]: bipartite part matching (Kuhn–Munkres from `pathfinding`).
+//! - [`loss`]: L_c, L_t, L_r, L_s, L_sym and their weighted sum.
+
+pub mod chamfer;
+pub mod decoder;
+pub mod encoder;
+pub mod fit;
+pub mod geometry;
+pub mod heads;
+pub mod input;
+pub mod loss;
+pub mod matcher;
+pub mod pointnet;
+pub mod position;
+
+pub use fit::{Fit, FitConfig, FitOutput};
+pub use input::FitInput;
+pub use loss::{FitLoss, LossConfig};

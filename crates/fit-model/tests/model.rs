@@ -1,0 +1,250 @@
+//! Model-level properties: padding, determinism, gradients to every parameter, the losses on
+//! known cases, and overfitting one batch.
+
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::optim::{AdamWConfig, GradientsParams, Optimizer as _};
+use burn::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use fit_data::batch::Batch;
+use fit_data::geometry::Pose;
+use fit_data::prepared::PreparedShape;
+use fit_data::toolkit::{Candidate, Sample};
+use fit_model::fit::PoseConcat;
+use fit_model::{FitConfig, FitInput, FitOutput, LossConfig};
+
+const N: usize = 32;
+
+fn small_config() -> FitConfig {
+    FitConfig { pointnet: vec![16, 32], position_dim: 4, heads: 2, encoder_layers: 2, decoder_layers: 2, ff_dim: 64, head_hidden: 32, ..FitConfig::default() }
+}
+
+/// A random shape: `classes[i]` is part i's geometric class; identical classes get identical
+/// canonical clouds. Poses are random.
+fn shape(seed: u64, classes: &[i64]) -> PreparedShape {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let base: Vec<Vec<[f32; 3]>> = (0..=*classes.iter().max().unwrap())
+        .map(|c| (0..N).map(|_| [rng.random::<f32>() * 0.3 * (c + 1) as f32, rng.random::<f32>() * 0.1, rng.random::<f32>() * 0.05]).collect())
+        .collect();
+    let p = classes.len();
+    PreparedShape {
+        id: format!("s{seed}"),
+        part_pcs: classes.iter().map(|&c| base[c as usize].clone()).collect(),
+        part_poses: (0..p)
+            .map(|_| Pose::from_array(&[rng.random::<f32>() - 0.5, rng.random::<f32>() - 0.5, rng.random::<f32>() - 0.5, rng.random(), rng.random(), rng.random(), rng.random()]))
+            .collect(),
+        part_ids: classes.to_vec(),
+        geo_part_ids: classes.to_vec(),
+        contact_points: vec![0.0; p * p * 4],
+        sym_plane: [1.0, 0.0, 0.0, 0.0],
+        normalisation: [0.0, 0.0, 0.0, 1.0],
+    }
+}
+
+fn shapes() -> Vec<PreparedShape> {
+    vec![shape(1, &[0, 0, 0, 0, 1, 2]), shape(2, &[0, 1, 1, 2, 3, 3, 3, 4]), shape(3, &[0, 1, 2])]
+}
+
+fn samples(shapes: &[PreparedShape], seed: u64) -> Vec<Sample> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    fit_data::toolkit::training_samples(shapes, &(0..shapes.len()).collect::<Vec<_>>(), 2, &mut rng)
+}
+
+fn host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().convert::<f32>().try_to_vec().unwrap()
+}
+
+#[test]
+fn padded_slots_never_change_real_outputs() {
+    let device = Device::default();
+    device.seed(0);
+    let model = small_config().init(&device);
+    let shapes = shapes();
+    let all = samples(&shapes, 3);
+    // Sample 2 (3 parts) alone, and in a batch with larger samples, then with garbage padding.
+    let alone = Batch::collate(&shapes, &all[2..3]);
+    let mut mixed = Batch::collate(&shapes, &[all[0].clone(), all[1].clone(), all[2].clone()]);
+    assert!(mixed.max_given > alone.max_given || mixed.max_candidates > alone.max_candidates);
+    let out_alone = model.forward(&FitInput::from_batch(&alone, &device));
+    let run = |b: &Batch| model.forward(&FitInput::from_batch(b, &device));
+    let out_mixed = run(&mixed);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for (i, m) in mixed.given_mask.iter().enumerate() {
+        if *m == 0.0 {
+            let o = i * N * 3;
+            mixed.given_points[o..o + N * 3].iter_mut().for_each(|x| *x = rng.random::<f32>() * 10.0);
+        }
+    }
+    for (i, m) in mixed.cand_mask.iter().enumerate() {
+        if *m == 0.0 {
+            let o = i * N * 3;
+            mixed.cand_points[o..o + N * 3].iter_mut().for_each(|x| *x = rng.random::<f32>() * 10.0);
+        }
+    }
+    let out_garbage = run(&mixed);
+    let c_alone = alone.max_candidates;
+    let c_mixed = mixed.max_candidates;
+    let real = all[2].toolkit.len();
+    let (la, lm, lg) = (host(out_alone.logits), host(out_mixed.logits), host(out_garbage.logits));
+    let (pa, pm, pg) = (host(out_alone.poses), host(out_mixed.poses), host(out_garbage.poses));
+    for j in 0..real {
+        let (a, m, gb) = (la[j], lm[2 * c_mixed + j], lg[2 * c_mixed + j]);
+        assert!((a - m).abs() < 1e-4 && (a - gb).abs() < 1e-4, "logit {j}: {a} {m} {gb}");
+        for d in 0..7 {
+            let a = pa[j * 7 + d];
+            assert!((a - pm[(2 * c_mixed + j) * 7 + d]).abs() < 1e-4 && (a - pg[(2 * c_mixed + j) * 7 + d]).abs() < 1e-4);
+        }
+    }
+    assert_eq!(c_alone, real);
+}
+
+#[test]
+fn seeded_forward_is_deterministic() {
+    let shapes = shapes();
+    let batch = Batch::collate(&shapes, &samples(&shapes, 1));
+    let run = || {
+        let device = Device::default();
+        device.seed(42);
+        let model = small_config().init(&device);
+        host(model.forward(&FitInput::from_batch(&batch, &device)).poses)
+    };
+    assert_eq!(run(), run());
+}
+
+/// Every float parameter, flattened.
+struct Collect(Vec<Vec<f32>>);
+impl ModuleVisitor for Collect {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        self.0.push(host(param.val()));
+    }
+}
+
+fn params<M: Module>(m: &M) -> Vec<Vec<f32>> {
+    let mut c = Collect(Vec::new());
+    m.visit(&mut c);
+    c.0
+}
+
+#[test]
+fn one_optimiser_step_changes_every_parameter() {
+    let device = Device::default().autodiff();
+    device.seed(1);
+    let shapes = shapes();
+    let batch = Batch::collate(&shapes, &samples(&shapes, 2));
+    for pose_concat in [PoseConcat::Both, PoseConcat::None] {
+        let model = FitConfig { pose_concat, ..small_config() }.init(&device);
+        let before = params(&model);
+        let loss = LossConfig::default();
+        let matches = fit_model::matcher::match_batch(&batch, 16);
+        let out = model.forward(&FitInput::from_batch(&batch, &device));
+        let l = loss.forward(&out, &batch, &matches);
+        assert!(l.terms.total.is_finite() && l.terms.classification > 0.0 && l.terms.shape > 0.0, "{:?}", l.terms);
+        let grads = GradientsParams::from_grads(l.total.backward(), &model);
+        let mut optim = AdamWConfig::new().init();
+        let model = optim.step(1e-3, model, grads);
+        let after = params(&model);
+        assert_eq!(before.len(), after.len());
+        for (i, (a, b)) in before.iter().zip(&after).enumerate() {
+            assert!(a.iter().zip(b).any(|(x, y)| x != y), "parameter {i} (of {}) did not change with {pose_concat:?}", before.len());
+        }
+    }
+}
+
+/// A prediction that puts every matched candidate at its ground-truth pose.
+fn perfect_output(batch: &Batch, matches: &[Vec<usize>], device: &Device) -> FitOutput {
+    let (b, c, k) = (batch.size, batch.max_candidates, batch.max_missing);
+    let mut poses = vec![0.0f32; b * c * 7];
+    let mut logits = vec![-20.0f32; b * c];
+    for (bi, m) in matches.iter().enumerate() {
+        for (i, &cand) in m.iter().enumerate() {
+            poses[(bi * c + cand) * 7..(bi * c + cand) * 7 + 7].copy_from_slice(&batch.missing_poses[(bi * k + i) * 7..(bi * k + i) * 7 + 7]);
+            logits[bi * c + cand] = 20.0;
+        }
+    }
+    for j in 0..b * c {
+        if poses[j * 7 + 3..j * 7 + 7].iter().all(|&x| x == 0.0) {
+            poses[j * 7 + 3] = 1.0;
+        }
+    }
+    let logits = Tensor::<2>::from_data(burn::tensor::TensorData::new(logits, [b, c]), device);
+    let poses = Tensor::<3>::from_data(burn::tensor::TensorData::new(poses, [b, c, 7]), device);
+    FitOutput { logits, poses, memory: Tensor::zeros([b, 1, 1], device) }
+}
+
+#[test]
+fn perfect_prediction_has_zero_pose_losses() {
+    let device = Device::default();
+    let shapes = shapes();
+    let batch = Batch::collate(&shapes, &samples(&shapes, 4));
+    let matches = fit_model::matcher::match_batch(&batch, N);
+    let out = perfect_output(&batch, &matches, &device);
+    let l = LossConfig { symmetry: 0.0, ..LossConfig::default() }.forward(&out, &batch, &matches);
+    assert!(l.terms.translation < 1e-10 && l.terms.rotation < 1e-8 && l.terms.shape < 1e-8, "{:?}", l.terms);
+    assert!(l.terms.classification < 1e-6, "{:?}", l.terms);
+    // The matcher picks, for each missing part, a distinct candidate of zero cost: the part's
+    // own copy or an identical part of the same shape (these test shapes share clouds exactly).
+    for (s, m) in samples(&shapes, 4).iter().zip(&matches) {
+        assert_eq!(m.len(), s.missing.len());
+        for (i, &cand) in m.iter().enumerate() {
+            let c = s.toolkit[cand];
+            assert_eq!(c.shape, s.shape);
+            assert_eq!(shapes[c.shape].geo_part_ids[c.part], shapes[s.shape].geo_part_ids[s.missing[i]]);
+        }
+    }
+}
+
+#[test]
+fn symmetric_assembly_has_zero_symmetry_loss() {
+    let device = Device::default();
+    // Parts 0/1 and 2/3 mirror each other across x = 0; part 4 sits on the plane symmetrically.
+    let mut s = shape(7, &[0, 0, 1, 1, 2]);
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let sym_cloud: Vec<[f32; 3]> = (0..N / 2).flat_map(|_| {
+        let p = [rng.random::<f32>() * 0.1, rng.random::<f32>(), rng.random::<f32>()];
+        [p, [-p[0], p[1], p[2]]]
+    }).collect();
+    for pair in [(0, 1), (2, 3)] {
+        let pose = s.part_poses[pair.0];
+        let posed = pose.apply(&s.part_pcs[pair.0]);
+        let mirrored: Vec<[f32; 3]> = posed.iter().map(|p| [-p[0], p[1], p[2]]).collect();
+        s.part_poses[pair.1] = Pose::IDENTITY;
+        s.part_pcs[pair.1] = mirrored;
+    }
+    s.part_pcs[4] = sym_cloud;
+    s.part_poses[4] = Pose::IDENTITY;
+    let shapes = vec![s];
+    let sample = Sample { shape: 0, missing: vec![1], toolkit: vec![Candidate { shape: 0, part: 1, correct: true }, Candidate { shape: 0, part: 4, correct: false }] };
+    let batch = Batch::collate(&shapes, &[sample]);
+    let matches = fit_model::matcher::match_batch(&batch, N);
+    let out = perfect_output(&batch, &matches, &device);
+    let l = LossConfig::default().forward(&out, &batch, &matches);
+    assert!(l.terms.symmetry < 1e-8, "{:?}", l.terms);
+    // Moving the placed part breaks the symmetry.
+    let moved = FitOutput { poses: out.poses.clone().add_scalar(0.05), ..out };
+    assert!(LossConfig::default().forward(&moved, &batch, &matches).terms.symmetry > 1e-4);
+}
+
+#[test]
+fn overfits_one_small_batch() {
+    let device = Device::default().autodiff();
+    device.seed(3);
+    let shapes = shapes();
+    let batch = Batch::collate(&shapes, &samples(&shapes, 5));
+    let matches = fit_model::matcher::match_batch(&batch, N);
+    let mut model = FitConfig { dropout: 0.0, ..small_config() }.init(&device);
+    let mut optim = AdamWConfig::new().init();
+    let loss = LossConfig::default();
+    let input = FitInput::from_batch(&batch, &device);
+    let mut first = None;
+    let mut last = f64::NAN;
+    for _ in 0..300 {
+        let l = loss.forward(&model.forward(&input), &batch, &matches);
+        first.get_or_insert(l.terms.total);
+        last = l.terms.total;
+        let grads = GradientsParams::from_grads(l.total.backward(), &model);
+        model = optim.step(1e-3, model, grads);
+    }
+    let first = first.unwrap();
+    assert!(last < first / 20.0, "loss {first} → {last}");
+}
