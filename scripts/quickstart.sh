@@ -1,12 +1,18 @@
 #!/usr/bin/env bash
-# Quickstart on built-in data: procedural chairs in PartNet's layout → prepared parts → stats.
-# Usage: scripts/quickstart.sh [WORKDIR]   (default: runs/quickstart)
+# Quickstart on built-in data: procedural chairs in PartNet's layout → prepared parts →
+# fit-train (configs/quickstart.toml) → fit-eval (Table 1, and the random reference).
+# Usage: scripts/quickstart.sh            (work files in runs/quickstart/)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-work="${1:-runs/quickstart}"
+work=runs/quickstart
 count="${QUICKSTART_SHAPES:-200}"
-cargo build --release -p fit-data
+start=$(date +%s)
+cargo build --release -p fit-data -p fit-train
 bin=target/release
 "$bin/fit-data" synth --category chair --count "$count" --seed 0 --out "$work/partnet"
-"$bin/fit-data" prepare --partnet "$work/partnet" --category chair --out "$work/prep"
-"$bin/fit-data" stats "$work/prep"
+"$bin/fit-data" prepare --partnet "$work/partnet" --category chair --out "$work/prep" --points 256
+"$bin/fit-data" stats "$work/prep" | sed -n '/== test/,$p'
+"$bin/fit-train" --config configs/quickstart.toml
+"$bin/fit-eval" --config configs/quickstart.toml --checkpoint "$work/train/checkpoints/best"
+"$bin/fit-eval" --config configs/quickstart.toml --baseline random --k 1 --toolkit original --out "$work/eval-random"
+echo "quickstart finished in $(( $(date +%s) - start )) s (including the build)"

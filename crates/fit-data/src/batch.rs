@@ -28,9 +28,10 @@ pub struct Batch {
     pub given_poses: Vec<f32>,
     /// `[B, G]` 1 for a real given part.
     pub given_mask: Vec<f32>,
-    /// `[B, G]` index of the part's geometric class within the given set.
+    /// `[B, G]` index of the part's geometric class within the given parts and toolkit
+    /// together (see [`Batch::collate`]).
     pub given_inter: Vec<i64>,
-    /// `[B, G]` index of the part among the set's parts of its class.
+    /// `[B, G]` index of the part among the parts of its class.
     pub given_intra: Vec<i64>,
     /// `[B, C, n, 3]` candidates in their canonical frames.
     pub cand_points: Vec<f32>,
@@ -38,9 +39,12 @@ pub struct Batch {
     pub cand_mask: Vec<f32>,
     /// `[B, C]` 1 for a correct candidate (same shape and class as a missing part).
     pub cand_correct: Vec<f32>,
-    /// `[B, C]` geometric class index within the toolkit.
+    /// `[B, C]` the candidate's geometric class (`geo_part_ids`) when it comes from the
+    /// sample's own shape, else -1.
+    pub cand_class: Vec<i64>,
+    /// `[B, C]` geometric class index within the given parts and toolkit together.
     pub cand_inter: Vec<i64>,
-    /// `[B, C]` index among the toolkit's candidates of its class.
+    /// `[B, C]` index among the parts of its class (given parts counted first).
     pub cand_intra: Vec<i64>,
     /// `[B, K, n, 3]` missing parts in their canonical frames.
     pub missing_points: Vec<f32>,
@@ -48,6 +52,8 @@ pub struct Batch {
     pub missing_poses: Vec<f32>,
     /// `[B, K]` 1 for a real missing part.
     pub missing_mask: Vec<f32>,
+    /// `[B, K]` the missing part's geometric class (`geo_part_ids`), -1 for padding.
+    pub missing_class: Vec<i64>,
     /// `[B, 4]` each shape's symmetry plane `[nx, ny, nz, d]`.
     pub sym_plane: Vec<f32>,
 }
@@ -63,6 +69,10 @@ pub fn geometric_classes(clouds: &[&[crate::Point]]) -> Vec<usize> {
 
 impl Batch {
     /// Collates samples drawn from `shapes` (indices in the samples refer to `shapes`).
+    ///
+    /// Part-aware position indices are computed over the given parts followed by the toolkit,
+    /// from canonical geometry only, so a candidate's inter-class index equals that of the
+    /// given parts it is geometrically identical to, and its intra-class index counts them.
     pub fn collate(shapes: &[PreparedShape], samples: &[Sample]) -> Batch {
         let n = shapes.first().map_or(0, PreparedShape::points_per_part);
         let b = samples.len();
@@ -83,11 +93,13 @@ impl Batch {
             cand_points: vec![0.0; b * c * n * 3],
             cand_mask: vec![0.0; b * c],
             cand_correct: vec![0.0; b * c],
+            cand_class: vec![-1; b * c],
             cand_inter: vec![0; b * c],
             cand_intra: vec![0; b * c],
             missing_points: vec![0.0; b * k * n * 3],
             missing_poses: IDENTITY.repeat(b * k),
             missing_mask: vec![0.0; b * k],
+            missing_class: vec![-1; b * k],
             sym_plane: vec![0.0; b * 4],
         };
         let put = |dst: &mut [f32], slot: usize, pts: &[crate::Point]| {
@@ -98,7 +110,14 @@ impl Batch {
         for (bi, s) in samples.iter().enumerate() {
             let shape = &shapes[s.shape];
             let given = s.given(shape.num_parts());
-            let clouds: Vec<&[crate::Point]> = given.iter().map(|&p| shape.part_pcs[p].as_slice()).collect();
+            // Classes over the given parts and the toolkit together (given parts first), so a
+            // candidate shares its class index with the given parts of the same geometry and
+            // its intra-class index counts them.
+            let clouds: Vec<&[crate::Point]> = given
+                .iter()
+                .map(|&p| shape.part_pcs[p].as_slice())
+                .chain(s.toolkit.iter().map(|cand| shapes[cand.shape].part_pcs[cand.part].as_slice()))
+                .collect();
             let (inter, intra) = position_indices(&geometric_classes(&clouds));
             for (gi, &p) in given.iter().enumerate() {
                 let slot = bi * g + gi;
@@ -108,21 +127,24 @@ impl Batch {
                 out.given_inter[slot] = inter[gi] as i64;
                 out.given_intra[slot] = intra[gi] as i64;
             }
-            let clouds: Vec<&[crate::Point]> = s.toolkit.iter().map(|cand| shapes[cand.shape].part_pcs[cand.part].as_slice()).collect();
-            let (inter, intra) = position_indices(&geometric_classes(&clouds));
+            let ng = given.len();
             for (ci, cand) in s.toolkit.iter().enumerate() {
                 let slot = bi * c + ci;
-                put(&mut out.cand_points, slot, clouds[ci]);
+                put(&mut out.cand_points, slot, clouds[ng + ci]);
                 out.cand_mask[slot] = 1.0;
                 out.cand_correct[slot] = if cand.correct { 1.0 } else { 0.0 };
-                out.cand_inter[slot] = inter[ci] as i64;
-                out.cand_intra[slot] = intra[ci] as i64;
+                if cand.shape == s.shape {
+                    out.cand_class[slot] = shape.geo_part_ids[cand.part];
+                }
+                out.cand_inter[slot] = inter[ng + ci] as i64;
+                out.cand_intra[slot] = intra[ng + ci] as i64;
             }
             for (mi, &p) in s.missing.iter().enumerate() {
                 let slot = bi * k + mi;
                 put(&mut out.missing_points, slot, &shape.part_pcs[p]);
                 out.missing_poses[slot * 7..slot * 7 + 7].copy_from_slice(&shape.part_poses[p].to_array());
                 out.missing_mask[slot] = 1.0;
+                out.missing_class[slot] = shape.geo_part_ids[p];
             }
             out.sym_plane[bi * 4..bi * 4 + 4].copy_from_slice(&shape.sym_plane);
         }

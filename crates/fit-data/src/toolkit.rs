@@ -226,8 +226,9 @@ pub fn eval_samples(shapes: &[PreparedShape], k: usize, kind: ToolkitKind, seed:
 
 /// Training samples for one batch of shape indices: for each shape, k drawn uniformly from
 /// `1..=k_max` (and below its part count), a random k-subset missing, and a training toolkit
-/// (`m1 = 10 − k` own parts, `m2 = 20` from the other shapes of the batch).
-pub fn training_samples(shapes: &[PreparedShape], batch: &[usize], k_max: usize, rng: &mut impl Rng) -> Vec<Sample> {
+/// (`m1 = 10 − k` own parts, `m2 = negatives` from the other shapes of the batch; the paper
+/// uses [`NEGATIVES`] = 20).
+pub fn training_samples(shapes: &[PreparedShape], batch: &[usize], k_max: usize, negatives: usize, rng: &mut impl Rng) -> Vec<Sample> {
     batch
         .iter()
         .map(|&si| {
@@ -238,7 +239,7 @@ pub fn training_samples(shapes: &[PreparedShape], batch: &[usize], k_max: usize,
             let mut missing = idx[..k.min(n)].to_vec();
             missing.sort_unstable();
             let others: Vec<usize> = batch.iter().copied().filter(|&o| o != si).collect();
-            let toolkit = build_toolkit(shapes, si, &missing, ORIGINAL_SIZE.saturating_sub(k), &others, NEGATIVES, rng);
+            let toolkit = build_toolkit(shapes, si, &missing, ORIGINAL_SIZE.saturating_sub(k), &others, negatives, rng);
             Sample { shape: si, missing, toolkit }
         })
         .collect()

@@ -111,8 +111,8 @@ fn samples_are_seeded_and_deterministic() {
     let shapes = chairs(3);
     assert_eq!(eval_samples(&shapes, 2, ToolkitKind::Blended, 1), eval_samples(&shapes, 2, ToolkitKind::Blended, 1));
     assert_ne!(eval_samples(&shapes, 2, ToolkitKind::Blended, 1), eval_samples(&shapes, 2, ToolkitKind::Blended, 2));
-    let a = training_samples(&shapes, &[0, 1, 2], 3, &mut ChaCha8Rng::seed_from_u64(4));
-    let b = training_samples(&shapes, &[0, 1, 2], 3, &mut ChaCha8Rng::seed_from_u64(4));
+    let a = training_samples(&shapes, &[0, 1, 2], 3, 20, &mut ChaCha8Rng::seed_from_u64(4));
+    let b = training_samples(&shapes, &[0, 1, 2], 3, 20, &mut ChaCha8Rng::seed_from_u64(4));
     assert_eq!(a, b);
     for s in &a {
         assert!((1..=3).contains(&s.missing.len()));
@@ -121,7 +121,7 @@ fn samples_are_seeded_and_deterministic() {
         assert!(s.toolkit.iter().filter(|c| c.shape != s.shape).all(|c| !c.correct));
     }
     // A batch of one shape has no other shapes to draw from: the toolkit is just M = 10.
-    let lone = training_samples(&shapes, &[1], 1, &mut ChaCha8Rng::seed_from_u64(4));
+    let lone = training_samples(&shapes, &[1], 1, 20, &mut ChaCha8Rng::seed_from_u64(4));
     assert_eq!(lone[0].toolkit.len(), 10);
 }
 
@@ -159,4 +159,9 @@ fn batches_pad_to_the_largest_set_with_masks() {
     // Positional indices from geometry: shape 1's given parts 1,2,3 (legs) share a class.
     assert_eq!(&b.given_inter[5..10], &[0, 0, 0, 1, 2]);
     assert_eq!(&b.given_intra[5..10], &[0, 1, 2, 0, 0]);
+    // Candidates share the class of the given parts they are identical to, and count them.
+    assert_eq!(&b.cand_inter[3..6], &[2, 0, 0]);
+    assert_eq!(&b.cand_intra[3..6], &[1, 3, 4]);
+    assert_eq!(&b.cand_class[3..6], &[2, -1, 0]);
+    assert_eq!(&b.missing_class[2..4], &[0, 2]);
 }

@@ -48,7 +48,7 @@ fn shapes() -> Vec<PreparedShape> {
 
 fn samples(shapes: &[PreparedShape], seed: u64) -> Vec<Sample> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    fit_data::toolkit::training_samples(shapes, &(0..shapes.len()).collect::<Vec<_>>(), 2, &mut rng)
+    fit_data::toolkit::training_samples(shapes, &(0..shapes.len()).collect::<Vec<_>>(), 2, 20, &mut rng)
 }
 
 fn host<const D: usize>(t: Tensor<D>) -> Vec<f32> {
@@ -136,8 +136,8 @@ fn one_optimiser_step_changes_every_parameter() {
         let model = FitConfig { pose_concat, ..small_config() }.init(&device);
         let before = params(&model);
         let loss = LossConfig::default();
-        let matches = fit_model::matcher::match_batch(&batch, 16);
         let out = model.forward(&FitInput::from_batch(&batch, &device));
+        let matches = fit_model::matcher::match_output(&batch, &out, 16);
         let l = loss.forward(&out, &batch, &matches);
         assert!(l.terms.total.is_finite() && l.terms.classification > 0.0 && l.terms.shape > 0.0, "{:?}", l.terms);
         let grads = GradientsParams::from_grads(l.total.backward(), &model);
@@ -149,6 +149,11 @@ fn one_optimiser_step_changes_every_parameter() {
             assert!(a.iter().zip(b).any(|(x, y)| x != y), "parameter {i} (of {}) did not change with {pose_concat:?}", before.len());
         }
     }
+}
+
+/// Identity poses for every candidate slot.
+fn identity_poses(batch: &Batch) -> Vec<f32> {
+    [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0].repeat(batch.size * batch.max_candidates)
 }
 
 /// A prediction that puts every matched candidate at its ground-truth pose.
@@ -177,7 +182,7 @@ fn perfect_prediction_has_zero_pose_losses() {
     let device = Device::default();
     let shapes = shapes();
     let batch = Batch::collate(&shapes, &samples(&shapes, 4));
-    let matches = fit_model::matcher::match_batch(&batch, N);
+    let matches = fit_model::matcher::match_batch(&batch, &identity_poses(&batch), N);
     let out = perfect_output(&batch, &matches, &device);
     let l = LossConfig { symmetry: 0.0, ..LossConfig::default() }.forward(&out, &batch, &matches);
     assert!(l.terms.translation < 1e-10 && l.terms.rotation < 1e-8 && l.terms.shape < 1e-8, "{:?}", l.terms);
@@ -216,7 +221,7 @@ fn symmetric_assembly_has_zero_symmetry_loss() {
     let shapes = vec![s];
     let sample = Sample { shape: 0, missing: vec![1], toolkit: vec![Candidate { shape: 0, part: 1, correct: true }, Candidate { shape: 0, part: 4, correct: false }] };
     let batch = Batch::collate(&shapes, &[sample]);
-    let matches = fit_model::matcher::match_batch(&batch, N);
+    let matches = fit_model::matcher::match_batch(&batch, &identity_poses(&batch), N);
     let out = perfect_output(&batch, &matches, &device);
     let l = LossConfig::default().forward(&out, &batch, &matches);
     assert!(l.terms.symmetry < 1e-8, "{:?}", l.terms);
@@ -231,7 +236,7 @@ fn overfits_one_small_batch() {
     device.seed(3);
     let shapes = shapes();
     let batch = Batch::collate(&shapes, &samples(&shapes, 5));
-    let matches = fit_model::matcher::match_batch(&batch, N);
+    let matches = fit_model::matcher::match_batch(&batch, &identity_poses(&batch), N);
     let mut model = FitConfig { dropout: 0.0, ..small_config() }.init(&device);
     let mut optim = AdamWConfig::new().init();
     let loss = LossConfig::default();
@@ -247,4 +252,25 @@ fn overfits_one_small_batch() {
     }
     let first = first.unwrap();
     assert!(last < first / 20.0, "loss {first} → {last}");
+}
+
+#[test]
+fn matching_follows_predicted_poses_among_eligible_candidates() {
+    // Shape with two identical legs (class 0) and a seat (class 1); leg 0 is missing, and the
+    // toolkit holds leg 0 itself, leg 1 (identical) and the seat.
+    let shapes = vec![shape(11, &[0, 0, 1])];
+    let toolkit = vec![
+        Candidate { shape: 0, part: 2, correct: false },
+        Candidate { shape: 0, part: 1, correct: true },
+        Candidate { shape: 0, part: 0, correct: true },
+    ];
+    let batch = Batch::collate(&shapes, &[Sample { shape: 0, missing: vec![0], toolkit }]);
+    let gt = shapes[0].part_poses[0].to_array();
+    let far = [5.0f32, 5.0, 5.0, 1.0, 0.0, 0.0, 0.0];
+    // The seat placed exactly at the missing leg's pose is still ineligible; of the two legs,
+    // the one placed at the missing leg's pose is matched, whichever it is.
+    let poses = [gt, gt, far].concat();
+    assert_eq!(fit_model::matcher::match_batch(&batch, &poses, N), vec![vec![1]]);
+    let poses = [gt, far, gt].concat();
+    assert_eq!(fit_model::matcher::match_batch(&batch, &poses, N), vec![vec![2]]);
 }

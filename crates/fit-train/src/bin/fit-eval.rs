@@ -1,0 +1,133 @@
+//! `fit-eval --config configs/chair.toml --checkpoint runs/chair/checkpoints/best`
+//! prints the paper's Table 1 (or Table 3) and writes it as JSON and CSV.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+
+use fit_data::partnet::Split;
+use fit_data::prepared::Dataset;
+use fit_data::toolkit::ToolkitKind;
+use fit_train::config::Config;
+use fit_train::eval::{Predictor, SampleRecord, evaluate};
+use fit_train::tables;
+
+/// Evaluate FiT (or a reference) on every missing-part combination and toolkit.
+#[derive(Parser)]
+#[command(name = "fit-eval", version, about)]
+struct Cli {
+    /// TOML configuration (data location, evaluation defaults).
+    #[arg(long)]
+    config: PathBuf,
+    /// Checkpoint folder (e.g. RUN/checkpoints/best); not needed with --baseline.
+    #[arg(long)]
+    checkpoint: Option<PathBuf>,
+    /// Reference instead of a model: `random` (random selection, identity poses).
+    #[arg(long)]
+    baseline: Option<String>,
+    /// Numbers of missing parts, comma separated [default: config's eval.ks].
+    #[arg(long, value_delimiter = ',')]
+    k: Option<Vec<usize>>,
+    /// Toolkits, comma separated [default: config's eval.toolkits].
+    #[arg(long, value_delimiter = ',')]
+    toolkit: Option<Vec<String>>,
+    /// Split to evaluate.
+    #[arg(long, default_value = "test")]
+    split: String,
+    /// Which table: 1 (k × toolkit) or 3 (k = 2, identical vs non-identical pairs).
+    #[arg(long, default_value_t = 1)]
+    table: u32,
+    /// Write one JSON line per evaluated sample.
+    #[arg(long)]
+    dump_predictions: Option<PathBuf>,
+    /// Folder for tableN.json / tableN.csv [default: next to the checkpoint, or runs/eval].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Evaluate at most this many samples per setting (spread evenly); 0 = all.
+    #[arg(long, default_value_t = 0)]
+    max_samples: usize,
+    /// Device (cpu, flex, ndarray); default: BURN_DEVICE, else cpu.
+    #[arg(long)]
+    device: Option<String>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn run(cli: Cli) -> Result<()> {
+    let cfg = Config::load(&cli.config)?;
+    let split: Split = cli.split.parse()?;
+    let ks = cli.k.clone().unwrap_or_else(|| cfg.eval.ks.clone());
+    let kinds: Vec<ToolkitKind> = match &cli.toolkit {
+        Some(list) => list.iter().map(|t| t.parse()).collect::<Result<_, _>>()?,
+        None => cfg.eval.toolkit_kinds().map_err(anyhow::Error::msg)?,
+    };
+    if cli.table != 1 && cli.table != 3 {
+        bail!("--table {} is not a table fit-eval makes (1 or 3)", cli.table);
+    }
+    let ks = if cli.table == 3 { vec![2] } else { ks };
+    let data = Dataset::load(&cfg.data.prep, split).with_context(|| format!("loading the {} split", split.name()))?;
+    let (device, name) = fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
+    let loaded;
+    let predictor = match (&cli.baseline, &cli.checkpoint) {
+        (Some(b), _) if b == "random" => Predictor::Random(cfg.eval.seed),
+        (Some(b), _) => bail!("unknown baseline '{b}' (expected random)"),
+        (None, Some(ck)) => {
+            loaded = fit_train::checkpoint::load_model(ck, &device)?.0;
+            Predictor::Model(&loaded, &device)
+        }
+        (None, None) => bail!("give --checkpoint DIR (or --baseline random)"),
+    };
+    if !cli.quiet {
+        eprintln!("device: {name}; {} split: {} shapes", split.name(), data.shapes.len());
+    }
+    let progress = if cli.quiet { indicatif::ProgressBar::hidden() } else {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_style(indicatif::ProgressStyle::with_template("evaluate [{bar:30}] {pos}/{len} samples ({per_sec}, eta {eta})").expect("template").progress_chars("=> "));
+        b
+    };
+    let mut records: Vec<SampleRecord> = Vec::new();
+    for &k in &ks {
+        for &kind in &kinds {
+            records.extend(evaluate(&predictor, &data.shapes, k, kind, cfg.eval.seed, cfg.eval.batch_size, cli.max_samples, &progress));
+        }
+    }
+    progress.finish_and_clear();
+    let rows = if cli.table == 3 { tables::table3(&records) } else { tables::table1(&records) };
+    let what = match (&cli.baseline, cli.table) {
+        (Some(b), t) => format!("Table {t} — baseline {b}, {} split", split.name()),
+        (None, t) => format!("Table {t} — {}, {} split", cli.checkpoint.as_ref().map(|p| p.display().to_string()).unwrap_or_default(), split.name()),
+    };
+    println!("{what}\n\n{}", tables::markdown(&rows, cli.table == 3));
+    let out = cli.out.clone().unwrap_or_else(|| match &cli.checkpoint {
+        Some(ck) if cli.baseline.is_none() => ck.parent().and_then(|p| p.parent()).map(|p| p.join("eval")).unwrap_or_else(|| PathBuf::from("runs/eval")),
+        _ => PathBuf::from("runs/eval").join(cli.baseline.clone().unwrap_or_default()),
+    });
+    let stem = format!("table{}-{}", cli.table, split.name());
+    fit_data::io::write_json(&out.join(format!("{stem}.json")), &rows)?;
+    let csv = tables::csv(&rows);
+    fit_data::io::write_atomic(&out.join(format!("{stem}.csv")), |w| w.write_all(csv.as_bytes()))?;
+    if let Some(path) = &cli.dump_predictions {
+        fit_data::io::write_atomic(path, |w| {
+            for r in &records {
+                serde_json::to_writer(&mut *w, r).map_err(std::io::Error::other)?;
+                w.write_all(b"\n")?;
+            }
+            Ok(())
+        })?;
+    }
+    eprintln!("wrote {}/{stem}.{{json,csv}}", out.display());
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

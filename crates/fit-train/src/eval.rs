@@ -1,0 +1,127 @@
+//! Evaluation: every missing-part combination (≤ 500 per assembly when k > 2) with the original
+//! and blended toolkits, scored by [`crate::metrics`].
+
+use burn::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use fit_data::batch::Batch;
+use fit_data::geometry::Pose;
+use fit_data::prepared::PreparedShape;
+use fit_data::toolkit::{Sample, ToolkitKind, eval_samples};
+use fit_model::{Fit, FitInput};
+
+use crate::metrics::{SampleMetrics, score_sample};
+
+/// What produces scores and poses.
+pub enum Predictor<'a> {
+    /// A trained model on a device (no autodiff).
+    Model(&'a Fit, &'a Device),
+    /// The random-selection reference: seeded uniform scores, identity poses at the origin.
+    Random(u64),
+}
+
+/// Scores and poses per sample.
+pub fn predict(predictor: &Predictor, shapes: &[PreparedShape], samples: &[Sample], batch_size: usize) -> Vec<(Vec<f32>, Vec<Pose>)> {
+    match predictor {
+        Predictor::Random(seed) => samples
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let mut rng = ChaCha8Rng::seed_from_u64(fit_data::prepare::stable_hash(&[b"random", &seed.to_le_bytes(), &(i as u64).to_le_bytes()]));
+                ((0..s.toolkit.len()).map(|_| rng.random::<f32>()).collect(), vec![Pose::IDENTITY; s.toolkit.len()])
+            })
+            .collect(),
+        Predictor::Model(model, device) => {
+            let mut out = Vec::with_capacity(samples.len());
+            for chunk in samples.chunks(batch_size.max(1)) {
+                let batch = Batch::collate(shapes, chunk);
+                let o = model.forward(&FitInput::from_batch(&batch, device));
+                let c = batch.max_candidates;
+                let scores: Vec<f32> = o.scores().into_data().convert::<f32>().try_to_vec().expect("scores");
+                let poses: Vec<f32> = o.poses.into_data().convert::<f32>().try_to_vec().expect("poses");
+                for (bi, s) in chunk.iter().enumerate() {
+                    let m = s.toolkit.len();
+                    let sc = scores[bi * c..bi * c + m].to_vec();
+                    let ps = (0..m).map(|j| Pose::from_array(&poses[(bi * c + j) * 7..(bi * c + j) * 7 + 7])).collect();
+                    out.push((sc, ps));
+                }
+            }
+            out
+        }
+    }
+}
+
+/// One evaluated sample, as `--dump-predictions` writes it.
+#[derive(Debug, Clone, Serialize)]
+pub struct SampleRecord {
+    /// Assembly id.
+    pub shape: String,
+    /// Missing parts.
+    pub k: usize,
+    /// Toolkit kind.
+    pub toolkit_kind: &'static str,
+    /// Missing part indices.
+    pub missing: Vec<usize>,
+    /// Toolkit candidates `{shape, part}`.
+    pub toolkit: Vec<CandidateRecord>,
+    /// Scores, one per candidate.
+    pub scores: Vec<f32>,
+    /// Selected toolkit indices.
+    pub selected: Vec<usize>,
+    /// Predicted poses `[tx,ty,tz,qw,qx,qy,qz]` of the selected candidates (normalised frame).
+    pub poses: Vec<[f32; 7]>,
+    /// Whether the two missing parts are geometrically identical (k = 2; Table 3).
+    pub identical: bool,
+    /// This sample's metrics.
+    pub metrics: SampleMetrics,
+}
+
+/// A candidate's source.
+#[derive(Debug, Clone, Serialize)]
+pub struct CandidateRecord {
+    /// Source shape id.
+    pub shape: String,
+    /// Part index in that shape.
+    pub part: usize,
+}
+
+/// Evaluates one (k, toolkit) setting on a split.
+pub fn evaluate(predictor: &Predictor, shapes: &[PreparedShape], k: usize, kind: ToolkitKind, seed: u64, batch_size: usize, limit: usize, progress: &indicatif::ProgressBar) -> Vec<SampleRecord> {
+    let mut samples = eval_samples(shapes, k, kind, seed);
+    if limit > 0 && samples.len() > limit {
+        // An even spread over the split rather than its first shapes.
+        let step = samples.len() as f64 / limit as f64;
+        samples = (0..limit).map(|i| samples[(i as f64 * step) as usize].clone()).collect();
+    }
+    progress.set_length(progress.length().unwrap_or(0) + samples.len() as u64);
+    let mut records = Vec::with_capacity(samples.len());
+    for chunk in samples.chunks(batch_size.max(1) * 4) {
+        let preds = predict(predictor, shapes, chunk, batch_size);
+        let scored: Vec<SampleRecord> = chunk
+            .par_iter()
+            .zip(preds.par_iter())
+            .map(|(s, (scores, poses))| {
+                let r = score_sample(shapes, s, scores, poses);
+                let geo = &shapes[s.shape].geo_part_ids;
+                SampleRecord {
+                    shape: shapes[s.shape].id.clone(),
+                    k,
+                    toolkit_kind: kind.name(),
+                    missing: s.missing.clone(),
+                    toolkit: s.toolkit.iter().map(|c| CandidateRecord { shape: shapes[c.shape].id.clone(), part: c.part }).collect(),
+                    scores: scores.clone(),
+                    poses: r.selected.iter().map(|&j| poses[j].to_array()).collect(),
+                    selected: r.selected,
+                    identical: s.missing.len() == 2 && geo[s.missing[0]] == geo[s.missing[1]],
+                    metrics: r.metrics,
+                }
+            })
+            .collect();
+        progress.inc(chunk.len() as u64);
+        records.extend(scored);
+    }
+    records
+}

@@ -1,0 +1,20 @@
+//! # fit-train
+//!
+//! The applications around FiT: configuration, device choice, the training engine,
+//! checkpoints, the evaluation metrics (MA, SCD, PA, CA) and the paper's tables.
+//!
+//! - [`config`]: TOML configs (serde, unknown keys rejected, explicit defaults).
+//! - [`device`]: `--device` / `BURN_DEVICE` → a Burn device.
+//! - [`training`]: the training loop (`fit-train`).
+//! - [`checkpoint`]: model + optimiser + progress, written atomically.
+//! - [`metrics`]: per-sample MA, SCD, PA, CA exactly as `docs/metrics.md` defines them.
+//! - [`eval`]: evaluation over every missing-part combination and toolkit (`fit-eval`).
+//! - [`tables`]: Table 1 and Table 3 as Markdown, JSON and CSV.
+
+pub mod checkpoint;
+pub mod config;
+pub mod device;
+pub mod eval;
+pub mod metrics;
+pub mod tables;
+pub mod training;

@@ -1,0 +1,262 @@
+//! The evaluation metrics of one sample (paper "Evaluation Metrics", Eq. 10–11), exactly as
+//! `docs/metrics.md` defines them:
+//!
+//! - **Selection**: the k candidates with the highest scores (ties: lower toolkit index).
+//! - **MA** = c / k, c = missing parts covered by selected candidates of the same assembly and
+//!   the same geometric class, counted as a multiset (two selected legs cover at most two
+//!   missing legs). Candidates from other shapes are never correct.
+//! - **Pairing** for PA and CA: Kuhn–Munkres between the selected candidates at their predicted
+//!   poses and the missing parts at their ground-truth poses, cost = Chamfer of the posed clouds.
+//! - **SCD**: Chamfer between the completed shape (given parts at ground truth + selected
+//!   candidates at predicted poses) and the ground-truth shape.
+//! - **PA**: share of missing parts whose paired candidate is within Chamfer 0.01.
+//! - **CA**: over the contact pairs {i, j} with at least one missing part, the share with
+//!   ‖T_i(c_ij) − T_j(c_ji)‖² < 0.01, T being the predicted pose (of the paired candidate) for a
+//!   missing part and the ground truth for a given one; samples without such a pair have no CA.
+//!
+//! Chamfer: squared distances, mean per direction, summed (see `fit_data::chamfer`).
+
+use std::collections::HashMap;
+
+use fit_data::chamfer::chamfer;
+use fit_data::geometry::{Pose, dist2};
+use fit_data::prepared::PreparedShape;
+use fit_data::toolkit::Sample;
+use serde::{Deserialize, Serialize};
+
+/// τ_p of Eq. 10.
+pub const PART_THRESHOLD: f64 = 0.01;
+/// τ_c of Eq. 11.
+pub const CONTACT_THRESHOLD: f32 = 0.01;
+
+/// One sample's metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SampleMetrics {
+    /// Match accuracy.
+    pub ma: f64,
+    /// Shape Chamfer distance.
+    pub scd: f64,
+    /// Part accuracy.
+    pub pa: f64,
+    /// Connectivity accuracy; `None` without contact pairs involving a missing part.
+    pub ca: Option<f64>,
+}
+
+/// The outcome of scoring one sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scored {
+    /// Metrics.
+    pub metrics: SampleMetrics,
+    /// Selected toolkit indices, best score first.
+    pub selected: Vec<usize>,
+    /// For each missing part (in `sample.missing` order), the index into `selected` it is
+    /// paired with.
+    pub pairing: Vec<usize>,
+}
+
+/// The `k` highest-scoring toolkit indices (ties to the lower index), best first.
+pub fn select_top_k(scores: &[f32], k: usize) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..scores.len()).collect();
+    idx.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+    idx.truncate(k);
+    idx
+}
+
+/// Scores one sample. `poses[j]` is the predicted pose of toolkit candidate `j` (only the
+/// selected ones are used).
+pub fn score_sample(shapes: &[PreparedShape], sample: &Sample, scores: &[f32], poses: &[Pose]) -> Scored {
+    let shape = &shapes[sample.shape];
+    let k = sample.missing.len();
+    let selected = select_top_k(scores, k);
+
+    // MA: multiset cover by geometric class, same shape only.
+    let mut need: HashMap<i64, usize> = HashMap::new();
+    for &m in &sample.missing {
+        *need.entry(shape.geo_part_ids[m]).or_default() += 1;
+    }
+    let mut covered = 0usize;
+    for &j in &selected {
+        let c = sample.toolkit[j];
+        if c.shape == sample.shape {
+            if let Some(n) = need.get_mut(&shapes[c.shape].geo_part_ids[c.part]) {
+                if *n > 0 {
+                    *n -= 1;
+                    covered += 1;
+                }
+            }
+        }
+    }
+    let ma = covered as f64 / k.max(1) as f64;
+
+    // Posed clouds.
+    let placed: Vec<Vec<fit_data::Point>> = selected.iter().map(|&j| {
+        let c = sample.toolkit[j];
+        poses[j].apply(&shapes[c.shape].part_pcs[c.part])
+    }).collect();
+    let truth: Vec<Vec<fit_data::Point>> = sample.missing.iter().map(|&m| shape.posed_part(m)).collect();
+
+    // Pairing by Hungarian on Chamfer of the posed clouds.
+    let cost: Vec<Vec<f64>> = truth.iter().map(|t| placed.iter().map(|p| chamfer(t, p)).collect()).collect();
+    let pairing = fit_model::matcher::hungarian_min(&cost);
+    let pa = pairing.iter().enumerate().filter(|&(i, &j)| cost[i][j] < PART_THRESHOLD).count() as f64 / k.max(1) as f64;
+
+    // SCD.
+    let given: Vec<usize> = sample.given(shape.num_parts());
+    let mut completed: Vec<fit_data::Point> = given.iter().flat_map(|&g| shape.posed_part(g)).collect();
+    let mut whole = completed.clone();
+    completed.extend(placed.iter().flatten());
+    whole.extend(truth.iter().flatten());
+    let scd = chamfer(&completed, &whole);
+
+    // CA.
+    let missing_slot: HashMap<usize, usize> = sample.missing.iter().enumerate().map(|(i, &m)| (m, i)).collect();
+    let pose_of = |part: usize| -> Pose {
+        match missing_slot.get(&part) {
+            Some(&i) => poses[selected[pairing[i]]],
+            None => shape.part_poses[part],
+        }
+    };
+    let p = shape.num_parts();
+    let (mut pairs, mut good) = (0usize, 0usize);
+    for i in 0..p {
+        for j in i + 1..p {
+            if !(missing_slot.contains_key(&i) || missing_slot.contains_key(&j)) {
+                continue;
+            }
+            let (cij, cji) = (shape.contact(i, j), shape.contact(j, i));
+            if cij[0] < 0.5 {
+                continue;
+            }
+            pairs += 1;
+            let a = pose_of(i).apply(&[[cij[1], cij[2], cij[3]]])[0];
+            let b = pose_of(j).apply(&[[cji[1], cji[2], cji[3]]])[0];
+            if dist2(&a, &b) < CONTACT_THRESHOLD {
+                good += 1;
+            }
+        }
+    }
+    let ca = (pairs > 0).then(|| good as f64 / pairs as f64);
+    Scored { metrics: SampleMetrics { ma, scd, pa, ca }, selected, pairing }
+}
+
+/// Means over samples (each sample counts once; CA over the samples that have it).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Samples.
+    pub samples: usize,
+    /// Mean MA.
+    pub ma: f64,
+    /// Mean SCD.
+    pub scd: f64,
+    /// Mean PA.
+    pub pa: f64,
+    /// Mean CA over samples with contact pairs (NaN when none has).
+    pub ca: f64,
+}
+
+/// Averages per-sample metrics.
+pub fn summarise<'a>(metrics: impl IntoIterator<Item = &'a SampleMetrics>) -> Summary {
+    let (mut n, mut ma, mut scd, mut pa, mut ca, mut nca) = (0usize, 0.0, 0.0, 0.0, 0.0, 0usize);
+    for m in metrics {
+        n += 1;
+        ma += m.ma;
+        scd += m.scd;
+        pa += m.pa;
+        if let Some(c) = m.ca {
+            ca += c;
+            nca += 1;
+        }
+    }
+    let d = n.max(1) as f64;
+    Summary { samples: n, ma: ma / d, scd: scd / d, pa: pa / d, ca: if nca > 0 { ca / nca as f64 } else { f64::NAN } }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fit_data::toolkit::Candidate;
+
+    /// Parts are single points at x = 0, 1, 2, … (canonical point at the origin, pose = the
+    /// position); consecutive parts touch at their midpoint. `classes` are the geometric classes.
+    fn line_shape(id: &str, classes: &[i64]) -> PreparedShape {
+        let p = classes.len();
+        let mut contacts = vec![0.0f32; p * p * 4];
+        for i in 0..p.saturating_sub(1) {
+            let j = i + 1;
+            // Midpoint x = i + 0.5: in i's frame +0.5, in j's frame −0.5.
+            contacts[(i * p + j) * 4..(i * p + j) * 4 + 4].copy_from_slice(&[1.0, 0.5, 0.0, 0.0]);
+            contacts[(j * p + i) * 4..(j * p + i) * 4 + 4].copy_from_slice(&[1.0, -0.5, 0.0, 0.0]);
+        }
+        PreparedShape {
+            id: id.into(),
+            part_pcs: vec![vec![[0.0, 0.0, 0.0]]; p],
+            part_poses: (0..p).map(|i| Pose { t: [i as f32, 0.0, 0.0], ..Pose::IDENTITY }).collect(),
+            part_ids: classes.to_vec(),
+            geo_part_ids: classes.to_vec(),
+            contact_points: contacts,
+            sym_plane: [1.0, 0.0, 0.0, 0.0],
+            normalisation: [0.0, 0.0, 0.0, 1.0],
+        }
+    }
+
+    fn at(x: f32) -> Pose {
+        Pose { t: [x, 0.0, 0.0], ..Pose::IDENTITY }
+    }
+
+    #[test]
+    fn perfect_prediction_scores_one_and_zero_scd() {
+        let shapes = vec![line_shape("a", &[0, 1, 2])];
+        let sample = Sample { shape: 0, missing: vec![1], toolkit: vec![Candidate { shape: 0, part: 0, correct: false }, Candidate { shape: 0, part: 1, correct: true }] };
+        let r = score_sample(&shapes, &sample, &[0.1, 0.9], &[at(5.0), at(1.0)]);
+        assert_eq!(r.selected, vec![1]);
+        assert_eq!(r.metrics, SampleMetrics { ma: 1.0, scd: 0.0, pa: 1.0, ca: Some(1.0) });
+    }
+
+    #[test]
+    fn known_pose_errors_give_known_values() {
+        let shapes = vec![line_shape("a", &[0, 1])];
+        let sample = Sample { shape: 0, missing: vec![1], toolkit: vec![Candidate { shape: 0, part: 1, correct: true }] };
+        // Off by 0.2: part Chamfer 0.04 + 0.04 = 0.08 > 0.01 → PA 0; contact distance² 0.04 → CA 0;
+        // SCD: {0, 1.2} vs {0, 1}: (0 + 0.04) / 2 each way → 0.04.
+        let r = score_sample(&shapes, &sample, &[1.0], &[at(1.2)]);
+        assert_eq!(r.metrics.ma, 1.0);
+        assert_eq!(r.metrics.pa, 0.0);
+        assert_eq!(r.metrics.ca, Some(0.0));
+        assert!((r.metrics.scd - 0.04).abs() < 1e-6, "{}", r.metrics.scd);
+        // Off by 0.05: part Chamfer 0.005 < 0.01 → PA 1; contact distance² 0.0025 → CA 1.
+        let r = score_sample(&shapes, &sample, &[1.0], &[at(1.05)]);
+        assert_eq!((r.metrics.pa, r.metrics.ca), (1.0, Some(1.0)));
+        assert!((r.metrics.scd - 0.0025).abs() < 1e-6);
+    }
+
+    #[test]
+    fn match_accuracy_counts_a_multiset_and_never_other_shapes() {
+        // Shape 0: legs (class 0) at parts 0, 1, 2; seat (class 1) at part 3. Shape 1: a copy.
+        let shapes = vec![line_shape("a", &[0, 0, 0, 1]), line_shape("b", &[0, 0, 0, 1])];
+        let c = |shape, part| Candidate { shape, part, correct: false };
+        let poses = vec![Pose::IDENTITY; 4];
+        // Two legs missing, two legs of the same shape selected: MA = 1.
+        let s = Sample { shape: 0, missing: vec![0, 1], toolkit: vec![c(0, 2), c(0, 0), c(0, 3), c(1, 1)] };
+        assert_eq!(score_sample(&shapes, &s, &[0.9, 0.8, 0.1, 0.2], &poses).metrics.ma, 1.0);
+        // A leg and the seat missing, two legs selected: only one is covered: MA = 0.5.
+        let s = Sample { shape: 0, missing: vec![0, 3], toolkit: vec![c(0, 2), c(0, 0), c(0, 3), c(1, 3)] };
+        assert_eq!(score_sample(&shapes, &s, &[0.9, 0.8, 0.1, 0.2], &poses).metrics.ma, 0.5);
+        // The seat of another shape is never correct: MA = 0.5 (the leg only).
+        assert_eq!(score_sample(&shapes, &s, &[0.9, 0.1, 0.2, 0.8], &poses).metrics.ma, 0.5);
+    }
+
+    #[test]
+    fn samples_without_contacts_have_no_ca_and_are_left_out_of_its_mean() {
+        let mut shape = line_shape("a", &[0, 1]);
+        shape.contact_points.iter_mut().for_each(|x| *x = 0.0);
+        let shapes = vec![shape];
+        let sample = Sample { shape: 0, missing: vec![1], toolkit: vec![Candidate { shape: 0, part: 1, correct: true }] };
+        let r = score_sample(&shapes, &sample, &[1.0], &[at(1.0)]);
+        assert_eq!(r.metrics.ca, None);
+        let with = SampleMetrics { ma: 0.0, scd: 1.0, pa: 0.0, ca: Some(0.5) };
+        let s = summarise([&r.metrics, &with]);
+        assert_eq!((s.samples, s.ma, s.pa, s.ca), (2, 0.5, 0.5, 0.5));
+        assert!((s.scd - 0.5).abs() < 1e-12);
+        assert_eq!(select_top_k(&[0.5, 0.9, 0.5], 2), vec![1, 0]);
+    }
+}

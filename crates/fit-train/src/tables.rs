@@ -1,0 +1,82 @@
+//! The paper's tables from evaluated samples: Table 1 (rows k × toolkit; MA, SCD, PA, CA) and
+//! Table 3 (k = 2 split into identical / non-identical pairs, with their proportion), as
+//! Markdown, JSON and CSV. MA, PA and CA are in percent as in the paper.
+
+use serde::Serialize;
+
+use crate::eval::SampleRecord;
+use crate::metrics::{Summary, summarise};
+
+/// One table row.
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    /// Missing parts.
+    pub k: usize,
+    /// Toolkit, or the Table 3 group.
+    pub group: String,
+    /// Share of the k-sample set in this group (Table 3), else 1.
+    pub proportion: f64,
+    /// The averages.
+    pub summary: Summary,
+}
+
+/// Table 1 rows.
+pub fn table1(records: &[SampleRecord]) -> Vec<Row> {
+    let mut keys: Vec<(usize, &str)> = records.iter().map(|r| (r.k, r.toolkit_kind)).collect();
+    keys.sort();
+    keys.dedup();
+    keys.into_iter()
+        .map(|(k, t)| Row { k, group: t.to_string(), proportion: 1.0, summary: summarise(records.iter().filter(|r| r.k == k && r.toolkit_kind == t).map(|r| &r.metrics)) })
+        .collect()
+}
+
+/// Table 3 rows (k = 2, per toolkit, identical vs non-identical pairs).
+pub fn table3(records: &[SampleRecord]) -> Vec<Row> {
+    let mut out = Vec::new();
+    let mut kinds: Vec<&str> = records.iter().filter(|r| r.k == 2).map(|r| r.toolkit_kind).collect();
+    kinds.sort();
+    kinds.dedup();
+    for t in kinds {
+        let all: Vec<&SampleRecord> = records.iter().filter(|r| r.k == 2 && r.toolkit_kind == t).collect();
+        for (name, ident) in [("identical", true), ("non-identical", false)] {
+            let group: Vec<&SampleRecord> = all.iter().copied().filter(|r| r.identical == ident).collect();
+            out.push(Row {
+                k: 2,
+                group: format!("{t} / {name}"),
+                proportion: group.len() as f64 / all.len().max(1) as f64,
+                summary: summarise(group.iter().map(|r| &r.metrics)),
+            });
+        }
+    }
+    out
+}
+
+fn pct(x: f64) -> String {
+    if x.is_nan() { "n/a".into() } else { format!("{:.2}", 100.0 * x) }
+}
+
+/// Markdown in the paper's layout.
+pub fn markdown(rows: &[Row], with_proportion: bool) -> String {
+    let mut s = String::new();
+    if with_proportion {
+        s.push_str("| k | pair | prop. | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |\n|---|---|---|---|---|---|---|---|\n");
+    } else {
+        s.push_str("| k | toolkit | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |\n|---|---|---|---|---|---|---|\n");
+    }
+    for r in rows {
+        let m = &r.summary;
+        let prop = if with_proportion { format!(" {} |", pct(r.proportion)) } else { String::new() };
+        s.push_str(&format!("| {} | {} |{} {} | {:.4} | {} | {} | {} |\n", r.k, r.group, prop, pct(m.ma), m.scd, pct(m.pa), pct(m.ca), m.samples));
+    }
+    s
+}
+
+/// CSV with a header.
+pub fn csv(rows: &[Row]) -> String {
+    let mut s = String::from("k,group,proportion,samples,ma,scd,pa,ca\n");
+    for r in rows {
+        let m = &r.summary;
+        s.push_str(&format!("{},{},{},{},{},{},{},{}\n", r.k, r.group, r.proportion, m.samples, m.ma, m.scd, m.pa, m.ca));
+    }
+    s
+}
