@@ -9,7 +9,7 @@ use crate::encoder::{Encoder, LayerShape};
 use crate::heads::{Mlp3, pose_from_raw};
 use crate::input::FitInput;
 use crate::pointnet::{PointNet, PointNetConfig};
-use crate::position::part_position_encoding;
+use crate::position::PartPositionEncoding;
 
 /// Where the given parts' poses are concatenated (paper Table 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -80,9 +80,6 @@ impl FitConfig {
         if self.pointnet.is_empty() || self.pointnet.contains(&0) {
             return Err(format!("model.pointnet must be non-empty positive widths, got {:?}", self.pointnet));
         }
-        if self.position_dim % 2 != 0 {
-            return Err(format!("model.position_dim must be even, got {}", self.position_dim));
-        }
         if self.heads == 0 || self.d_model() % self.heads != 0 {
             return Err(format!("model.heads = {} must divide the model width {} (pointnet[-1] + 2·position_dim)", self.heads, self.d_model()));
         }
@@ -114,7 +111,7 @@ impl FitConfig {
             decoder: Decoder::new(&shape, self.decoder_layers, self.decoder_self_attention, device),
             score_head: Mlp3::new(shape.d_model, self.head_hidden, 1, device),
             pose_head: Mlp3::new(shape.d_model, self.head_hidden, 7, device),
-            position_dim: self.position_dim,
+            position: (self.position_dim > 0).then(|| PartPositionEncoding::new(self.position_dim, device)),
         }
     }
 }
@@ -127,7 +124,7 @@ pub struct Fit {
     decoder: Decoder,
     score_head: Mlp3,
     pose_head: Mlp3,
-    position_dim: usize,
+    position: Option<PartPositionEncoding>,
 }
 
 /// The model's predictions.
@@ -151,10 +148,10 @@ impl FitOutput {
 impl Fit {
     fn features(&self, points: Tensor<4>, inter: Tensor<2, Int>, intra: Tensor<2, Int>) -> Tensor<3> {
         let f = self.pointnet.forward(points);
-        if self.position_dim == 0 {
-            return f;
+        match &self.position {
+            Some(pe) => Tensor::cat(vec![f, pe.forward(inter, intra)], 2),
+            None => f,
         }
-        Tensor::cat(vec![f, part_position_encoding(inter, intra, self.position_dim)], 2)
     }
 
     /// Scores and poses for every candidate of every sample.

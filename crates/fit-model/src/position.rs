@@ -1,33 +1,41 @@
-//! Part-aware positional encoding (after Zhang et al. 2022, as the paper cites): a vector of an
-//! **inter-class** encoding (the index of the part's geometric class within its set) and an
-//! **intra-class** encoding (the part's index among the set's parts of that class), each a
-//! sinusoid of `dim` channels, **concatenated** to the part feature (not added).
+//! Part-aware positional encoding (after Zhang et al. 2022, as the paper cites): an
+//! **inter-class** encoding (the index of the part's geometric class) and an **intra-class**
+//! encoding (the part's index among the parts of that class), **concatenated** to the part
+//! feature (not added).
 //!
-//! The classes come from geometry within the set (see `fit_data::batch::geometric_classes`),
-//! so unlabelled user parts get the same encoding. The paper leaves the exact form to its
-//! supplement; this choice is recorded in `docs/model.md`.
+//! The paper leaves the exact form to its supplement. Chosen here: two learned embedding tables
+//! of [`MAX_INDEX`] rows and `dim` channels. Learned rows tell every index apart (a sinusoid of
+//! a few channels aliases small integers: at frequency 1, indices 0 and 6 are nearly equal).
+//! The classes come from geometry (see `fit_data::batch`), so unlabelled user parts get the
+//! same encoding. Recorded in `docs/model.md`.
 
+use burn::nn::{Embedding, EmbeddingConfig};
 use burn::prelude::*;
-use burn::tensor::TensorData;
 
-/// Sinusoidal encoding of integer indices (`dim` even; `dim = 0` gives an empty encoding).
-///
-/// # Shapes
-/// - index: `[B, S]` → `[B, S, dim]`
-pub fn sinusoid(index: Tensor<2, Int>, dim: usize) -> Tensor<3> {
-    let [b, s] = index.dims();
-    let device = index.device();
-    let half = dim / 2;
-    let freqs: Vec<f32> = (0..half).map(|k| 1.0 / 10_000f32.powf(2.0 * k as f32 / dim.max(1) as f32)).collect();
-    let freqs = Tensor::<3>::from_data(TensorData::new(freqs, [1, 1, half]), &device);
-    let angles = index.float().reshape([b, s, 1]) * freqs; // [B,S,half]
-    Tensor::cat(vec![angles.clone().sin(), angles.cos()], 2)
+/// Rows of each table; larger indices share the last row (sets hold at most 20 given parts
+/// plus a 30-part toolkit here).
+pub const MAX_INDEX: usize = 64;
+
+/// The two embedding tables.
+#[derive(Module, Debug)]
+pub struct PartPositionEncoding {
+    inter: Embedding,
+    intra: Embedding,
 }
 
-/// The part-aware encoding `[inter ; intra]`.
-///
-/// # Shapes
-/// - inter, intra: `[B, S]` → `[B, S, 2·dim]`
-pub fn part_position_encoding(inter: Tensor<2, Int>, intra: Tensor<2, Int>, dim: usize) -> Tensor<3> {
-    Tensor::cat(vec![sinusoid(inter, dim), sinusoid(intra, dim)], 2)
+impl PartPositionEncoding {
+    /// Tables of `dim` channels each.
+    pub fn new(dim: usize, device: &Device) -> PartPositionEncoding {
+        let table = || EmbeddingConfig::new(MAX_INDEX, dim).with_initializer(burn::nn::Initializer::Normal { mean: 0.0, std: 0.5 }).init(device);
+        PartPositionEncoding { inter: table(), intra: table() }
+    }
+
+    /// `[inter ; intra]` encodings.
+    ///
+    /// # Shapes
+    /// - inter, intra: `[B, S]` → `[B, S, 2·dim]`
+    pub fn forward(&self, inter: Tensor<2, Int>, intra: Tensor<2, Int>) -> Tensor<3> {
+        let cap = (MAX_INDEX - 1) as i64;
+        Tensor::cat(vec![self.inter.forward(inter.clamp(0, cap)), self.intra.forward(intra.clamp(0, cap))], 2)
+    }
 }
