@@ -123,9 +123,17 @@ fn run(cli: Cli) -> Result<()> {
             println!("{} semantic classes; output in {}", report.classes, out.display());
         }
         Command::Stats { prep } => {
+            let mut stdout = std::io::stdout().lock();
             for split in Split::ALL {
                 let data = Dataset::load(&prep, split).with_context(|| format!("loading the {} split of {}", split.name(), prep.display()))?;
-                print!("{}", fit_data::stats::render(&fit_data::stats::split_stats(&data)));
+                let text = fit_data::stats::render(&fit_data::stats::split_stats(&data));
+                // A closed pipe (`| head`) ends the output quietly instead of panicking.
+                if let Err(e) = std::io::Write::write_all(&mut stdout, text.as_bytes()) {
+                    if e.kind() == std::io::ErrorKind::BrokenPipe {
+                        return Ok(());
+                    }
+                    return Err(e.into());
+                }
             }
         }
     }
