@@ -57,6 +57,10 @@ fn binaries_train_and_print_table_1() {
     assert!(train.status.success(), "{}", String::from_utf8_lossy(&train.stderr));
     let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "header + 2 epochs:\n{csv}");
+    let png = image::open(out.join("curves.png")).unwrap().to_rgb8();
+    assert_eq!(png.dimensions(), (1100, 440));
+    let inked = png.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+    assert!(inked > 2000, "the curves image is nearly blank ({inked} pixels drawn)");
     let dump = tmp.path().join("pred.jsonl");
     let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
         .args(["--quiet", "--k", "1,2", "--config"])

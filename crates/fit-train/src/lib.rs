@@ -10,11 +10,13 @@
 //! - [`metrics`]: per-sample MA, SCD, PA, CA exactly as `docs/metrics.md` defines them.
 //! - [`eval`]: evaluation over every missing-part combination and toolkit (`fit-eval`).
 //! - [`tables`]: Table 1 and Table 3 as Markdown, JSON and CSV.
+//! - [`plot`]: training curves as a PNG.
 
 pub mod checkpoint;
 pub mod config;
 pub mod device;
 pub mod eval;
 pub mod metrics;
+pub mod plot;
 pub mod tables;
 pub mod training;

@@ -2,7 +2,7 @@
 //! batches of assemblies, each with k ~ U{1..k_max} missing parts and a training toolkit
 //! (10 − k own parts + 20 from the other assemblies of the batch); bipartite matching; the
 //! weighted loss; validation (k = 1, original toolkit) after every epoch; a CSV of the loss
-//! terms and validation metrics; checkpoints every epoch (`last`) and of the best validation
+//! terms and validation metrics, drawn as `curves.png`; checkpoints every epoch (`last`) and of the best validation
 //! MA (then PA) (`best`).
 //!
 //! Determinism: initialisation is seeded by `seed`; each epoch's shuffle, each batch's
@@ -205,6 +205,7 @@ pub fn train(cfg: &Config, config_text: &str, device: &Device, opts: &RunOptions
         }
         rows.push(row);
         write_rows(&csv_path, &rows)?;
+        crate::plot::write_png(&rows, &out.join("curves.png"))?;
         done_now += 1;
     }
     Ok(RunReport { epochs: rows, out })
@@ -221,8 +222,8 @@ fn write_rows(path: &Path, rows: &[EpochRow]) -> Result<()> {
     Ok(())
 }
 
-/// The rows of an earlier `metrics.csv` up to `epoch` (a resumed run continues the file).
-fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
+/// The rows of a `metrics.csv` up to `epoch` (a resumed run continues the file).
+pub fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
     let Ok(text) = std::fs::read_to_string(path) else { return Vec::new() };
     text.lines()
         .skip(1)
