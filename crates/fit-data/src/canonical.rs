@@ -255,7 +255,7 @@ mod tests {
         // and tilted: its canonical extents must be the bar's, not the √2-larger diagonal box.
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let bar = crate::synth::primitives::cuboid([0.025, 0.5, 0.025]);
-        let rot = Rotation3::from_euler_angles(0.2, 0.5236, 0.1);
+        let rot = Rotation3::from_euler_angles(0.2, std::f64::consts::FRAC_PI_6, 0.1);
         let moved = bar.map_vertices(|p| to_point(rot * to_vec(p)));
         let pts = crate::sampling::sample_surface(&moved, 2000, &mut rng);
         let e = extents(&canonicalise(&pts).points);

@@ -61,7 +61,8 @@ impl TriMesh {
         // Relative to the bounding box, so that a millimetre-scale mesh is not called degenerate.
         let (lo, hi) = crate::geometry::bbox(&self.vertices);
         let diag2: f64 = (0..3).map(|a| ((hi[a] - lo[a]) as f64).powi(2)).sum();
-        if !(self.area() > 1e-12 * diag2.max(1e-30)) {
+        let area = self.area();
+        if area.is_nan() || area <= 1e-12 * diag2.max(1e-30) {
             return Err(MeshProblem::Degenerate);
         }
         Ok(())
@@ -92,7 +93,7 @@ pub fn write_obj_objects(path: &Path, objects: &[(String, TriMesh)]) -> Result<(
 }
 
 fn load_options() -> tobj::LoadOptions {
-    tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true, ..Default::default() }
+    tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true }
 }
 
 /// Reads an OBJ file as one mesh (all objects and groups merged). Does not validate.

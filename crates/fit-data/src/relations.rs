@@ -88,12 +88,12 @@ pub fn contact_points(query: &[Vec<Point>], dense: &[Vec<Point>], poses: &[Pose]
                 let (lo, hi) = boxes[to];
                 let inside = |q: &&Point| (0..3).all(|k| q[k] >= lo[k] - threshold && q[k] <= hi[k] + threshold);
                 for q in query[from].iter().filter(inside) {
-                    if let Some((k, d)) = indexes[to].nearest(q) {
-                        if best.is_none_or(|b| d < b.0) {
-                            let other = indexes[to].points()[k];
-                            let (a, b) = if from == i { (*q, other) } else { (other, *q) };
-                            best = Some((d, a, b));
-                        }
+                    if let Some((k, d)) = indexes[to].nearest(q)
+                        && best.is_none_or(|b| d < b.0)
+                    {
+                        let other = indexes[to].points()[k];
+                        let (a, b) = if from == i { (*q, other) } else { (other, *q) };
+                        best = Some((d, a, b));
                     }
                 }
             }

@@ -80,7 +80,7 @@ impl FitConfig {
         if self.pointnet.is_empty() || self.pointnet.contains(&0) {
             return Err(format!("model.pointnet must be non-empty positive widths, got {:?}", self.pointnet));
         }
-        if self.heads == 0 || self.d_model() % self.heads != 0 {
+        if self.heads == 0 || !self.d_model().is_multiple_of(self.heads) {
             return Err(format!("model.heads = {} must divide the model width {} (pointnet[-1] + 2·position_dim)", self.heads, self.d_model()));
         }
         if !(0.0..1.0).contains(&self.dropout) {

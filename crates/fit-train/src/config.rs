@@ -127,7 +127,7 @@ impl Config {
         if t.batch_size == 0 || t.epochs == 0 || t.k_max == 0 {
             return Err("train.batch_size, train.epochs and train.k_max must be positive".into());
         }
-        if !(t.learning_rate > 0.0) {
+        if t.learning_rate.is_nan() || t.learning_rate <= 0.0 {
             return Err(format!("train.learning_rate must be positive, got {}", t.learning_rate));
         }
         if self.eval.ks.is_empty() || self.eval.ks.contains(&0) || self.eval.batch_size == 0 {
@@ -135,7 +135,7 @@ impl Config {
         }
         self.eval.toolkit_kinds()?;
         let l = &self.loss;
-        if [l.classification, l.translation, l.rotation, l.shape, l.symmetry].iter().any(|w| !(*w >= 0.0)) {
+        if [l.classification, l.translation, l.rotation, l.shape, l.symmetry].iter().any(|w| w.is_nan() || *w < 0.0) {
             return Err("loss weights must be non-negative".into());
         }
         Ok(())

@@ -88,8 +88,20 @@ pub struct CandidateRecord {
     pub part: usize,
 }
 
+/// How to run an evaluation.
+#[derive(Debug, Clone, Copy)]
+pub struct EvalRun {
+    /// Seed of the combinations and toolkits.
+    pub seed: u64,
+    /// Samples per forward pass.
+    pub batch_size: usize,
+    /// At most this many samples (spread evenly over the split); 0 = all.
+    pub limit: usize,
+}
+
 /// Evaluates one (k, toolkit) setting on a split.
-pub fn evaluate(predictor: &Predictor, shapes: &[PreparedShape], k: usize, kind: ToolkitKind, seed: u64, batch_size: usize, limit: usize, progress: &indicatif::ProgressBar) -> Vec<SampleRecord> {
+pub fn evaluate(predictor: &Predictor, shapes: &[PreparedShape], k: usize, kind: ToolkitKind, run: EvalRun, progress: &indicatif::ProgressBar) -> Vec<SampleRecord> {
+    let EvalRun { seed, batch_size, limit } = run;
     let mut samples = eval_samples(shapes, k, kind, seed);
     if limit > 0 && samples.len() > limit {
         // An even spread over the split rather than its first shapes.

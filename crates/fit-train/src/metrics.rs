@@ -77,13 +77,12 @@ pub fn score_sample(shapes: &[PreparedShape], sample: &Sample, scores: &[f32], p
     let mut covered = 0usize;
     for &j in &selected {
         let c = sample.toolkit[j];
-        if c.shape == sample.shape {
-            if let Some(n) = need.get_mut(&shapes[c.shape].geo_part_ids[c.part]) {
-                if *n > 0 {
-                    *n -= 1;
-                    covered += 1;
-                }
-            }
+        if c.shape == sample.shape
+            && let Some(n) = need.get_mut(&shapes[c.shape].geo_part_ids[c.part])
+            && *n > 0
+        {
+            *n -= 1;
+            covered += 1;
         }
     }
     let ma = covered as f64 / k.max(1) as f64;

@@ -112,7 +112,8 @@ pub fn render(rows: &[EpochRow]) -> RgbImage {
     let mut img = RgbImage::from_pixel(W, H, WHITE);
     let first = rows.first().map_or(0.0, |r| r.epoch as f64);
     let last = rows.last().map_or(1.0, |r| r.epoch as f64);
-    let terms: [(&str, fn(&EpochRow) -> f64); 6] = [
+    type Term = (&'static str, fn(&EpochRow) -> f64);
+    let terms: [Term; 6] = [
         ("total", |r| r.loss.total),
         ("L_c", |r| r.loss.classification),
         ("L_t", |r| r.loss.translation),

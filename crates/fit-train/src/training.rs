@@ -31,7 +31,7 @@ use fit_model::{Fit, FitInput};
 
 use crate::checkpoint::{self, State};
 use crate::config::Config;
-use crate::eval::{Predictor, evaluate};
+use crate::eval::{EvalRun, Predictor, evaluate};
 use crate::metrics::{Summary, summarise};
 
 /// Options of a run besides the config.
@@ -115,7 +115,7 @@ fn bar(len: u64, show: bool, prefix: String) -> indicatif::ProgressBar {
 /// Validation: k = 1, original toolkit, at most `limit` samples.
 pub fn validate(model: &Fit, device: &Device, data: &Dataset, cfg: &Config, limit: usize, show: bool) -> Summary {
     let b = bar(0, show, "validate".into());
-    let records = evaluate(&Predictor::Model(model, device), &data.shapes, 1, ToolkitKind::Original, cfg.eval.seed, cfg.eval.batch_size, limit, &b);
+    let records = evaluate(&Predictor::Model(model, device), &data.shapes, 1, ToolkitKind::Original, EvalRun { seed: cfg.eval.seed, batch_size: cfg.eval.batch_size, limit }, &b);
     b.finish_and_clear();
     summarise(records.iter().map(|r| &r.metrics))
 }

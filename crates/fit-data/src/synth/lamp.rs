@@ -58,8 +58,8 @@ pub fn lamp(rng: &mut impl Rng, max_parts: usize) -> Spec {
             pole.push(leaf("lamp_joint", at(sphere(pr * 1.8, 12), p.into())));
         }
     }
-    let sr = u(rng, 0.08, 0.2) * scale.max(0.8).min(1.2);
-    let sh = u(rng, 0.08, 0.2) * scale.max(0.8).min(1.2);
+    let sr = u(rng, 0.08, 0.2) * scale.clamp(0.8, 1.2);
+    let sh = u(rng, 0.08, 0.2) * scale.clamp(0.8, 1.2);
     let finial_torus = rng.random_bool(0.5);
     let head = |centre: Vector3<f64>, parts: &mut Vec<Spec>| {
         let shade_top = centre.y + sh / 2.0;

@@ -11,7 +11,7 @@ use fit_data::partnet::Split;
 use fit_data::prepared::Dataset;
 use fit_data::toolkit::ToolkitKind;
 use fit_train::config::Config;
-use fit_train::eval::{Predictor, SampleRecord, evaluate};
+use fit_train::eval::{EvalRun, Predictor, SampleRecord, evaluate};
 use fit_train::tables;
 
 /// Evaluate FiT (or a reference) on every missing-part combination and toolkit.
@@ -91,7 +91,8 @@ fn run(cli: Cli) -> Result<()> {
     let mut records: Vec<SampleRecord> = Vec::new();
     for &k in &ks {
         for &kind in &kinds {
-            records.extend(evaluate(&predictor, &data.shapes, k, kind, cfg.eval.seed, cfg.eval.batch_size, cli.max_samples, &progress));
+            let run = EvalRun { seed: cfg.eval.seed, batch_size: cfg.eval.batch_size, limit: cli.max_samples };
+            records.extend(evaluate(&predictor, &data.shapes, k, kind, run, &progress));
         }
     }
     progress.finish_and_clear();
