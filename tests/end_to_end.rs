@@ -137,3 +137,17 @@ fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
     assert_eq!(state.epoch, 1);
     assert!(fit_data::prepared::Dataset::load(&prep, Split::Test).is_ok());
 }
+
+#[test]
+fn bench_step_prints_one_json_line() {
+    let out = Command::new(env!("CARGO_BIN_EXE_fit-train")).args(["--bench-step", "--batch", "2", "--steps", "1", "--points", "64"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(text.lines().count(), 1, "{text}");
+    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    for key in ["backend", "batch", "step_ms_median", "forward_ms_median", "peak_rss_mb"] {
+        assert!(v.get(key).is_some(), "no {key} in {v}");
+    }
+    assert_eq!(v["batch"], 2);
+    assert!(v["step_ms_median"].as_f64().unwrap() > 0.0);
+}

@@ -13,9 +13,22 @@ use fit_train::training::{RunOptions, best_dir, train};
 #[derive(Parser)]
 #[command(name = "fit-train", version, about)]
 struct Cli {
-    /// TOML configuration.
+    /// TOML configuration (required to train; optional with --bench-step, whose default is
+    /// the paper's model).
+    #[arg(long, required_unless_present = "bench_step")]
+    config: Option<PathBuf>,
+    /// Time the train step at the paper's sizes instead of training; prints one JSON line.
     #[arg(long)]
-    config: PathBuf,
+    bench_step: bool,
+    /// Assemblies per benchmarked step.
+    #[arg(long, default_value_t = 8)]
+    batch: usize,
+    /// Timed steps (after one warm-up step).
+    #[arg(long, default_value_t = 5)]
+    steps: usize,
+    /// Points per part in the benchmark.
+    #[arg(long, default_value_t = 1000)]
+    points: usize,
     /// Continue from the run's last checkpoint.
     #[arg(long)]
     resume: bool,
@@ -28,9 +41,22 @@ struct Cli {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    let text = std::fs::read_to_string(&cli.config).with_context(|| format!("reading {}", cli.config.display()))?;
-    let cfg = Config::parse(&text, &cli.config)?;
     let (device, name) = fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
+    if cli.bench_step {
+        let (model, loss) = match &cli.config {
+            Some(path) => {
+                let cfg = Config::load(path)?;
+                (cfg.model, cfg.loss)
+            }
+            None => (fit_model::FitConfig::default(), fit_model::LossConfig::default()),
+        };
+        let report = fit_train::bench::bench_step(&model, &loss, &device, cli.batch.max(1), cli.steps.max(1), cli.points.max(1));
+        println!("{}", serde_json::to_string(&report)?);
+        return Ok(());
+    }
+    let config = cli.config.clone().expect("clap requires --config without --bench-step");
+    let text = std::fs::read_to_string(&config).with_context(|| format!("reading {}", config.display()))?;
+    let cfg = Config::parse(&text, &config)?;
     if !cli.quiet {
         eprintln!("device: {name} ({device:?}); output: {}", cfg.train.out.display());
     }
