@@ -8,13 +8,14 @@ pub type Result<T, E = DataError> = std::result::Result<T, E>;
 /// Everything that can go wrong while reading, preparing or writing data.
 #[derive(Debug, thiserror::Error)]
 pub enum DataError {
-    /// An I/O error on a named file.
-    #[error("{}: {source}", path.display())]
+    /// An I/O error on a named file. The cause is part of the message (not a separate error
+    /// source), so a context chain prints it once.
+    #[error("{}: {cause}", path.display())]
     Io {
         /// The file or folder.
         path: PathBuf,
         /// The underlying error.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// A JSON file that cannot be parsed or does not have the expected structure.
     #[error("{}: invalid JSON: {message}", path.display())]
@@ -71,7 +72,7 @@ pub enum MeshProblem {
 impl DataError {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        DataError::Io { path: path.into(), source }
+        DataError::Io { path: path.into(), cause: source }
     }
     /// A JSON error on `path`.
     pub fn json(path: impl Into<PathBuf>, message: impl std::fmt::Display) -> Self {

@@ -20,6 +20,7 @@
 pub mod batch;
 pub mod canonical;
 pub mod chamfer;
+pub mod cli;
 pub mod error;
 pub mod geometry;
 pub mod io;

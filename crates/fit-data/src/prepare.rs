@@ -220,7 +220,7 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
     };
 
     let todo = candidates.iter().filter(|c| c.leaves.is_ok()).count();
-    let bar = progress_bar(todo as u64, opts.progress);
+    let bar = crate::cli::progress_bar(todo as u64, opts.progress, "prepare [{bar:40}] {pos}/{len} shapes ({per_sec}, eta {eta})");
     type Outcome = std::result::Result<(ManifestShape, bool), Skip>;
     // A skip is about the input shape; a failure to write the output stops the run.
     let outcomes: Vec<Outcome> = candidates
@@ -279,20 +279,6 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
         report.splits.insert(split, rep);
     }
     Ok(report)
-}
-
-fn progress_bar(len: u64, show: bool) -> indicatif::ProgressBar {
-    if !show {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(len);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} shapes ({per_sec}, eta {eta})")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_prefix("prepare");
-    bar
 }
 
 /// The shapes of the category with their split: from the split files when present, else a

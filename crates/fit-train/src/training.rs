@@ -103,11 +103,7 @@ fn mean_terms(terms: &[LossTerms]) -> LossTerms {
 }
 
 fn bar(len: u64, show: bool, prefix: String) -> indicatif::ProgressBar {
-    if !show {
-        return indicatif::ProgressBar::hidden();
-    }
-    let b = indicatif::ProgressBar::new(len);
-    b.set_style(indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed}, eta {eta})").expect("template").progress_chars("=> "));
+    let b = fit_data::cli::progress_bar(len, show, "{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed}, eta {eta})");
     b.set_prefix(prefix);
     b
 }

@@ -83,11 +83,7 @@ fn run(cli: Cli) -> Result<()> {
     if !cli.quiet {
         eprintln!("device: {name}; {} split: {} shapes", split.name(), data.shapes.len());
     }
-    let progress = if cli.quiet { indicatif::ProgressBar::hidden() } else {
-        let b = indicatif::ProgressBar::new(0);
-        b.set_style(indicatif::ProgressStyle::with_template("evaluate [{bar:30}] {pos}/{len} samples ({per_sec}, eta {eta})").expect("template").progress_chars("=> "));
-        b
-    };
+    let progress = fit_data::cli::progress_bar(0, !cli.quiet, "evaluate [{bar:30}] {pos}/{len} samples ({per_sec}, eta {eta})");
     let mut records: Vec<SampleRecord> = Vec::new();
     for &k in &ks {
         for &kind in &kinds {
@@ -124,11 +120,5 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    fit_data::cli::exit_code(run(Cli::parse()))
 }
