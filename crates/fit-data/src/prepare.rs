@@ -382,7 +382,7 @@ pub fn prepare_shape(
 /// frame and units) → prepared parts. `part_ids` are left at -1 for the caller to fill.
 pub fn prepare_meshes<K: PartialEq>(id: &str, meshes: &[TriMesh], keys: &[K], s: &PrepareSettings) -> (PreparedShape, f64) {
     let norm = Normalisation::of_meshes(meshes);
-    let sampled: Vec<(Vec<crate::Point>, Vec<crate::Point>)> = meshes
+    let (fps, dense): (Vec<Vec<crate::Point>>, Vec<Vec<crate::Point>>) = meshes
         .iter()
         .enumerate()
         .map(|(i, m)| {
@@ -390,13 +390,11 @@ pub fn prepare_meshes<K: PartialEq>(id: &str, meshes: &[TriMesh], keys: &[K], s:
             let seed = stable_hash(&[&s.seed.to_le_bytes(), id.as_bytes(), &(i as u64).to_le_bytes()]);
             crate::sampling::sample_part(&m, s.points_per_part, s.dense_points, &mut ChaCha8Rng::seed_from_u64(seed))
         })
-        .collect();
-    let canon: Vec<_> = sampled.iter().map(|(fps, _)| canonicalise(fps)).collect();
+        .unzip();
+    let canon: Vec<_> = fps.iter().map(|f| canonicalise(f)).collect();
     let ext: Vec<[f32; 3]> = canon.iter().map(|c| extents(&c.points)).collect();
     let geo = equivalence_classes(keys, &ext, s.equivalence_tolerance);
     let poses: Vec<crate::Pose> = canon.iter().map(|c| c.pose).collect();
-    let fps: Vec<Vec<crate::Point>> = sampled.iter().map(|(f, _)| f.clone()).collect();
-    let dense: Vec<Vec<crate::Point>> = sampled.into_iter().map(|(_, d)| d).collect();
     let contacts = contact_points(&fps, &dense, &poses, s.contact_threshold);
     let sym = symmetry_plane(&fps_prefix_sample(&fps, SYMMETRY_SAMPLE));
     let shape = PreparedShape {

@@ -84,11 +84,12 @@ fn host(t: &Tensor<3>) -> Vec<f32> {
 
 /// One direction: mean over valid `from` points of the squared distance to the nearest valid
 /// `to` point, with the neighbours found on the CPU and the distances in tensor ops.
-fn one_direction(from: Tensor<3>, from_valid: &[bool], to: Tensor<3>, to_valid: &[bool]) -> Tensor<1> {
+/// `from_host` / `to_host` are the clouds' values already on the host.
+fn one_direction(from: Tensor<3>, from_host: &[f32], from_valid: &[bool], to: Tensor<3>, to_host: &[f32], to_valid: &[bool]) -> Tensor<1> {
     let [b, n, _] = from.dims();
     let [_, m, _] = to.dims();
     let device = from.device();
-    let (idx, w) = nearest_indices(&host(&from), from_valid, &host(&to), to_valid, b, n, m);
+    let (idx, w) = nearest_indices(from_host, from_valid, to_host, to_valid, b, n, m);
     let idx = Tensor::<1, Int>::from_data(TensorData::new(idx, [b * n]), &device);
     let w = Tensor::<2>::from_data(TensorData::new(w, [b, n]), &device);
     let nn = to.reshape([b * m, 3]).select(0, idx).reshape([b, n, 3]);
@@ -103,7 +104,9 @@ fn one_direction(from: Tensor<3>, from_valid: &[bool], to: Tensor<3>, to_valid: 
 /// # Shapes
 /// - x: `[B, N, 3]`, y: `[B, M, 3]` → `[B]`
 pub fn chamfer_nn(x: Tensor<3>, x_valid: &[bool], y: Tensor<3>, y_valid: &[bool]) -> Tensor<1> {
-    one_direction(x.clone(), x_valid, y.clone(), y_valid) + one_direction(y, y_valid, x, x_valid)
+    // Each cloud is read back from the device once and serves both directions.
+    let (xh, yh) = (host(&x), host(&y));
+    one_direction(x.clone(), &xh, x_valid, y.clone(), &yh, y_valid) + one_direction(y, &yh, y_valid, x, &xh, x_valid)
 }
 
 #[cfg(test)]
