@@ -13,6 +13,6 @@ bin=target/release
 "$bin/fit-data" prepare --partnet "$work/partnet" --category chair --out "$work/prep" --points 256
 "$bin/fit-data" stats "$work/prep" | sed -n '/== test/,$p'
 "$bin/fit-train" --config configs/quickstart.toml
-"$bin/fit-eval" --config configs/quickstart.toml --checkpoint "$work/train/checkpoints/best"
+"$bin/fit-eval" --config configs/quickstart.toml --checkpoint "$work/train"
 "$bin/fit-eval" --config configs/quickstart.toml --baseline random --k 1 --toolkit original --out "$work/eval-random"
 echo "quickstart finished in $(( $(date +%s) - start )) s (including the build)"

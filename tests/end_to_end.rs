@@ -8,7 +8,8 @@ use fit_data::partnet::Split;
 use fit_data::prepare::{PrepareOptions, prepare};
 use fit_data::prepared::PrepareSettings;
 use fit_train::config::Config;
-use fit_train::training::{RunOptions, last_dir, parameters, train};
+use fit_train::checkpoint;
+use fit_train::training::{RunOptions, parameters, train};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -66,7 +67,7 @@ fn binaries_train_and_print_table_1() {
         .args(["--quiet", "--k", "1,2", "--config"])
         .arg(&cfg_path)
         .arg("--checkpoint")
-        .arg(out.join("checkpoints/best"))
+        .arg(&out)
         .arg("--dump-predictions")
         .arg(&dump)
         .output()
@@ -105,19 +106,30 @@ fn resumed_run_equals_uninterrupted_run() {
     let tmp = tempfile::tempdir().unwrap();
     let prep = prepared(tmp.path());
     let device = fit_train::device::parse("cpu").unwrap();
+    let devices = std::slice::from_ref(&device);
     let (a_cfg, a_text) = tiny(&prep, &tmp.path().join("a"), "");
-    let a = train(&a_cfg, &a_text, &device, &RunOptions { resume: false, progress: false, stop_after: 0 }).unwrap();
+    let a = train(&a_cfg, &a_text, devices, &RunOptions { resume: false, progress: false, stop_after: 0 }).unwrap();
     let (b_cfg, b_text) = tiny(&prep, &tmp.path().join("b"), "");
-    train(&b_cfg, &b_text, &device, &RunOptions { resume: false, progress: false, stop_after: 1 }).unwrap();
-    let b = train(&b_cfg, &b_text, &device, &RunOptions { resume: true, progress: false, stop_after: 0 }).unwrap();
+    train(&b_cfg, &b_text, devices, &RunOptions { resume: false, progress: false, stop_after: 1 }).unwrap();
+    assert_eq!(checkpoint::latest_complete(&tmp.path().join("b")), Some(1));
+    let b = train(&b_cfg, &b_text, devices, &RunOptions { resume: true, progress: false, stop_after: 0 }).unwrap();
     assert_eq!(a.epochs.len(), 2);
     assert_eq!(b.epochs.len(), 2);
     for (x, y) in a.epochs.iter().zip(&b.epochs) {
         assert_eq!((x.epoch, x.loss, x.val), (y.epoch, y.loss, y.val));
     }
-    let (ma, _) = fit_train::checkpoint::load_model(&last_dir(&a.out), &device).unwrap();
-    let (mb, _) = fit_train::checkpoint::load_model(&last_dir(&b.out), &device).unwrap();
-    assert_eq!(parameters(&ma), parameters(&mb));
+    let last = |run: &Path| checkpoint::load(&checkpoint::resolve(&checkpoint::file(run, "model", 2)).unwrap(), &device).unwrap();
+    assert_eq!(parameters(&last(&a.out)), parameters(&last(&b.out)));
+    // Only the last epoch and the best one are kept, each with all three records.
+    for run in [&a.out, &b.out] {
+        let best = checkpoint::best(run).unwrap();
+        let mut kept = checkpoint::model_epochs(run);
+        kept.dedup();
+        assert!(kept.contains(&2) && kept.contains(&best) && kept.len() <= 2, "{kept:?}");
+        for kind in ["model", "optim", "scheduler"] {
+            assert!(checkpoint::file(run, kind, 2).is_file(), "{kind}-2.bpk");
+        }
+    }
 }
 
 #[test]
@@ -125,16 +137,18 @@ fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
     let tmp = tempfile::tempdir().unwrap();
     let prep = prepared(tmp.path());
     let device = fit_train::device::parse("cpu").unwrap();
+    let devices = std::slice::from_ref(&device);
     let out = tmp.path().join("run");
     let (cfg, text) = tiny(&prep, &out, "");
-    train(&cfg, &text, &device, &RunOptions { resume: false, progress: false, stop_after: 1 }).unwrap();
+    train(&cfg, &text, devices, &RunOptions { resume: false, progress: false, stop_after: 1 }).unwrap();
     // Resume with an absurd learning rate: the weights blow up and the loss becomes NaN.
     let blown = text.replace("learning_rate = 1e-3", "learning_rate = 1e30").replace("epochs = 2", "epochs = 4");
     let cfg = Config::parse(&blown, Path::new("blown.toml")).unwrap();
-    let err = train(&cfg, &blown, &device, &RunOptions { resume: true, progress: false, stop_after: 0 }).unwrap_err().to_string();
-    assert!(err.contains("non-finite loss") && err.contains("epoch 1"), "{err}");
-    let (_, state) = fit_train::checkpoint::load_model(&last_dir(&out), &device).unwrap();
-    assert_eq!(state.epoch, 1);
+    let err = train(&cfg, &blown, devices, &RunOptions { resume: true, progress: false, stop_after: 0 }).unwrap_err().to_string();
+    assert!(err.contains("non-finite loss") && err.contains("last good checkpoint (epoch 1)"), "{err}");
+    assert_eq!(checkpoint::latest_complete(&out), Some(1));
+    assert_eq!(checkpoint::model_epochs(&out), vec![1]);
+    assert!(checkpoint::load(&checkpoint::resolve(&out).unwrap(), &device).is_ok());
     assert!(fit_data::prepared::Dataset::load(&prep, Split::Test).is_ok());
 }
 

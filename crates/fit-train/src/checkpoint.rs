@@ -1,85 +1,161 @@
-//! Checkpoints: `DIR/{model.bpk, optim.bpk, state.json}` (Burn's burnpack records for the
-//! weights and the AdamW state, JSON for the progress and the model configuration). A
-//! checkpoint folder is written next to its final place and swapped in by renames, so a killed
-//! run leaves either the previous or the new checkpoint, never a half-written one.
+//! Checkpoints, as burn-train writes them: `RUN/checkpoint/{model,optim,scheduler}-E.bpk`
+//! (burnpack records of the model, the AdamW state and the learning-rate scheduler after
+//! epoch E). The last epoch and the best one by validation MA are kept.
+//!
+//! Each file is written beside its final name and renamed into place ([`AtomicCheckpointer`]),
+//! so a killed run never leaves a half-written checkpoint. Resuming takes the newest epoch
+//! whose three files are all present.
+//!
+//! Users name a checkpoint by its run folder (the best epoch) or by a model file
+//! (`RUN/checkpoint/model-E.bpk`); the model configuration comes from the run's
+//! `config.toml`, so a checkpoint is usable without the config it was trained with.
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, anyhow, bail};
 use burn::module::Module;
-use burn::optim::ModuleOptimizer;
 use burn::prelude::Device;
 use burn::store::ModuleRecord;
-use serde::{Deserialize, Serialize};
+use burn::train::checkpoint::{Checkpoint, Checkpointer, CheckpointerError};
 
-use fit_model::{Fit, FitConfig};
+use fit_model::{Fit, FitConfig, LossConfig};
 
-/// Progress saved with a checkpoint.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct State {
-    /// Last completed epoch (1-based).
+use crate::config::Config;
+use crate::trainee::Trainee;
+
+/// The checkpoint folder of a run.
+pub fn dir(run: &Path) -> PathBuf {
+    run.join("checkpoint")
+}
+
+/// The file of one record kind (`model`, `optim`, `scheduler`) after `epoch`.
+pub fn file(run: &Path, kind: &str, epoch: usize) -> PathBuf {
+    dir(run).join(format!("{kind}-{epoch}.bpk"))
+}
+
+/// A burn-train checkpointer that writes `NAME-E.bpk` atomically (temp file, then rename).
+pub struct AtomicCheckpointer {
+    dir: PathBuf,
+    name: String,
+}
+
+impl AtomicCheckpointer {
+    /// Records named `name` in `dir` (created if needed).
+    pub fn new(dir: &Path, name: &str) -> Self {
+        AtomicCheckpointer { dir: dir.to_path_buf(), name: name.to_string() }
+    }
+
+    fn path(&self, epoch: usize) -> PathBuf {
+        self.dir.join(format!("{}-{epoch}.bpk", self.name))
+    }
+}
+
+impl<R: Checkpoint> Checkpointer<R> for AtomicCheckpointer {
+    fn save(&self, epoch: usize, record: R) -> Result<(), CheckpointerError> {
+        std::fs::create_dir_all(&self.dir).map_err(CheckpointerError::IOError)?;
+        let path = self.path(epoch);
+        let tmp = self.dir.join(format!(".{}-{epoch}.bpk.tmp", self.name));
+        record.save(tmp.clone())?;
+        std::fs::rename(&tmp, &path).map_err(CheckpointerError::IOError)
+    }
+
+    fn restore(&self, epoch: usize) -> Result<R, CheckpointerError> {
+        R::load(self.path(epoch))
+    }
+
+    fn delete(&self, epoch: usize) -> Result<(), CheckpointerError> {
+        match std::fs::remove_file(self.path(epoch)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(CheckpointerError::IOError(e)),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Epochs with a model file, ascending.
+pub fn model_epochs(run: &Path) -> Vec<usize> {
+    let mut epochs: Vec<usize> = std::fs::read_dir(dir(run))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.strip_prefix("model-")?.strip_suffix(".bpk")?.parse().ok())
+        .collect();
+    epochs.sort_unstable();
+    epochs
+}
+
+/// The newest epoch whose model, optimiser and scheduler records all exist (to resume from).
+pub fn latest_complete(run: &Path) -> Option<usize> {
+    model_epochs(run).into_iter().rev().find(|&e| ["optim", "scheduler"].iter().all(|k| file(run, k, e).is_file()))
+}
+
+/// The best epoch with a model file: highest validation MA in `metrics.csv`, the earliest on
+/// ties (burn-train's rule); the newest when the CSV has no usable rows.
+pub fn best(run: &Path) -> Option<usize> {
+    let epochs = model_epochs(run);
+    let rows = crate::run_log::read_rows(&run.join("metrics.csv"), usize::MAX);
+    let mut best: Option<(f64, usize)> = None;
+    for r in rows.iter().filter(|r| epochs.contains(&r.epoch) && r.val.ma.is_finite()) {
+        if best.is_none_or(|(ma, _)| r.val.ma > ma) {
+            best = Some((r.val.ma, r.epoch));
+        }
+    }
+    best.map(|(_, e)| e).or_else(|| epochs.last().copied())
+}
+
+/// A checkpoint a user named, resolved to a file and the model it holds.
+#[derive(Debug, Clone)]
+pub struct Resolved {
+    /// The run folder.
+    pub run: PathBuf,
+    /// The epoch.
     pub epoch: usize,
-    /// Best validation (MA, PA) so far and its epoch.
-    pub best: Option<(f64, f64, usize)>,
-    /// The model's configuration, so a checkpoint is usable on its own.
+    /// The model record.
+    pub model_file: PathBuf,
+    /// The model configuration (from the run's `config.toml`).
     pub model: FitConfig,
-    /// k-auto threshold calibrated on validation scores, when known.
-    #[serde(default)]
-    pub score_threshold: Option<f64>,
 }
 
-/// Writes a checkpoint folder atomically (optimiser state optional).
-pub fn save(dir: &Path, model: &Fit, optim: Option<&ModuleOptimizer>, state: &State) -> Result<()> {
-    let parent = dir.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
-    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "ckpt".into());
-    let tmp = parent.join(format!(".tmp-{name}"));
-    let old = parent.join(format!(".old-{name}"));
-    let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir_all(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-    model.clone().into_record().save(tmp.join("model.bpk")).map_err(|e| anyhow::anyhow!("{}: {e:?}", tmp.join("model.bpk").display()))?;
-    if let Some(o) = optim {
-        o.save(tmp.join("optim.bpk")).map_err(|e| anyhow::anyhow!("{}: {e:?}", tmp.join("optim.bpk").display()))?;
+/// Resolves a run folder (its best epoch) or a `RUN/checkpoint/model-E.bpk` file.
+pub fn resolve(path: &Path) -> Result<Resolved> {
+    let (run, epoch) = if path.is_dir() {
+        let epoch = best(path).ok_or_else(|| anyhow!("{}: no checkpoint in this run folder (expected checkpoint/model-E.bpk)", path.display()))?;
+        (path.to_path_buf(), epoch)
+    } else if path.is_file() {
+        let epoch = path
+            .file_name()
+            .and_then(|n| n.to_str()?.strip_prefix("model-")?.strip_suffix(".bpk")?.parse().ok())
+            .ok_or_else(|| anyhow!("{}: not a model checkpoint (expected RUN/checkpoint/model-E.bpk or a run folder)", path.display()))?;
+        let run = path.parent().and_then(Path::parent).map(Path::to_path_buf).unwrap_or_default();
+        (run, epoch)
+    } else {
+        bail!("{}: no such checkpoint (give a run folder or RUN/checkpoint/model-E.bpk)", path.display());
+    };
+    let config = run.join("config.toml");
+    let model = Config::load(&config).with_context(|| format!("{}: the run's config.toml holds the model's settings", path.display()))?.model;
+    Ok(Resolved { model_file: file(&run, "model", epoch), run, epoch, model })
+}
+
+/// The trainee as a fresh module (weights initialised on `device`).
+pub fn trainee(model: &FitConfig, loss: &LossConfig, val_batch: usize, device: &Device) -> Trainee {
+    Trainee { fit: model.init(device), loss: loss.clone(), val_batch }
+}
+
+/// Loads a resolved checkpoint's weights onto `device`.
+pub fn load(resolved: &Resolved, device: &Device) -> Result<Fit> {
+    let path = &resolved.model_file;
+    let record = ModuleRecord::load(path).map_err(|e| anyhow!("{}: cannot read weights: {e:?}", path.display()))?;
+    let t = trainee(&resolved.model, &LossConfig::default(), 1, device);
+    let t = t.try_load_record(record).map_err(|e| anyhow!("{}: the weights do not fit the model in {}: {e:?}", path.display(), resolved.run.join("config.toml").display()))?;
+    Ok(t.fit)
+}
+
+/// Checks that the records of `epoch` read and fit `model`, so resuming fails with a message
+/// instead of burn-train's panic.
+pub fn check_resumable(run: &Path, epoch: usize, model: &FitConfig, device: &Device) -> Result<()> {
+    load(&Resolved { run: run.to_path_buf(), epoch, model_file: file(run, "model", epoch), model: model.clone() }, device)?;
+    for kind in ["optim", "scheduler"] {
+        let path = file(run, kind, epoch);
+        std::fs::metadata(&path).with_context(|| format!("{}: cannot resume without it", path.display()))?;
     }
-    fit_data::io::write_json(&tmp.join("state.json"), state)?;
-    let _ = std::fs::remove_dir_all(&old);
-    if dir.exists() {
-        std::fs::rename(dir, &old).with_context(|| format!("moving {} aside", dir.display()))?;
-    }
-    std::fs::rename(&tmp, dir).with_context(|| format!("renaming {} to {}", tmp.display(), dir.display()))?;
-    let _ = std::fs::remove_dir_all(&old);
     Ok(())
-}
-
-/// The folder to read: `dir`, or the previous copy if a swap was interrupted.
-fn existing(dir: &Path) -> Option<PathBuf> {
-    if dir.join("state.json").is_file() {
-        return Some(dir.to_path_buf());
-    }
-    let name = dir.file_name()?.to_string_lossy().into_owned();
-    let old = dir.parent()?.join(format!(".old-{name}"));
-    old.join("state.json").is_file().then_some(old)
-}
-
-/// Whether a checkpoint exists at `dir`.
-pub fn exists(dir: &Path) -> bool {
-    existing(dir).is_some()
-}
-
-/// Loads a checkpoint's state and model onto `device`.
-pub fn load_model(dir: &Path, device: &Device) -> Result<(Fit, State)> {
-    let dir = existing(dir).ok_or_else(|| anyhow::anyhow!("{}: no checkpoint here (expected state.json and model.bpk)", dir.display()))?;
-    let state: State = fit_data::io::read_json(&dir.join("state.json"))?;
-    state.model.validate().map_err(|e| anyhow::anyhow!("{}: {e}", dir.join("state.json").display()))?;
-    let path = dir.join("model.bpk");
-    let record = ModuleRecord::load(&path).map_err(|e| anyhow::anyhow!("{}: cannot read weights: {e:?}", path.display()))?;
-    let model = state.model.init(device).try_load_record(record).map_err(|e| anyhow::anyhow!("{}: weights do not fit the model in state.json: {e:?}", path.display()))?;
-    Ok((model, state))
-}
-
-/// Loads the optimiser state saved beside a model.
-pub fn load_optimizer(dir: &Path, optim: ModuleOptimizer) -> Result<ModuleOptimizer> {
-    let dir = existing(dir).ok_or_else(|| anyhow::anyhow!("{}: no checkpoint here", dir.display()))?;
-    let path = dir.join("optim.bpk");
-    optim.load(&path).map_err(|e| anyhow::anyhow!("{}: cannot read optimiser state: {e:?}", path.display()))
 }

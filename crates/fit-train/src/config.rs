@@ -46,8 +46,10 @@ pub struct TrainConfig {
     pub epochs: usize,
     /// Assemblies per batch (paper: 64).
     pub batch_size: usize,
-    /// AdamW learning rate (paper: 1.5e-4), constant.
+    /// AdamW learning rate (paper: 1.5e-4).
     pub learning_rate: f64,
+    /// Learning-rate schedule: `constant` (the paper) or `cosine` (annealed to 0 over the run).
+    pub lr_schedule: LrSchedule,
     /// AdamW weight decay.
     pub weight_decay: f64,
     /// Missing parts per training assembly are drawn uniformly from 1..=k_max.
@@ -62,6 +64,16 @@ pub struct TrainConfig {
     pub max_train_shapes: usize,
 }
 
+/// `train.lr_schedule`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LrSchedule {
+    /// The same rate throughout (the paper).
+    Constant,
+    /// Cosine annealing from `learning_rate` to 0 over all steps of the run.
+    Cosine,
+}
+
 impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
@@ -69,6 +81,7 @@ impl Default for TrainConfig {
             epochs: 500,
             batch_size: 64,
             learning_rate: 1.5e-4,
+            lr_schedule: LrSchedule::Constant,
             weight_decay: 1e-4,
             k_max: 5,
             negatives: 20,

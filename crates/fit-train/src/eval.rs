@@ -99,41 +99,51 @@ pub struct EvalRun {
     pub limit: usize,
 }
 
+/// The evaluation samples of one (k, toolkit) setting, at most `limit` (0 = all), spread
+/// evenly over the split rather than taken from its first shapes.
+pub fn limited_samples(shapes: &[PreparedShape], k: usize, kind: ToolkitKind, seed: u64, limit: usize) -> Vec<Sample> {
+    let samples = eval_samples(shapes, k, kind, seed);
+    if limit == 0 || samples.len() <= limit {
+        return samples;
+    }
+    let step = samples.len() as f64 / limit as f64;
+    (0..limit).map(|i| samples[(i as f64 * step) as usize].clone()).collect()
+}
+
 /// Evaluates one (k, toolkit) setting on a split.
 pub fn evaluate(predictor: &Predictor, shapes: &[PreparedShape], k: usize, kind: ToolkitKind, run: EvalRun, progress: &indicatif::ProgressBar) -> Vec<SampleRecord> {
     let EvalRun { seed, batch_size, limit } = run;
-    let mut samples = eval_samples(shapes, k, kind, seed);
-    if limit > 0 && samples.len() > limit {
-        // An even spread over the split rather than its first shapes.
-        let step = samples.len() as f64 / limit as f64;
-        samples = (0..limit).map(|i| samples[(i as f64 * step) as usize].clone()).collect();
-    }
+    let samples = limited_samples(shapes, k, kind, seed, limit);
     progress.set_length(progress.length().unwrap_or(0) + samples.len() as u64);
     let mut records = Vec::with_capacity(samples.len());
     for chunk in samples.chunks(batch_size.max(1) * 4) {
         let preds = predict(predictor, shapes, chunk, batch_size);
-        let scored: Vec<SampleRecord> = chunk
-            .par_iter()
-            .zip(preds.par_iter())
-            .map(|(s, (scores, poses))| {
-                let r = score_sample(shapes, s, scores, poses);
-                let geo = &shapes[s.shape].geo_part_ids;
-                SampleRecord {
-                    shape: shapes[s.shape].id.clone(),
-                    k,
-                    toolkit_kind: kind.name(),
-                    missing: s.missing.clone(),
-                    toolkit: s.toolkit.iter().map(|c| CandidateRecord { shape: shapes[c.shape].id.clone(), part: c.part }).collect(),
-                    scores: scores.clone(),
-                    poses: r.selected.iter().map(|&j| poses[j].to_array()).collect(),
-                    selected: r.selected,
-                    identical: s.missing.len() == 2 && geo[s.missing[0]] == geo[s.missing[1]],
-                    metrics: r.metrics,
-                }
-            })
-            .collect();
+        records.extend(score_chunk(shapes, chunk, &preds, kind));
         progress.inc(chunk.len() as u64);
-        records.extend(scored);
     }
     records
+}
+
+/// Scores predicted samples (in parallel) into records.
+pub fn score_chunk(shapes: &[PreparedShape], samples: &[Sample], preds: &[(Vec<f32>, Vec<Pose>)], kind: ToolkitKind) -> Vec<SampleRecord> {
+    samples
+        .par_iter()
+        .zip(preds.par_iter())
+        .map(|(s, (scores, poses))| {
+            let r = score_sample(shapes, s, scores, poses);
+            let geo = &shapes[s.shape].geo_part_ids;
+            SampleRecord {
+                shape: shapes[s.shape].id.clone(),
+                k: s.missing.len(),
+                toolkit_kind: kind.name(),
+                missing: s.missing.clone(),
+                toolkit: s.toolkit.iter().map(|c| CandidateRecord { shape: shapes[c.shape].id.clone(), part: c.part }).collect(),
+                scores: scores.clone(),
+                poses: r.selected.iter().map(|&j| poses[j].to_array()).collect(),
+                selected: r.selected,
+                identical: s.missing.len() == 2 && geo[s.missing[0]] == geo[s.missing[1]],
+                metrics: r.metrics,
+            }
+        })
+        .collect()
 }

@@ -8,7 +8,7 @@ use anyhow::Result;
 use font8x8::UnicodeFonts;
 use image::{Rgb, RgbImage};
 
-use crate::training::EpochRow;
+use crate::run_log::EpochRow;
 
 const W: u32 = 1100;
 const H: u32 = 440;

@@ -1,43 +1,48 @@
-//! The training engine behind `fit-train`: AdamW at a constant learning rate over shuffled
+//! The training engine behind `fit-train`, on burn-train's learner: AdamW over shuffled
 //! batches of assemblies, each with k ~ U{1..k_max} missing parts and a training toolkit
-//! (10 − k own parts + 20 from the other assemblies of the batch); bipartite matching; the
-//! weighted loss; validation (k = 1, original toolkit) after every epoch; a CSV of the loss
-//! terms and validation metrics, drawn as `curves.png`; checkpoints every epoch (`last`) and of the best validation
-//! MA (then PA) (`best`).
+//! (10 − k own parts + m2 from the other assemblies of the batch); bipartite matching; the
+//! weighted loss ([`crate::trainee`]); validation (k = 1, original toolkit) after every epoch;
+//! `metrics.csv` and `curves.png` ([`crate::run_log`]); checkpoints of the model, optimiser and
+//! scheduler every epoch, keeping the last and the best by validation MA
+//! ([`crate::checkpoint`]).
 //!
-//! Determinism: initialisation is seeded by `seed`; each epoch's shuffle, each batch's
-//! samples and the dropout generator are seeded by `(seed, epoch[, batch])`, so a run resumed
+//! Determinism: initialisation is seeded by `seed`; each epoch's shuffle, each batch's samples
+//! and its dropout are seeded by `(seed, epoch, batch)` ([`crate::loader`]), so a run resumed
 //! from its last checkpoint continues exactly as the uninterrupted run would.
+//!
+//! Several devices: burn-train's multi-device strategy; each device takes its share of every
+//! batch and the gradients are summed on the first device (see [`crate::loader`]).
 
-use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::path::PathBuf;
+use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
-use burn::module::Module;
-use burn::optim::{AdamWConfig, GradientsParams};
+use burn::optim::AdamWConfig;
+use burn::optim::lr_scheduler::cosine::CosineAnnealingLrSchedulerConfig;
+use burn::optim::lr_scheduler::module_lr_scheduler::ModuleLrScheduler;
 use burn::prelude::*;
-use rand::SeedableRng;
-use rand::seq::SliceRandom;
-use rand_chacha::ChaCha8Rng;
+use burn::train::checkpoint::{ComposedCheckpointingStrategy, KeepLastNCheckpoints, MetricCheckpointingStrategy};
+use burn::train::logger::FileMetricLogger;
+use burn::train::metric::store::{Aggregate, Direction, Split as MetricSplit};
+use burn::train::{ExecutionStrategy, Interrupter, Learner, MultiDeviceOptim, SupervisedTraining, TrainingStrategy};
 
-use fit_data::batch::Batch;
 use fit_data::partnet::Split;
-use fit_data::prepare::stable_hash;
 use fit_data::prepared::Dataset;
-use fit_data::toolkit::{ToolkitKind, training_samples};
-use fit_model::loss::LossTerms;
-use fit_model::matcher::match_output;
-use fit_model::{Fit, FitInput};
+use fit_data::toolkit::ToolkitKind;
+use fit_model::Fit;
 
-use crate::checkpoint::{self, State};
-use crate::config::Config;
-use crate::eval::{EvalRun, Predictor, evaluate};
-use crate::metrics::{Summary, summarise};
+use crate::checkpoint::{self, AtomicCheckpointer};
+use crate::config::{Config, LrSchedule};
+use crate::eval::limited_samples;
+use crate::loader::{TrainLoader, TrainPlan, ValLoader};
+use crate::renderer::BarRenderer;
+use crate::run_log::{EpochRow, RunLog, read_rows, write_rows};
+use crate::run_metrics::*;
 
 /// Options of a run besides the config.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
-    /// Continue from `OUT/checkpoints/last`.
+    /// Continue from the newest complete checkpoint in `OUT/checkpoint`.
     pub resume: bool,
     /// Show progress bars.
     pub progress: bool,
@@ -54,72 +59,12 @@ pub struct RunReport {
     pub out: PathBuf,
 }
 
-/// One row of `metrics.csv`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EpochRow {
-    /// 1-based epoch.
-    pub epoch: usize,
-    /// Mean loss terms over the epoch's batches.
-    pub loss: LossTerms,
-    /// Validation metrics (k = 1, original toolkit).
-    pub val: Summary,
-    /// Wall-clock seconds of the epoch (training + validation).
-    pub seconds: f64,
-}
-
-const CSV_HEADER: &str = "epoch,loss,l_c,l_t,l_r,l_s,l_sym,val_ma,val_scd,val_pa,val_ca,val_samples,seconds";
-
-impl EpochRow {
-    fn csv(&self) -> String {
-        let (l, v) = (&self.loss, &self.val);
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{:.2}",
-            self.epoch, l.total, l.classification, l.translation, l.rotation, l.shape, l.symmetry, v.ma, v.scd, v.pa, v.ca, v.samples, self.seconds
-        )
-    }
-}
-
-/// `OUT/checkpoints/last`.
-pub fn last_dir(out: &Path) -> PathBuf {
-    out.join("checkpoints").join("last")
-}
-
-/// `OUT/checkpoints/best`.
-pub fn best_dir(out: &Path) -> PathBuf {
-    out.join("checkpoints").join("best")
-}
-
-fn mean_terms(terms: &[LossTerms]) -> LossTerms {
-    let n = terms.len().max(1) as f64;
-    let sum = |f: fn(&LossTerms) -> f64| terms.iter().map(f).sum::<f64>() / n;
-    LossTerms {
-        total: sum(|t| t.total),
-        classification: sum(|t| t.classification),
-        translation: sum(|t| t.translation),
-        rotation: sum(|t| t.rotation),
-        shape: sum(|t| t.shape),
-        symmetry: sum(|t| t.symmetry),
-    }
-}
-
-fn bar(len: u64, show: bool, prefix: String) -> indicatif::ProgressBar {
-    let b = fit_data::cli::progress_bar(len, show, "{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed}, eta {eta})");
-    b.set_prefix(prefix);
-    b
-}
-
-/// Validation: k = 1, original toolkit, at most `limit` samples.
-pub fn validate(model: &Fit, device: &Device, data: &Dataset, cfg: &Config, limit: usize, show: bool) -> Summary {
-    let b = bar(0, show, "validate".into());
-    let records = evaluate(&Predictor::Model(model, device), &data.shapes, 1, ToolkitKind::Original, EvalRun { seed: cfg.eval.seed, batch_size: cfg.eval.batch_size, limit }, &b);
-    b.finish_and_clear();
-    summarise(records.iter().map(|r| &r.metrics))
-}
-
-/// Trains as the config says, writing into `cfg.train.out`.
-pub fn train(cfg: &Config, config_text: &str, device: &Device, opts: &RunOptions) -> Result<RunReport> {
+/// Trains as the config says on `devices` (one, or several for data parallelism), writing
+/// into `cfg.train.out`.
+pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOptions) -> Result<RunReport> {
     let t = &cfg.train;
     let out = t.out.clone();
+    let Some(device) = devices.first() else { bail!("no device to train on") };
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let mut train_data = Dataset::load(&cfg.data.prep, Split::Train).context("loading the training split")?;
     let val_data = Dataset::load(&cfg.data.prep, Split::Val).context("loading the validation split")?;
@@ -129,113 +74,99 @@ pub fn train(cfg: &Config, config_text: &str, device: &Device, opts: &RunOptions
     if train_data.shapes.is_empty() {
         bail!("{}: the training split has no shapes", cfg.data.prep.display());
     }
-    let shapes = &train_data.shapes;
-    let ad = device.clone().autodiff();
-    let new_optim = || AdamWConfig::new().with_weight_decay(t.weight_decay as f32).init();
+    if t.batch_size < devices.len() {
+        bail!("train.batch_size = {} is smaller than the {} devices it is split across", t.batch_size, devices.len());
+    }
 
+    let resumed = if opts.resume { checkpoint::latest_complete(&out) } else { None };
+    if let Some(epoch) = resumed {
+        let saved = Config::load(&out.join("config.toml")).with_context(|| format!("{}: cannot resume", out.display()))?;
+        if saved.model != cfg.model {
+            bail!("{}: the run was trained with a different [model]; resume with the config it was trained with", out.join("config.toml").display());
+        }
+        checkpoint::check_resumable(&out, epoch, &cfg.model, device)?;
+    }
+    let done = resumed.unwrap_or(0);
     let csv_path = out.join("metrics.csv");
-    let (mut model, mut optim, mut state, mut rows) = if opts.resume && checkpoint::exists(&last_dir(&out)) {
-        let (m, s) = checkpoint::load_model(&last_dir(&out), &ad)?;
-        if s.model != cfg.model {
-            bail!("{}: the checkpoint's model differs from the config's [model]; resume with the config it was trained with", last_dir(&out).display());
-        }
-        let o = checkpoint::load_optimizer(&last_dir(&out), new_optim())?;
-        let rows = read_rows(&csv_path, s.epoch);
-        (m, o, s, rows)
-    } else {
-        ad.seed(t.seed);
-        let m = cfg.model.init(&ad);
-        (m, new_optim(), State { epoch: 0, best: None, model: cfg.model.clone(), score_threshold: None }, Vec::new())
-    };
+    let rows = if done > 0 { read_rows(&csv_path, done) } else { Vec::new() };
     fit_data::io::write_atomic(&out.join("config.toml"), |w| w.write_all(config_text.as_bytes()))?;
-    write_rows(&csv_path, &rows)?;
+    write_rows(&csv_path, &rows).with_context(|| format!("writing {}", csv_path.display()))?;
+    let last = if opts.stop_after > 0 { t.epochs.min(done + opts.stop_after) } else { t.epochs };
+    if done >= last {
+        return Ok(RunReport { epochs: rows, out });
+    }
 
-    let steps = shapes.len().div_ceil(t.batch_size);
-    let mut done_now = 0;
-    while state.epoch < t.epochs {
-        if opts.stop_after > 0 && done_now == opts.stop_after {
-            break;
-        }
-        let epoch = state.epoch + 1;
-        let started = Instant::now();
-        ad.seed(stable_hash(&[b"dropout", &t.seed.to_le_bytes(), &(epoch as u64).to_le_bytes()]));
-        let mut order: Vec<usize> = (0..shapes.len()).collect();
-        order.shuffle(&mut ChaCha8Rng::seed_from_u64(stable_hash(&[b"shuffle", &t.seed.to_le_bytes(), &(epoch as u64).to_le_bytes()])));
-        let progress = bar(steps as u64, opts.progress, format!("epoch {epoch}/{}", t.epochs));
-        let mut terms = Vec::with_capacity(steps);
-        for (step, chunk) in order.chunks(t.batch_size).enumerate() {
-            let mut rng = ChaCha8Rng::seed_from_u64(stable_hash(&[b"batch", &t.seed.to_le_bytes(), &(epoch as u64).to_le_bytes(), &(step as u64).to_le_bytes()]));
-            let samples = training_samples(shapes, chunk, t.k_max, t.negatives, &mut rng);
-            let batch = Batch::collate(shapes, &samples);
-            let output = model.forward(&FitInput::from_batch(&batch, &ad));
-            let matches = match_output(&batch, &output, cfg.loss.match_points);
-            let loss = cfg.loss.forward(&output, &batch, &matches);
-            if !loss.terms.total.is_finite() {
-                progress.abandon();
-                let kept = if state.epoch > 0 { format!("the last good checkpoint (epoch {}) is kept in {}", state.epoch, last_dir(&out).display()) } else { "no checkpoint was written yet".into() };
-                bail!("non-finite loss at epoch {epoch}, batch {} ({:?}); training stopped, {kept}", step + 1, loss.terms);
-            }
-            let grads = GradientsParams::from_grads(loss.total.backward(), &model);
-            model = optim.step(t.learning_rate, model, grads);
-            progress.set_message(format!("loss {:.4}", loss.terms.total));
-            progress.inc(1);
-            terms.push(loss.terms);
-        }
-        progress.finish_and_clear();
-        let val = validate(&model.valid(), device, &val_data, cfg, t.val_samples, opts.progress);
-        let row = EpochRow { epoch, loss: mean_terms(&terms), val, seconds: started.elapsed().as_secs_f64() };
-        if opts.progress {
-            eprintln!(
-                "epoch {epoch:>4}: loss {:.4} (c {:.4} t {:.5} r {:.5} s {:.5} sym {:.5})  val MA {:.3} PA {:.3}  {:.0}s",
-                row.loss.total, row.loss.classification, row.loss.translation, row.loss.rotation, row.loss.shape, row.loss.symmetry, val.ma, val.pa, row.seconds
-            );
-        }
-        state.epoch = epoch;
-        let better = state.best.is_none_or(|(ma, pa, _)| (val.ma, val.pa) > (ma, pa));
-        if better {
-            state.best = Some((val.ma, val.pa, epoch));
-        }
-        checkpoint::save(&last_dir(&out), &model, Some(&optim), &state)?;
-        if better {
-            checkpoint::save(&best_dir(&out), &model, None, &state)?;
-        }
-        rows.push(row);
-        write_rows(&csv_path, &rows)?;
-        crate::plot::write_png(&rows, &out.join("curves.png"))?;
-        done_now += 1;
+    let ad = device.clone().autodiff();
+    ad.seed(t.seed);
+    let model = checkpoint::trainee(&cfg.model, &cfg.loss, cfg.eval.batch_size, &ad);
+    let optim = AdamWConfig::new().with_weight_decay(t.weight_decay as f32).init();
+    let steps = train_data.shapes.len().div_ceil(t.batch_size);
+    let scheduler: ModuleLrScheduler = match t.lr_schedule {
+        LrSchedule::Constant => t.learning_rate.into(),
+        LrSchedule::Cosine => CosineAnnealingLrSchedulerConfig::new(t.learning_rate, (steps * t.epochs).max(1)).init().map_err(|e| anyhow::anyhow!("train.lr_schedule = cosine: {e}"))?,
+    };
+    let learner = Learner::new(model, optim, scheduler);
+
+    let interrupter = Interrupter::new();
+    let plan = TrainPlan { batch_size: t.batch_size, k_max: t.k_max, negatives: t.negatives, seed: t.seed };
+    let train_loader = TrainLoader::new(Arc::new(train_data.shapes), plan, done + 1, interrupter.clone());
+    let val_samples = limited_samples(&val_data.shapes, 1, ToolkitKind::Original, cfg.eval.seed, t.val_samples);
+    let n_val = val_samples.len();
+    let val_loader = ValLoader::new(Arc::new(val_data.shapes), val_samples, cfg.eval.batch_size);
+
+    let run_log = RunLog::new(&out, rows, n_val);
+    let (rows, log_error) = (run_log.rows(), run_log.error.clone());
+    let ckpt_dir = checkpoint::dir(&out);
+    let keep = ComposedCheckpointingStrategy::builder()
+        .add(KeepLastNCheckpoints::new(1))
+        .add(MetricCheckpointingStrategy::new(&MeanMetric::<ValMa>::default(), Aggregate::Mean, Direction::Highest, MetricSplit::Valid))
+        .build();
+    let strategy: TrainingStrategy<_> = if devices.len() == 1 {
+        ExecutionStrategy::SingleDevice(ad.clone()).into()
+    } else {
+        ExecutionStrategy::MultiDevice(devices.iter().map(|d| d.clone().autodiff()).collect(), MultiDeviceOptim::OptimMainDevice).into()
+    };
+    let mut training = SupervisedTraining::new(&out, Arc::new(train_loader), Arc::new(val_loader))
+        .with_interrupter(interrupter.clone())
+        .with_training_strategy(strategy)
+        .metric_train_numeric(MeanMetric::<Loss>::default())
+        .metric_train_numeric(MeanMetric::<LossClass>::default())
+        .metric_train_numeric(MeanMetric::<LossTrans>::default())
+        .metric_train_numeric(MeanMetric::<LossRot>::default())
+        .metric_train_numeric(MeanMetric::<LossShape>::default())
+        .metric_train_numeric(MeanMetric::<LossSym>::default())
+        .metric_valid_numeric(MeanMetric::<ValMa>::default())
+        .metric_valid_numeric(MeanMetric::<ValScd>::default())
+        .metric_valid_numeric(MeanMetric::<ValPa>::default())
+        .metric_valid_numeric(MeanMetric::<ValCa>::default())
+        // burn's file logger first: it answers the best-epoch queries.
+        .with_metric_logger(FileMetricLogger::new(&out))
+        .with_metric_logger(run_log)
+        .with_custom_checkpointers(AtomicCheckpointer::new(&ckpt_dir, "model"), AtomicCheckpointer::new(&ckpt_dir, "optim"), AtomicCheckpointer::new(&ckpt_dir, "scheduler"))
+        .with_checkpointing_strategy(keep)
+        .renderer(Box::new(BarRenderer::new(opts.progress)))
+        .num_epochs(last);
+    if done > 0 {
+        training = training.checkpoint(done);
+    }
+    let result = training.launch(learner);
+
+    let rows = rows.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    if let Some(e) = result.error {
+        bail!("training stopped: {e}");
+    }
+    if let Some(e) = log_error.lock().unwrap_or_else(|e| e.into_inner()).take() {
+        bail!("{e}");
+    }
+    if let Some(stop) = result.interrupted {
+        let reason = stop.reason.unwrap_or_else(|| "interrupted".into());
+        let kept = match checkpoint::latest_complete(&out) {
+            Some(e) => format!("the last good checkpoint (epoch {e}) is kept in {}", checkpoint::dir(&out).display()),
+            None => "no checkpoint was written yet".into(),
+        };
+        bail!("{reason}; training stopped, {kept}");
     }
     Ok(RunReport { epochs: rows, out })
-}
-
-fn write_rows(path: &Path, rows: &[EpochRow]) -> Result<()> {
-    let mut text = String::from(CSV_HEADER);
-    text.push('\n');
-    for r in rows {
-        text.push_str(&r.csv());
-        text.push('\n');
-    }
-    fit_data::io::write_atomic(path, |w| w.write_all(text.as_bytes()))?;
-    Ok(())
-}
-
-/// The rows of a `metrics.csv` up to `epoch` (a resumed run continues the file).
-pub fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
-    let Ok(text) = std::fs::read_to_string(path) else { return Vec::new() };
-    text.lines()
-        .skip(1)
-        .filter_map(|line| {
-            let f: Vec<f64> = line.split(',').map(|x| x.parse::<f64>().unwrap_or(f64::NAN)).collect();
-            if f.len() != 13 || f[0] as usize > epoch {
-                return None;
-            }
-            Some(EpochRow {
-                epoch: f[0] as usize,
-                loss: LossTerms { total: f[1], classification: f[2], translation: f[3], rotation: f[4], shape: f[5], symmetry: f[6] },
-                val: Summary { ma: f[7], scd: f[8], pa: f[9], ca: f[10], samples: f[11] as usize },
-                seconds: f[12],
-            })
-        })
-        .collect()
 }
 
 /// Checks that a model trained to the same point is identical (used by the resume test).

@@ -1,4 +1,5 @@
-//! `fit-eval --config configs/chair.toml --checkpoint runs/chair/checkpoints/best`
+//! `fit-eval --config configs/chair.toml --checkpoint runs/chair` (a run folder: its best
+//! epoch; or a `RUN/checkpoint/model-E.bpk` file)
 //! prints the paper's Table 1 (or Table 3) and writes it as JSON and CSV.
 
 use std::path::PathBuf;
@@ -21,7 +22,8 @@ struct Cli {
     /// TOML configuration (data location, evaluation defaults).
     #[arg(long)]
     config: PathBuf,
-    /// Checkpoint folder (e.g. RUN/checkpoints/best); not needed with --baseline.
+    /// A run folder (its best epoch by validation MA) or a RUN/checkpoint/model-E.bpk file; not
+    /// needed with --baseline.
     #[arg(long)]
     checkpoint: Option<PathBuf>,
     /// Reference instead of a model: `random` (random selection, identity poses).
@@ -75,10 +77,14 @@ fn run(cli: Cli) -> Result<()> {
         (Some(b), _) if b == "random" => Predictor::Random(cfg.eval.seed),
         (Some(b), _) => bail!("unknown baseline '{b}' (expected random)"),
         (None, Some(ck)) => {
-            loaded = fit_train::checkpoint::load_model(ck, &device)?.0;
+            let resolved = fit_train::checkpoint::resolve(ck)?;
+            if !cli.quiet {
+                eprintln!("checkpoint: {} (epoch {})", resolved.model_file.display(), resolved.epoch);
+            }
+            loaded = fit_train::checkpoint::load(&resolved, &device)?;
             Predictor::Model(&loaded, &device)
         }
-        (None, None) => bail!("give --checkpoint DIR (or --baseline random)"),
+        (None, None) => bail!("give --checkpoint RUN (or --baseline random)"),
     };
     if !cli.quiet {
         eprintln!("device: {name}; {} split: {} shapes", split.name(), data.shapes.len());
@@ -99,7 +105,7 @@ fn run(cli: Cli) -> Result<()> {
     };
     println!("{what}\n\n{}", tables::markdown(&rows, cli.table == 3));
     let out = cli.out.clone().unwrap_or_else(|| match &cli.checkpoint {
-        Some(ck) if cli.baseline.is_none() => ck.parent().and_then(|p| p.parent()).map(|p| p.join("eval")).unwrap_or_else(|| PathBuf::from("runs/eval")),
+        Some(ck) if cli.baseline.is_none() => fit_train::checkpoint::resolve(ck).map(|r| r.run.join("eval")).unwrap_or_else(|_| PathBuf::from("runs/eval")),
         _ => PathBuf::from("runs/eval").join(cli.baseline.clone().unwrap_or_default()),
     });
     let stem = format!("table{}-{}", cli.table, split.name());

@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 
 use fit_train::config::Config;
-use fit_train::training::{RunOptions, best_dir, train};
+use fit_train::training::{RunOptions, train};
 
 /// Train FiT on prepared data.
 #[derive(Parser)]
@@ -60,9 +60,10 @@ fn run(cli: Cli) -> Result<()> {
     if !cli.quiet {
         eprintln!("device: {name} ({device:?}); output: {}", cfg.train.out.display());
     }
-    let report = train(&cfg, &text, &device, &RunOptions { resume: cli.resume, progress: !cli.quiet, stop_after: 0 })?;
+    let report = train(&cfg, &text, std::slice::from_ref(&device), &RunOptions { resume: cli.resume, progress: !cli.quiet, stop_after: 0 })?;
     if let Some(last) = report.epochs.last() {
-        println!("trained {} epochs; last validation MA {:.3} PA {:.3}; best checkpoint: {}", last.epoch, last.val.ma, last.val.pa, best_dir(&report.out).display());
+        let best = fit_train::checkpoint::best(&report.out).map(|e| fit_train::checkpoint::file(&report.out, "model", e).display().to_string()).unwrap_or_else(|| "none".into());
+        println!("trained {} epochs; last validation MA {:.3} PA {:.3}; best checkpoint: {best} (evaluate with --checkpoint {})", last.epoch, last.val.ma, last.val.pa, report.out.display());
     }
     Ok(())
 }

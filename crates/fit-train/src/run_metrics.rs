@@ -1,0 +1,196 @@
+//! The numbers burn-train tracks per epoch: the loss terms of the training steps and the
+//! validation MA / SCD / PA / CA. Each is a weighted mean (by assemblies for the loss, by
+//! samples for the metrics; CA over the samples that have contact pairs), so an epoch's value
+//! is exactly the per-sample average `fit-eval` reports.
+
+use std::marker::PhantomData;
+use std::sync::Arc;
+
+use burn::tensor::TensorReadError;
+use burn::train::metric::state::{FormatOptions, NumericMetricState};
+use burn::train::metric::{Adaptor, Metric, MetricAttributes, MetricMetadata, MetricName, Numeric, NumericAttributes, NumericEntry, SerializedEntry};
+
+use crate::trainee::{TrainStepOutput, ValStepOutput};
+
+/// A weighted value: `value` averaged over `count` units.
+#[derive(Debug, Clone, Copy)]
+pub struct Mean<K> {
+    /// The mean over this update's units.
+    pub value: f64,
+    /// How many units (0 = nothing to add).
+    pub count: usize,
+    _kind: PhantomData<K>,
+}
+
+impl<K> Mean<K> {
+    fn new(value: f64, count: usize) -> Self {
+        Mean { value, count, _kind: PhantomData }
+    }
+}
+
+/// One tracked quantity.
+pub trait Quantity: Send + Sync + Clone + 'static {
+    /// Its name in burn-train's logs (and the CSV column it feeds).
+    const NAME: &'static str;
+    /// Whether higher is better.
+    const HIGHER_IS_BETTER: bool;
+}
+
+/// The epoch mean of a [`Quantity`].
+#[derive(Clone)]
+pub struct MeanMetric<K: Quantity> {
+    name: MetricName,
+    state: NumericMetricState,
+    _kind: PhantomData<K>,
+}
+
+impl<K: Quantity> Default for MeanMetric<K> {
+    fn default() -> Self {
+        MeanMetric { name: Arc::new(K::NAME.to_string()), state: NumericMetricState::default(), _kind: PhantomData }
+    }
+}
+
+impl<K: Quantity> Metric for MeanMetric<K> {
+    type Input = Mean<K>;
+
+    fn name(&self) -> MetricName {
+        self.name.clone()
+    }
+
+    fn attributes(&self) -> MetricAttributes {
+        NumericAttributes { unit: None, higher_is_better: K::HIGHER_IS_BETTER }.into()
+    }
+
+    fn update(&mut self, item: &Mean<K>, _metadata: &MetricMetadata) -> Result<SerializedEntry, TensorReadError> {
+        self.state.update(item.value, item.count);
+        Ok(self.state.compute_update(FormatOptions::new(self.name()).precision(4)))
+    }
+
+    fn compute(&mut self) -> Result<SerializedEntry, TensorReadError> {
+        Ok(self.state.compute_final(FormatOptions::new(self.name()).precision(4)))
+    }
+
+    fn clear(&mut self) {
+        self.state.reset()
+    }
+}
+
+impl<K: Quantity> Numeric for MeanMetric<K> {
+    fn value(&self) -> Option<NumericEntry> {
+        Some(self.state.current_value())
+    }
+
+    fn running_value(&self) -> Option<NumericEntry> {
+        Some(self.state.running_value())
+    }
+
+    fn final_value(&self) -> NumericEntry {
+        self.state.final_value()
+    }
+}
+
+macro_rules! quantity {
+    ($(#[$doc:meta])* $ty:ident, $name:literal, $higher:literal) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, Copy)]
+        pub struct $ty;
+        impl Quantity for $ty {
+            const NAME: &'static str = $name;
+            const HIGHER_IS_BETTER: bool = $higher;
+        }
+    };
+}
+
+quantity!(/// Weighted total loss.
+    Loss, "loss", false);
+quantity!(/// L_c, classification.
+    LossClass, "l_c", false);
+quantity!(/// L_t, translation.
+    LossTrans, "l_t", false);
+quantity!(/// L_r, rotation.
+    LossRot, "l_r", false);
+quantity!(/// L_s, shape.
+    LossShape, "l_s", false);
+quantity!(/// L_sym, symmetry.
+    LossSym, "l_sym", false);
+quantity!(/// Validation match accuracy.
+    ValMa, "val_ma", true);
+quantity!(/// Validation shape Chamfer distance.
+    ValScd, "val_scd", false);
+quantity!(/// Validation part accuracy.
+    ValPa, "val_pa", true);
+quantity!(/// Validation connectivity accuracy.
+    ValCa, "val_ca", true);
+
+macro_rules! loss_adaptor {
+    ($ty:ident, $field:ident) => {
+        impl Adaptor<Mean<$ty>> for TrainStepOutput {
+            fn adapt(&self) -> Mean<$ty> {
+                Mean::new(self.terms.$field, self.assemblies)
+            }
+        }
+    };
+}
+
+loss_adaptor!(Loss, total);
+loss_adaptor!(LossClass, classification);
+loss_adaptor!(LossTrans, translation);
+loss_adaptor!(LossRot, rotation);
+loss_adaptor!(LossShape, shape);
+loss_adaptor!(LossSym, symmetry);
+
+fn sample_mean<K>(values: impl Iterator<Item = f64>) -> Mean<K> {
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    Mean::new(if n == 0 { 0.0 } else { sum / n as f64 }, n)
+}
+
+impl Adaptor<Mean<ValMa>> for ValStepOutput {
+    fn adapt(&self) -> Mean<ValMa> {
+        sample_mean(self.metrics.iter().map(|m| m.ma))
+    }
+}
+
+impl Adaptor<Mean<ValScd>> for ValStepOutput {
+    fn adapt(&self) -> Mean<ValScd> {
+        sample_mean(self.metrics.iter().map(|m| m.scd))
+    }
+}
+
+impl Adaptor<Mean<ValPa>> for ValStepOutput {
+    fn adapt(&self) -> Mean<ValPa> {
+        sample_mean(self.metrics.iter().map(|m| m.pa))
+    }
+}
+
+impl Adaptor<Mean<ValCa>> for ValStepOutput {
+    fn adapt(&self) -> Mean<ValCa> {
+        sample_mean(self.metrics.iter().filter_map(|m| m.ca))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::SampleMetrics;
+    use burn::data::dataloader::Progress;
+
+    fn meta() -> MetricMetadata {
+        MetricMetadata { progress: Progress::new(1, 1, None), iteration: Some(1), lr: None }
+    }
+
+    #[test]
+    fn epoch_value_is_the_per_sample_mean_over_unequal_batches() {
+        let m = |ma: f64, ca: Option<f64>| SampleMetrics { ma, scd: 0.0, pa: 0.0, ca };
+        let batches = [ValStepOutput { metrics: vec![m(1.0, Some(1.0)), m(1.0, None), m(0.0, Some(0.0))] }, ValStepOutput { metrics: vec![m(0.0, None)] }];
+        let mut ma = MeanMetric::<ValMa>::default();
+        let mut ca = MeanMetric::<ValCa>::default();
+        for b in &batches {
+            ma.update(&b.adapt(), &meta()).unwrap();
+            ca.update(&b.adapt(), &meta()).unwrap();
+        }
+        // MA: 2 of 4 samples (a mean of batch means would give (2/3 + 0) / 2 = 1/3).
+        assert!((ma.final_value().current() - 0.5).abs() < 1e-12);
+        // CA: only the two samples with contacts count.
+        assert!((ca.final_value().current() - 0.5).abs() < 1e-12);
+    }
+}

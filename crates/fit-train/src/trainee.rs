@@ -1,0 +1,105 @@
+//! FiT as burn-train sees it: the model plus the loss settings, with the training step
+//! (forward, bipartite matching, weighted loss, backward) and the validation step (predict,
+//! then score MA / SCD / PA / CA exactly as `fit-eval` does).
+
+use burn::module::Module;
+use burn::optim::GradientsParams;
+use burn::prelude::*;
+use burn::tensor::ExecutionError;
+use burn::train::metric::ItemLazy;
+use burn::train::{InferenceStep, TrainOutput, TrainStep};
+
+use fit_data::toolkit::ToolkitKind;
+use fit_model::loss::LossTerms;
+use fit_model::matcher::match_output;
+use fit_model::{Fit, FitInput, LossConfig};
+
+use crate::eval::{Predictor, predict, score_chunk};
+use crate::loader::{TrainItem, ValItem};
+use crate::metrics::SampleMetrics;
+
+/// The model being trained and how its loss is computed. Checkpoints store this module, so
+/// their parameter names start with `fit.`.
+#[derive(Module, Debug)]
+pub struct Trainee {
+    /// The network.
+    pub fit: Fit,
+    /// Loss weights and matching settings.
+    #[module(skip)]
+    pub loss: LossConfig,
+    /// Samples per forward pass in validation.
+    #[module(skip)]
+    pub val_batch: usize,
+}
+
+/// What one training step reports.
+#[derive(Debug, Clone, Default)]
+pub struct TrainStepOutput {
+    /// Loss terms of this step (this device's share).
+    pub terms: LossTerms,
+    /// Assemblies in this step (this device's share).
+    pub assemblies: usize,
+}
+
+/// What one validation step reports: each sample's metrics.
+#[derive(Debug, Clone, Default)]
+pub struct ValStepOutput {
+    /// One entry per validation sample.
+    pub metrics: Vec<SampleMetrics>,
+}
+
+impl ItemLazy for TrainStepOutput {
+    fn sync(self) -> Result<Self, ExecutionError> {
+        Ok(self)
+    }
+}
+
+impl ItemLazy for ValStepOutput {
+    fn sync(self) -> Result<Self, ExecutionError> {
+        Ok(self)
+    }
+}
+
+impl Trainee {
+    fn device(&self) -> Device {
+        self.fit.devices().into_iter().next().unwrap_or_default()
+    }
+}
+
+impl TrainStep for Trainee {
+    type Input = TrainItem;
+    type Output = TrainStepOutput;
+
+    fn step(&self, item: TrainItem) -> TrainOutput<TrainStepOutput> {
+        let Some(batch) = item.batch else {
+            // This device's share of a small last batch is empty: no gradients.
+            return TrainOutput { grads: GradientsParams::new(), item: TrainStepOutput::default() };
+        };
+        let device = self.device();
+        device.seed(item.dropout_seed);
+        let output = self.fit.forward(&FitInput::from_batch(&batch, &device));
+        let matches = match_output(&batch, &output, self.loss.match_points);
+        let loss = self.loss.forward(&output, &batch, &matches);
+        let out = TrainStepOutput { terms: loss.terms, assemblies: batch.size };
+        if !loss.terms.total.is_finite() {
+            // Stop before any weight sees this step; burn-train writes no checkpoint for an
+            // interrupted epoch, so the last good one stays.
+            item.interrupter.stop(Some(&format!("non-finite loss at epoch {}, batch {} ({:?})", item.epoch, item.index + 1, loss.terms)));
+            return TrainOutput { grads: GradientsParams::new(), item: out };
+        }
+        let grads = (loss.total * item.weight).backward();
+        TrainOutput::new(self, grads, out)
+    }
+}
+
+impl InferenceStep for Trainee {
+    type Input = ValItem;
+    type Output = ValStepOutput;
+
+    fn step(&self, item: ValItem) -> ValStepOutput {
+        let device = self.device();
+        let preds = predict(&Predictor::Model(&self.fit, &device), &item.shapes, &item.samples, self.val_batch);
+        let records = score_chunk(&item.shapes, &item.samples, &preds, ToolkitKind::Original);
+        ValStepOutput { metrics: records.into_iter().map(|r| r.metrics).collect() }
+    }
+}
