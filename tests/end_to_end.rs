@@ -165,3 +165,203 @@ fn bench_step_prints_one_json_line() {
     assert_eq!(v["batch"], 2);
     assert!(v["step_ms_median"].as_f64().unwrap() > 0.0);
 }
+
+/// The tiny config without dropout (so runs on several workers of one CPU device, which share
+/// its random generator, are deterministic too).
+fn tiny_no_dropout(prep: &Path, out: &Path) -> (Config, String) {
+    let (_, text) = tiny(prep, out, "");
+    let text = text.replace("head_hidden = 32", "head_hidden = 32\ndropout = 0.0");
+    (Config::parse(&text, Path::new("tiny.toml")).unwrap(), text)
+}
+
+#[test]
+fn two_cpu_devices_follow_the_single_device_loss_curve() {
+    let tmp = tempfile::tempdir().unwrap();
+    let prep = prepared(tmp.path());
+    let cpu = fit_train::device::parse("cpu").unwrap();
+    let opts = RunOptions { resume: false, progress: false, stop_after: 0 };
+    let (one_cfg, one_text) = tiny_no_dropout(&prep, &tmp.path().join("one"));
+    let one = train(&one_cfg, &one_text, std::slice::from_ref(&cpu), &opts).unwrap();
+    let (two_cfg, two_text) = tiny_no_dropout(&prep, &tmp.path().join("two"));
+    let two = train(&two_cfg, &two_text, &fit_train::device::parse_list("cpu:0,cpu:1").unwrap(), &opts).unwrap();
+    assert_eq!(one.epochs.len(), 2);
+    assert_eq!(two.epochs.len(), 2);
+    // Same global batches, each device takes half of every batch and the halves' gradients
+    // (weighted 1/2 each) are summed: the curve matches up to the per-half normalisation of
+    // the loss terms and float summation order.
+    for (a, b) in one.epochs.iter().zip(&two.epochs) {
+        let rel = (a.loss.total - b.loss.total).abs() / a.loss.total.abs();
+        assert!(rel < 0.05, "epoch {}: one device {:?}, two devices {:?}", a.epoch, a.loss, b.loss);
+    }
+    // The first step starts from the same weights on the same samples.
+    assert!(two.epochs[0].loss.total.is_finite());
+}
+
+/// CPU ↔ wgpu parity: the same weights (saved on the CPU, loaded on wgpu) and the same batch
+/// through forward, loss and one AdamW step. Run by `.ci/run` with `--features wgpu`.
+#[cfg(feature = "wgpu")]
+#[test]
+fn gpu_parity_forward_loss_and_step_match_the_cpu() {
+    use burn::module::Module;
+    use burn::optim::{AdamWConfig, GradientsParams};
+    use fit_data::batch::Batch;
+    use fit_model::FitInput;
+    use fit_model::matcher::match_output;
+
+    let tmp = tempfile::tempdir().unwrap();
+    let prep = prepared(tmp.path());
+    let (cfg, text) = tiny_no_dropout(&prep, &tmp.path().join("run"));
+    let data = fit_data::prepared::Dataset::load(&prep, Split::Train).unwrap();
+    let plan = fit_train::loader::TrainPlan { batch_size: 4, k_max: 2, negatives: 6, seed: 3 };
+    let samples = fit_train::loader::batch_samples(&data.shapes, &plan, 1, 0, &[0, 1, 2, 3]);
+    let batch = Batch::collate(&data.shapes, &samples);
+
+    // A checkpoint written on the CPU ...
+    let cpu = fit_train::device::parse("cpu").unwrap().autodiff();
+    cpu.seed(7);
+    let trainee = fit_train::checkpoint::trainee(&cfg.model, &cfg.loss, 8, &cpu);
+    let run = tmp.path().join("run");
+    std::fs::create_dir_all(fit_train::checkpoint::dir(&run)).unwrap();
+    std::fs::write(run.join("config.toml"), &text).unwrap();
+    trainee.clone().into_record().save(fit_train::checkpoint::file(&run, "model", 1)).unwrap();
+    let resolved = fit_train::checkpoint::resolve(&run).unwrap();
+
+    // ... loads on wgpu; both take one step on the same batch with the same matching.
+    let gpu = fit_train::device::parse("wgpu").unwrap().autodiff();
+    let matches = match_output(&batch, &trainee.fit.forward(&FitInput::from_batch(&batch, &cpu)), cfg.loss.match_points);
+    let step = |fit: fit_model::Fit, device: &burn::prelude::Device| {
+        let out = fit.forward(&FitInput::from_batch(&batch, device));
+        let (logits, poses) = (host(out.logits.clone()), host(out.poses.clone()));
+        let loss = cfg.loss.forward(&out, &batch, &matches);
+        let grads = GradientsParams::from_grads(loss.total.backward(), &fit);
+        let fit = AdamWConfig::new().init().step(1e-3, fit, grads);
+        (logits, poses, loss.terms, parameters(&fit.valid()))
+    };
+    let (l_cpu, p_cpu, t_cpu, w_cpu) = step(fit_train::checkpoint::load(&resolved, &cpu).unwrap(), &cpu);
+    let (l_gpu, p_gpu, t_gpu, w_gpu) = step(fit_train::checkpoint::load(&resolved, &gpu).unwrap(), &gpu);
+    let close = |what: &str, a: &[f32], b: &[f32], tol: f32| {
+        assert_eq!(a.len(), b.len(), "{what}");
+        let worst = a.iter().zip(b).map(|(x, y)| (x - y).abs() / (1.0 + x.abs())).fold(0.0f32, f32::max);
+        assert!(worst < tol, "{what}: worst relative difference {worst} ≥ {tol}");
+    };
+    close("logits", &l_cpu, &l_gpu, 1e-3);
+    close("poses", &p_cpu, &p_gpu, 1e-3);
+    close("updated weights", &w_cpu, &w_gpu, 1e-3);
+    let rel = (t_cpu.total - t_gpu.total).abs() / t_cpu.total.abs();
+    assert!(rel < 1e-3, "loss: cpu {t_cpu:?} gpu {t_gpu:?}");
+}
+
+#[cfg(feature = "wgpu")]
+fn host<const D: usize>(t: burn::prelude::Tensor<D>) -> Vec<f32> {
+    t.into_data().convert::<f32>().try_to_vec().unwrap()
+}
+
+/// A procedural chair's parts (one per OBJ file of its PartNet folder), in PartNet's frame.
+fn chair_parts(pn: &Path, id: &str) -> Vec<(String, fit_data::mesh::TriMesh)> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(pn.join(id).join("objs")).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    files.iter().map(|f| (f.file_stem().unwrap().to_string_lossy().into_owned(), fit_data::mesh::load_obj(f).unwrap())).collect()
+}
+
+/// A random rigid motion applied to a mesh (a loose part lying anywhere in the box).
+fn tossed(m: &fit_data::mesh::TriMesh, seed: u64) -> fit_data::mesh::TriMesh {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let pose = fit_data::geometry::Pose::from_array(&[rng.random::<f32>() * 2.0 - 1.0, rng.random::<f32>(), rng.random::<f32>() * 2.0 - 1.0, rng.random(), rng.random(), rng.random(), rng.random()]);
+    m.map_vertices(|p| pose.apply(std::slice::from_ref(p))[0])
+}
+
+#[test]
+fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let prep = prepared(dir);
+    let run = dir.join("run");
+    let (cfg, text) = tiny(&prep, &run, "");
+    let cpu = fit_train::device::parse("cpu").unwrap();
+    train(&cfg, &text, std::slice::from_ref(&cpu), &RunOptions { resume: false, progress: false, stop_after: 0 }).unwrap();
+    assert!(fit_train::calibration::path(&run).is_file(), "training writes the --k auto threshold");
+
+    // The user's data: a chair in millimetres with one part taken out; the box holds that part
+    // and three parts of another chair, each tossed to a random pose.
+    let pn = dir.join("partnet");
+    let mm = |m: &fit_data::mesh::TriMesh| m.map_vertices(|p| [p[0] * 1000.0, p[1] * 1000.0, p[2] * 1000.0]);
+    let mut parts = chair_parts(&pn, "100000");
+    let removed = parts.remove(2);
+    let partial: Vec<_> = parts.iter().map(|(n, m)| (n.clone(), mm(m))).collect();
+    let other = chair_parts(&pn, "100001");
+    let mut toolkit = vec![(format!("removed-{}", removed.0), tossed(&mm(&removed.1), 1))];
+    toolkit.extend(other.iter().take(3).enumerate().map(|(i, (n, m))| (format!("other-{n}"), tossed(&mm(m), 10 + i as u64))));
+    let (assembly, box_) = (dir.join("partial.obj"), dir.join("parts.obj"));
+    fit_data::mesh::write_obj_objects(&assembly, &partial).unwrap();
+    fit_data::mesh::write_obj_objects(&box_, &toolkit).unwrap();
+
+    let complete = |assembly: &Path, toolkit: &Path, k: &str, out: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_fit-complete"))
+            .args(["--quiet", "--k", k, "--checkpoint"])
+            .arg(&run)
+            .arg("--assembly")
+            .arg(assembly)
+            .arg("--toolkit")
+            .arg(toolkit)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    for (k, added) in [("1", Some(1)), ("2", Some(2)), ("auto", None)] {
+        let out = dir.join(format!("done-{k}"));
+        let o = complete(&assembly, &box_, k, &out);
+        assert!(o.status.success(), "--k {k}: {}", String::from_utf8_lossy(&o.stderr));
+        let objects = fit_data::mesh::load_obj_objects(&out.join("completed.obj")).unwrap();
+        let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("completion.json")).unwrap()).unwrap();
+        let n = report["chosen"].as_array().unwrap().len();
+        assert_eq!(objects.len(), partial.len() + n);
+        if let Some(a) = added {
+            assert_eq!(n, a);
+        } else {
+            assert!(n >= 1 && report["threshold"].as_f64().is_some(), "{report}");
+        }
+        assert_eq!(report["scores"].as_array().unwrap().len(), toolkit.len());
+        // Given parts come back unchanged, under their own names.
+        for ((name, mesh), (n2, m2)) in partial.iter().zip(&objects) {
+            assert_eq!(name, n2);
+            assert_eq!(mesh.faces.len(), m2.faces.len());
+            assert!(mesh.vertices.iter().zip(&m2.vertices).all(|(a, b)| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-2)));
+        }
+        // An added part is its own mesh moved rigidly (edge lengths kept).
+        let chosen = report["chosen"][0]["candidate"].as_u64().unwrap() as usize;
+        let (src, placed) = (&toolkit[chosen].1, &objects[partial.len()].1);
+        let edge = |m: &fit_data::mesh::TriMesh| fit_data::geometry::dist2(&m.vertices[m.faces[0][0] as usize], &m.vertices[m.faces[0][1] as usize]).sqrt();
+        assert!((edge(src) - edge(placed)).abs() < 1e-2 * edge(src).max(1.0));
+        let png = image::open(out.join("completion.png")).unwrap().to_rgb8();
+        let inked = png.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+        assert!(inked > 5000, "completion.png is nearly blank ({inked} pixels)");
+    }
+
+    // Bad input: one line naming the file (and the part).
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    let many: String = (0..21).map(|i| format!("o p{i}\nv {i} 0 0\nv {i} 1 0\nv {i} 0 1\nf {} {} {}\n", 3 * i + 1, 3 * i + 2, 3 * i + 3)).collect();
+    let cases = [
+        (write("empty.obj", ""), box_.clone(), "1", vec!["empty.obj", "no parts"]),
+        (write("notobj.obj", "\u{89}PNG this is not a mesh\n"), box_.clone(), "1", vec!["notobj.obj", "no parts"]),
+        (write("nofaces.obj", &format!("o seat\n{tri}o leg\nv 0 0 0\nv 1 0 0\n")), box_.clone(), "1", vec!["nofaces.obj", "'leg'", "no faces"]),
+        (write("nan.obj", "o seat\nv 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"), box_.clone(), "1", vec!["nan.obj", "'seat'", "non-finite"]),
+        (write("many.obj", &many), box_.clone(), "1", vec!["many.obj", "21 parts"]),
+        (assembly.clone(), box_.clone(), "5", vec!["parts.obj", "fewer than k = 5"]),
+    ];
+    for (a, t, k, needles) in cases {
+        let o = complete(&a, &t, k, &dir.join("bad"));
+        assert!(!o.status.success(), "{} was accepted", a.display());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        for n in needles {
+            assert!(err.contains(n), "{n:?} not in {err:?}");
+        }
+    }
+}

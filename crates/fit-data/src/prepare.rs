@@ -381,7 +381,13 @@ pub fn prepare_shape(
 /// The geometric core of preparation, shared with user inputs: meshes of one shape (in any
 /// frame and units) → prepared parts. `part_ids` are left at -1 for the caller to fill.
 pub fn prepare_meshes<K: PartialEq>(id: &str, meshes: &[TriMesh], keys: &[K], s: &PrepareSettings) -> (PreparedShape, f64) {
-    let norm = Normalisation::of_meshes(meshes);
+    prepare_meshes_with(id, meshes, keys, s, &Normalisation::of_meshes(meshes))
+}
+
+/// [`prepare_meshes`] under a given normalisation (`fit-complete` prepares a user's loose
+/// candidates at the scale of their assembly).
+pub fn prepare_meshes_with<K: PartialEq>(id: &str, meshes: &[TriMesh], keys: &[K], s: &PrepareSettings, norm: &Normalisation) -> (PreparedShape, f64) {
+    let norm = *norm;
     let (fps, dense): (Vec<Vec<crate::Point>>, Vec<Vec<crate::Point>>) = meshes
         .iter()
         .enumerate()

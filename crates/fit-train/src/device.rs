@@ -1,12 +1,14 @@
 //! Device selection: `--device` (else `BURN_DEVICE`, else the CPU backend), printed by the
-//! binaries. Asking for a backend that was not compiled in names the feature to enable.
+//! binaries. A comma-separated list (`cpu:0,cpu:1`, `wgpu:0,wgpu:1`, `cuda:0,cuda:1`) asks for
+//! data-parallel training. Asking for a backend that was not compiled in is an error naming
+//! the Cargo feature to enable.
 
 use burn::prelude::Device;
 
-/// The devices a name can ask for.
-pub const HELP: &str = "cpu (= flex), flex, ndarray";
+/// The device names understood.
+pub const HELP: &str = "cpu[:N] (= flex), flex, ndarray, wgpu[:N], vulkan[:N], metal[:N], cuda[:N]";
 
-/// Parses a device name.
+/// Parses one device name.
 pub fn parse(name: &str) -> Result<Device, String> {
     let name = name.trim().to_lowercase();
     let (kind, index) = match name.split_once(':') {
@@ -14,11 +16,40 @@ pub fn parse(name: &str) -> Result<Device, String> {
         None => (name.clone(), None),
     };
     match kind.as_str() {
+        // The CPU backends have one device; `cpu:N` names the N-th worker of a data-parallel
+        // run on it.
         "cpu" | "flex" => flex(),
         "ndarray" => ndarray(),
-        "wgpu" | "gpu" => wgpu(index.unwrap_or(0)),
+        "wgpu" | "gpu" => gpu::wgpu(index),
+        "vulkan" => gpu::vulkan(index),
+        "metal" => gpu::metal(index),
+        "cuda" => cuda(index.unwrap_or(0)),
         other => Err(format!("unknown device '{other}' (expected {HELP})")),
     }
+}
+
+/// Parses a comma-separated list of devices.
+pub fn parse_list(names: &str) -> Result<Vec<Device>, String> {
+    let devices = names.split(',').filter(|n| !n.trim().is_empty()).map(parse).collect::<Result<Vec<_>, _>>()?;
+    if devices.is_empty() {
+        return Err(format!("no device in '{names}' (expected {HELP})"));
+    }
+    Ok(devices)
+}
+
+/// `--device` if given, else `BURN_DEVICE`, else `cpu`; with the name used.
+pub fn select(arg: Option<&str>) -> Result<(Device, String), String> {
+    let (devices, name) = select_list(arg)?;
+    if devices.len() > 1 {
+        return Err(format!("'{name}' names {} devices; this command runs on one", devices.len()));
+    }
+    Ok((devices.into_iter().next().expect("parse_list returns at least one"), name))
+}
+
+/// Like [`select`], for a list of devices.
+pub fn select_list(arg: Option<&str>) -> Result<(Vec<Device>, String), String> {
+    let name = arg.map(str::to_string).or_else(|| std::env::var("BURN_DEVICE").ok()).unwrap_or_else(|| "cpu".into());
+    parse_list(&name).map(|d| (d, name))
 }
 
 #[cfg(feature = "flex")]
@@ -40,12 +71,59 @@ fn ndarray() -> Result<Device, String> {
     Err("the ndarray backend is not compiled in: build with `--features ndarray`".into())
 }
 
-fn wgpu(_index: usize) -> Result<Device, String> {
-    Err("the wgpu backend is not wired into fit-train yet (see issue 6); use cpu".into())
+#[cfg(feature = "cuda")]
+fn cuda(index: usize) -> Result<Device, String> {
+    Ok(Device::cuda(index))
+}
+#[cfg(not(feature = "cuda"))]
+fn cuda(_index: usize) -> Result<Device, String> {
+    Err("the CUDA backend is not compiled in: build with `--features cuda`".into())
 }
 
-/// `--device` if given, else `BURN_DEVICE`, else `cpu`.
-pub fn select(arg: Option<&str>) -> Result<(Device, String), String> {
-    let name = arg.map(str::to_string).or_else(|| std::env::var("BURN_DEVICE").ok()).unwrap_or_else(|| "cpu".into());
-    parse(&name).map(|d| (d, name))
+mod gpu {
+    //! The wgpu family. Without an index the backend picks its default adapter (on machines
+    //! without a GPU, Mesa's software Vulkan driver); `:N` asks for the N-th discrete GPU.
+    #[allow(unused_imports)]
+    use burn::prelude::Device;
+    #[cfg(any(feature = "wgpu", feature = "vulkan", feature = "metal"))]
+    use burn::tensor::DeviceKind;
+
+    #[cfg(any(feature = "wgpu", feature = "vulkan", feature = "metal"))]
+    fn kind(index: Option<usize>) -> DeviceKind {
+        index.map(DeviceKind::DiscreteGpu).unwrap_or(DeviceKind::DefaultDevice)
+    }
+
+    macro_rules! family {
+        ($name:ident, $feature:literal) => {
+            #[cfg(feature = $feature)]
+            pub fn $name(index: Option<usize>) -> Result<Device, String> {
+                Ok(Device::$name(kind(index)))
+            }
+            #[cfg(not(feature = $feature))]
+            pub fn $name(_index: Option<usize>) -> Result<Device, String> {
+                Err(concat!("the ", $feature, " backend is not compiled in: build with `--features ", $feature, "`").into())
+            }
+        };
+    }
+
+    family!(wgpu, "wgpu");
+    family!(vulkan, "vulkan");
+    family!(metal, "metal");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lists_and_errors() {
+        assert_eq!(parse_list("cpu:0, cpu:1").unwrap().len(), 2);
+        assert!(parse("tpu").unwrap_err().contains("unknown device 'tpu'"));
+        assert!(parse("cpu:x").unwrap_err().contains("not an index"));
+        assert!(parse_list(" , ").is_err());
+        #[cfg(not(feature = "wgpu"))]
+        assert!(parse("wgpu:0").unwrap_err().contains("--features wgpu"));
+        #[cfg(not(feature = "cuda"))]
+        assert!(parse("cuda:1").unwrap_err().contains("--features cuda"));
+    }
 }

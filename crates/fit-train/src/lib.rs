@@ -15,11 +15,15 @@
 //! - [`checkpoint`]: burn-train checkpoints written atomically; naming and loading them.
 //! - [`metrics`]: per-sample MA, SCD, PA, CA exactly as `docs/metrics.md` defines them.
 //! - [`eval`]: evaluation over every missing-part combination and toolkit (`fit-eval`).
+//! - [`complete`]: `fit-complete`, a user's assembly finished from their parts.
+//! - [`calibration`]: the `--k auto` score threshold.
 //! - [`tables`]: Table 1 and Table 3 as Markdown, JSON and CSV.
 //! - [`plot`]: training curves as a PNG.
 
 pub mod bench;
+pub mod calibration;
 pub mod checkpoint;
+pub mod complete;
 pub mod config;
 pub mod device;
 pub mod eval;

@@ -1,11 +1,11 @@
 //! Training curves as a PNG: the loss terms (log scale) and the validation MA / PA per epoch.
-//! Drawn directly into an RGB image (lines by Bresenham, text from the `font8x8` bitmap font),
-//! so it needs no window, GPU or system font.
+//! Drawn directly into an RGB image with `fit_render::draw` (lines, bitmap text), so it needs
+//! no window, GPU or system font.
 
 use std::path::Path;
 
 use anyhow::Result;
-use font8x8::UnicodeFonts;
+use fit_render::draw::{line, text};
 use image::{Rgb, RgbImage};
 
 use crate::run_log::EpochRow;
@@ -17,47 +17,6 @@ const GREY: Rgb<u8> = Rgb([200, 200, 200]);
 const BLACK: Rgb<u8> = Rgb([0, 0, 0]);
 const COLOURS: [Rgb<u8>; 6] = [Rgb([0, 0, 0]), Rgb([31, 119, 180]), Rgb([214, 39, 40]), Rgb([44, 160, 44]), Rgb([255, 127, 14]), Rgb([148, 103, 189])];
 
-fn put(img: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>) {
-    if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
-        img.put_pixel(x as u32, y as u32, c);
-    }
-}
-
-fn line(img: &mut RgbImage, (x0, y0): (i64, i64), (x1, y1): (i64, i64), c: Rgb<u8>) {
-    let (dx, dy) = ((x1 - x0).abs(), -(y1 - y0).abs());
-    let (sx, sy) = (if x0 < x1 { 1 } else { -1 }, if y0 < y1 { 1 } else { -1 });
-    let (mut x, mut y, mut err) = (x0, y0, dx + dy);
-    loop {
-        put(img, x, y, c);
-        put(img, x, y + 1, c); // two pixels thick
-        if x == x1 && y == y1 {
-            break;
-        }
-        let e2 = 2 * err;
-        if e2 >= dy {
-            err += dy;
-            x += sx;
-        }
-        if e2 <= dx {
-            err += dx;
-            y += sy;
-        }
-    }
-}
-
-fn text(img: &mut RgbImage, x: i64, y: i64, s: &str, c: Rgb<u8>) {
-    for (i, ch) in s.chars().enumerate() {
-        if let Some(glyph) = font8x8::BASIC_FONTS.get(ch) {
-            for (row, bits) in glyph.iter().enumerate() {
-                for bit in 0..8 {
-                    if bits & (1 << bit) != 0 {
-                        put(img, x + i as i64 * 8 + bit, y + row as i64, c);
-                    }
-                }
-            }
-        }
-    }
-}
 
 /// One panel: series of (epoch, value), drawn in `[x0, x0 + w] × [y0, y0 + h]`.
 struct Panel {

@@ -31,6 +31,7 @@ use fit_data::prepared::Dataset;
 use fit_data::toolkit::ToolkitKind;
 use fit_model::Fit;
 
+use crate::calibration;
 use crate::checkpoint::{self, AtomicCheckpointer};
 use crate::config::{Config, LrSchedule};
 use crate::eval::limited_samples;
@@ -112,7 +113,8 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
     let train_loader = TrainLoader::new(Arc::new(train_data.shapes), plan, done + 1, interrupter.clone());
     let val_samples = limited_samples(&val_data.shapes, 1, ToolkitKind::Original, cfg.eval.seed, t.val_samples);
     let n_val = val_samples.len();
-    let val_loader = ValLoader::new(Arc::new(val_data.shapes), val_samples, cfg.eval.batch_size);
+    let val_shapes = Arc::new(val_data.shapes);
+    let val_loader = ValLoader::new(val_shapes.clone(), val_samples, cfg.eval.batch_size);
 
     let run_log = RunLog::new(&out, rows, n_val);
     let (rows, log_error) = (run_log.rows(), run_log.error.clone());
@@ -165,6 +167,13 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
             None => "no checkpoint was written yet".into(),
         };
         bail!("{reason}; training stopped, {kept}");
+    }
+    // The --k auto threshold of fit-complete, from the best checkpoint.
+    if let Some(best) = checkpoint::best(&out) {
+        let resolved = checkpoint::Resolved { run: out.clone(), epoch: best, model_file: checkpoint::file(&out, "model", best), model: cfg.model.clone() };
+        let fit = checkpoint::load(&resolved, device)?;
+        let cal = calibration::calibrate(&fit, device, &val_shapes, t.k_max, cfg.eval.seed, t.val_samples, cfg.eval.batch_size, best);
+        fit_data::io::write_json(&calibration::path(&out), &cal)?;
     }
     Ok(RunReport { epochs: rows, out })
 }

@@ -1,4 +1,4 @@
-//! `fit-train --config configs/chair.toml [--resume] [--device cpu]`
+//! `fit-train --config configs/chair.toml [--resume] [--device cpu | --devices cuda:0,cuda:1]`
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -32,8 +32,9 @@ struct Cli {
     /// Continue from the run's last checkpoint.
     #[arg(long)]
     resume: bool,
-    /// Device (cpu, flex, ndarray); default: BURN_DEVICE, else cpu.
-    #[arg(long)]
+    /// Device, or a comma-separated list for data-parallel training (cpu, ndarray, wgpu[:N],
+    /// cuda:N, …; e.g. cuda:0,cuda:1); default: BURN_DEVICE, else cpu.
+    #[arg(long, visible_alias = "devices")]
     device: Option<String>,
     /// No progress bars or per-epoch lines.
     #[arg(long)]
@@ -41,7 +42,8 @@ struct Cli {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    let (device, name) = fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
+    let (devices, name) = fit_train::device::select_list(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
+    let device = devices[0].clone();
     if cli.bench_step {
         let (model, loss) = match &cli.config {
             Some(path) => {
@@ -58,9 +60,10 @@ fn run(cli: Cli) -> Result<()> {
     let text = std::fs::read_to_string(&config).with_context(|| format!("reading {}", config.display()))?;
     let cfg = Config::parse(&text, &config)?;
     if !cli.quiet {
-        eprintln!("device: {name} ({device:?}); output: {}", cfg.train.out.display());
+        let strategy = if devices.len() > 1 { format!("data-parallel over {} devices", devices.len()) } else { "single device".into() };
+        eprintln!("device: {name} ({devices:?}, {strategy}); output: {}", cfg.train.out.display());
     }
-    let report = train(&cfg, &text, std::slice::from_ref(&device), &RunOptions { resume: cli.resume, progress: !cli.quiet, stop_after: 0 })?;
+    let report = train(&cfg, &text, &devices, &RunOptions { resume: cli.resume, progress: !cli.quiet, stop_after: 0 })?;
     if let Some(last) = report.epochs.last() {
         let best = fit_train::checkpoint::best(&report.out).map(|e| fit_train::checkpoint::file(&report.out, "model", e).display().to_string()).unwrap_or_else(|| "none".into());
         println!("trained {} epochs; last validation MA {:.3} PA {:.3}; best checkpoint: {best} (evaluate with --checkpoint {})", last.epoch, last.val.ma, last.val.pa, report.out.display());

@@ -1,0 +1,241 @@
+//! `fit-complete`: finish a user's half-built assembly from their own box of parts.
+//!
+//! The given parts keep their meshes and the user's frame and units. Both sets go through the
+//! training preparation ([`fit_data::prepare::prepare_meshes_with`]): surface sampling, farthest
+//! point sampling, the assembly's normalisation (bounding-box centre to the origin, unit
+//! diagonal), PCA canonicalisation. The candidates share the assembly's scale, since a part's
+//! size is what tells a leg from a stretcher, but not its placement. The model scores the
+//! candidates and predicts their poses in the normalised frame; each chosen candidate's own mesh
+//! is then mapped canonical → predicted pose → the user's frame.
+
+use std::path::Path;
+
+use burn::prelude::Device;
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use fit_data::geometry::{Pose, to_point, to_vec};
+use fit_data::mesh::{TriMesh, load_obj_objects};
+use fit_data::prepare::prepare_meshes_with;
+use fit_data::prepared::PrepareSettings;
+use fit_data::toolkit::{Candidate, Sample};
+use fit_data::canonical::Normalisation;
+use fit_model::Fit;
+
+use crate::eval::{Predictor, predict};
+use crate::metrics::select_top_k;
+
+/// Most parts an assembly may have (the paper's filter).
+pub const MAX_PARTS: usize = 20;
+
+/// A named part mesh.
+#[derive(Debug, Clone)]
+pub struct Part {
+    /// Object / group name (or file stem).
+    pub name: String,
+    /// Its mesh, in the user's frame and units.
+    pub mesh: TriMesh,
+}
+
+/// How many candidates to add.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum KChoice {
+    /// Exactly this many.
+    Fixed(usize),
+    /// Every candidate scoring above this threshold (at least one).
+    Auto(f64),
+}
+
+/// A chosen candidate.
+#[derive(Debug, Clone, Serialize)]
+pub struct Chosen {
+    /// Index in the toolkit.
+    pub candidate: usize,
+    /// The candidate's name.
+    pub name: String,
+    /// Its score (sigmoid of the logit).
+    pub score: f32,
+    /// Rigid motion `[tx, ty, tz, qw, qx, qy, qz]` from where the part was in the toolkit file
+    /// to where it goes, in the user's frame and units.
+    pub pose: [f32; 7],
+    /// The mesh at its place.
+    #[serde(skip)]
+    pub placed: TriMesh,
+}
+
+/// The result of a completion.
+#[derive(Debug, Clone, Serialize)]
+pub struct Completion {
+    /// Parts added.
+    pub k: usize,
+    /// The threshold used with `--k auto`.
+    pub threshold: Option<f64>,
+    /// Every candidate's score, in toolkit order.
+    pub scores: Vec<f32>,
+    /// The chosen candidates, best first.
+    pub chosen: Vec<Chosen>,
+}
+
+fn problem(path: &Path, what: String) -> anyhow::Error {
+    anyhow::anyhow!("{}: {what}", path.display())
+}
+
+fn checked(path: &Path, parts: Vec<(String, TriMesh)>) -> anyhow::Result<Vec<Part>> {
+    let mut out = Vec::with_capacity(parts.len());
+    for (i, (name, mesh)) in parts.into_iter().enumerate() {
+        let name = if name.trim().is_empty() { format!("part{i}") } else { name };
+        if mesh.faces.is_empty() {
+            return Err(problem(path, format!("part '{name}' has no faces")));
+        }
+        if mesh.vertices.iter().flatten().any(|c| !c.is_finite()) {
+            return Err(problem(path, format!("part '{name}' has non-finite (NaN or infinite) coordinates")));
+        }
+        if let Err(e) = mesh.validate() {
+            return Err(problem(path, format!("part '{name}': {e}")));
+        }
+        out.push(Part { name, mesh });
+    }
+    Ok(out)
+}
+
+fn read_objects(path: &Path) -> anyhow::Result<Vec<(String, TriMesh)>> {
+    if !path.is_file() {
+        return Err(problem(path, "no such file".into()));
+    }
+    // tobj keeps only vertices that faces use, so a part without faces would silently vanish:
+    // look for one in the text first.
+    if let Some(name) = std::fs::read(path).ok().and_then(|b| faceless_object(&String::from_utf8_lossy(&b))) {
+        return Err(problem(path, format!("part '{name}' has no faces")));
+    }
+    let objects = load_obj_objects(path).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let objects: Vec<_> = objects.into_iter().filter(|(_, m)| !m.vertices.is_empty() || !m.faces.is_empty()).collect();
+    if objects.is_empty() {
+        return Err(problem(path, "no parts: not an OBJ file with faces, or empty (expected one `o` or `g` per part)".into()));
+    }
+    Ok(objects)
+}
+
+/// The first object or group that has vertices but no faces.
+fn faceless_object(text: &str) -> Option<String> {
+    let (mut name, mut verts, mut faces) = (None::<String>, 0usize, 0usize);
+    let mut check = |name: &Option<String>, verts: usize, faces: usize| name.clone().filter(|_| verts > 0 && faces == 0);
+    for line in text.lines() {
+        let line = line.trim_start();
+        if let Some(rest) = line.strip_prefix("o ").or_else(|| line.strip_prefix("g ")) {
+            if let Some(bad) = check(&name, verts, faces) {
+                return Some(bad);
+            }
+            (name, verts, faces) = (Some(rest.trim().to_string()), 0, 0);
+        } else if line.starts_with("v ") {
+            verts += 1;
+        } else if line.starts_with("f ") {
+            faces += 1;
+        }
+    }
+    check(&name, verts, faces)
+}
+
+/// Reads the incomplete assembly: one OBJ object or group per part, at most [`MAX_PARTS`].
+pub fn read_assembly(path: &Path) -> anyhow::Result<Vec<Part>> {
+    let parts = checked(path, read_objects(path)?)?;
+    if parts.len() > MAX_PARTS {
+        return Err(problem(path, format!("{} parts; FiT handles assemblies of at most {MAX_PARTS}", parts.len())));
+    }
+    Ok(parts)
+}
+
+/// Reads the toolkit: one OBJ with one object or group per part, or a folder of OBJ files
+/// with one part each (all objects of a file merged, named by the file).
+pub fn read_toolkit(path: &Path) -> anyhow::Result<Vec<Part>> {
+    if !path.is_dir() {
+        return checked(path, read_objects(path)?);
+    }
+    let mut files: Vec<_> = std::fs::read_dir(path)
+        .map_err(|e| problem(path, e.to_string()))?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(problem(path, "no .obj files in this folder".into()));
+    }
+    let mut parts = Vec::with_capacity(files.len());
+    for f in files {
+        let mut mesh = TriMesh::default();
+        for (_, m) in read_objects(&f)? {
+            mesh.append(&m);
+        }
+        let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        parts.extend(checked(&f, vec![(name, mesh)])?);
+    }
+    Ok(parts)
+}
+
+/// Completes `given` from `toolkit` with the model on `device`.
+pub fn complete(model: &Fit, device: &Device, given: &[Part], toolkit: &[Part], k: KChoice, settings: &PrepareSettings, toolkit_path: &Path) -> anyhow::Result<Completion> {
+    if let KChoice::Fixed(n) = k
+        && toolkit.len() < n
+    {
+        return Err(problem(toolkit_path, format!("{} candidates, fewer than k = {n}", toolkit.len())));
+    }
+    if toolkit.is_empty() {
+        return Err(problem(toolkit_path, "no candidates".into()));
+    }
+    let given_meshes: Vec<TriMesh> = given.iter().map(|p| p.mesh.clone()).collect();
+    let norm = Normalisation::of_meshes(&given_meshes);
+    let unit = |n: usize| vec![(); n];
+    let (assembly, _) = prepare_meshes_with("assembly", &given_meshes, &unit(given.len()), settings, &norm);
+    let cand_meshes: Vec<TriMesh> = toolkit.iter().map(|p| p.mesh.clone()).collect();
+    let (cands, _) = prepare_meshes_with("toolkit", &cand_meshes, &unit(toolkit.len()), settings, &norm);
+    let sample = Sample { shape: 0, missing: vec![], toolkit: (0..toolkit.len()).map(|part| Candidate { shape: 1, part, correct: false }).collect() };
+    let shapes = [assembly, cands];
+    let (scores, poses) = predict(&Predictor::Model(model, device), &shapes, std::slice::from_ref(&sample), 1).pop().expect("one sample in, one out");
+    let n = match k {
+        KChoice::Fixed(n) => n,
+        KChoice::Auto(t) => scores.iter().filter(|&&s| f64::from(s) > t).count().max(1),
+    };
+    let chosen = select_top_k(&scores, n)
+        .into_iter()
+        .map(|j| {
+            let motion = user_motion(&norm, &shapes[1].part_poses[j], &poses[j]);
+            Chosen { candidate: j, name: toolkit[j].name.clone(), score: scores[j], pose: motion.to_array(), placed: toolkit[j].mesh.map_vertices(|v| motion.apply(std::slice::from_ref(v))[0]) }
+        })
+        .collect();
+    Ok(Completion { k: n, threshold: match k { KChoice::Auto(t) => Some(t), KChoice::Fixed(_) => None }, scores, chosen })
+}
+
+/// The rigid motion, in the user's frame, of a candidate whose canonical frame is `canonical`
+/// (canonical → normalised toolkit frame) and whose predicted pose is `predicted`
+/// (canonical → normalised assembly frame): user → normalised → canonical → predicted → user.
+pub fn user_motion(norm: &Normalisation, canonical: &Pose, predicted: &Pose) -> Pose {
+    let map = |v: Vector3<f64>| -> Vector3<f64> {
+        let p = norm.apply(&to_point(v));
+        let c = canonical.apply_inverse(&[p])[0];
+        let w = predicted.apply(&[c])[0];
+        to_vec(&norm.invert(&w))
+    };
+    // The scale cancels, so the composition is rigid: R = R_pred · R_canonicalᵀ.
+    let r = predicted.rotation() * canonical.rotation().transpose();
+    Pose::from_rotation(&r, map(Vector3::zeros()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn user_motion_equals_the_pointwise_composition() {
+        let norm = Normalisation { centre: [10.0, -5.0, 2.0], scale: 250.0 };
+        let canonical = Pose::from_array(&[0.1, 0.2, -0.3, 0.9, 0.1, -0.3, 0.2]);
+        let predicted = Pose::from_array(&[-0.2, 0.05, 0.4, 0.5, -0.5, 0.5, 0.5]);
+        let motion = user_motion(&norm, &canonical, &predicted);
+        for v in [[0.0f32, 0.0, 0.0], [100.0, -20.0, 3.0], [-7.0, 55.0, 12.5]] {
+            let direct = norm.invert(&predicted.apply(&canonical.apply_inverse(&[norm.apply(&v)]))[0]);
+            let composed = motion.apply(&[v])[0];
+            for a in 0..3 {
+                assert!((direct[a] - composed[a]).abs() < 1e-2, "{direct:?} vs {composed:?}");
+            }
+        }
+    }
+}
