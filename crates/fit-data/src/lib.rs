@@ -13,6 +13,7 @@
 //! - [`synth`]: procedural chairs, tables and lamps written in PartNet's layout.
 //! - [`toolkit`]: missing-part combinations and the original / blended / training toolkits.
 //! - [`batch`]: padded, masked batches for the model.
+//! - [`preview`]: contact sheets of generated shapes (`fit-data synth --preview`).
 //!
 //! Nothing in this crate depends on a deep-learning framework: batches are plain
 //! `Vec<f32>` buffers with their shapes, which the model crate turns into tensors.
@@ -29,6 +30,7 @@ pub mod nn;
 pub mod partnet;
 pub mod prepare;
 pub mod prepared;
+pub mod preview;
 pub mod relations;
 pub mod sampling;
 pub mod stats;

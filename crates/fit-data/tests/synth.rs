@@ -64,3 +64,23 @@ fn generation_is_deterministic_for_a_seed() {
     assert!(read_all(&tmp.path().join("a")) != read_all(&tmp.path().join("c")));
     assert!(fit_data::synth::generate("sofa", 1, 0, tmp.path()).unwrap_err().to_string().contains("sofa"));
 }
+
+#[test]
+fn synth_preview_draws_a_contact_sheet() {
+    let tmp = tempfile::tempdir().unwrap();
+    let png = tmp.path().join("sheet.png");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fit-data"))
+        .args(["synth", "--category", "table", "--count", "6", "--out"])
+        .arg(tmp.path().join("pn"))
+        .arg("--preview")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let img = image::open(&png).unwrap().to_rgb8();
+    // 6 tiles in rows of 4: two rows of 240-pixel tiles plus captions.
+    assert_eq!(img.width(), 4 * 240);
+    assert!(img.height() > 2 * 240);
+    let inked = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+    assert!(inked > 6 * 2000, "the sheet is nearly blank ({inked} pixels drawn)");
+}

@@ -11,3 +11,10 @@ pub mod sheet;
 
 pub use image::{Rgb, RgbImage};
 pub use scene::{Item, Scene};
+
+/// A picture encoded as PNG.
+pub fn png_bytes(img: &RgbImage) -> Result<Vec<u8>, image::ImageError> {
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::Png)?;
+    Ok(bytes.into_inner())
+}

@@ -73,7 +73,7 @@ pub fn calibrate(model: &Fit, device: &Device, shapes: &[PreparedShape], k_max: 
 /// Reads `RUN/calibration.json`.
 pub fn read(run: &Path) -> Result<Calibration> {
     let p = path(run);
-    fit_data::io::read_json(&p).with_context(|| format!("{}: no calibrated threshold for --k auto (fit-train writes it when training ends); give --k N", p.display()))
+    fit_data::io::read_json(&p).context("no calibrated threshold for --k auto (fit-train writes it when training ends); give --k N")
 }
 
 #[cfg(test)]

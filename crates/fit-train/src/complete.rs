@@ -118,7 +118,7 @@ fn read_objects(path: &Path) -> anyhow::Result<Vec<(String, TriMesh)>> {
 /// The first object or group that has vertices but no faces.
 fn faceless_object(text: &str) -> Option<String> {
     let (mut name, mut verts, mut faces) = (None::<String>, 0usize, 0usize);
-    let mut check = |name: &Option<String>, verts: usize, faces: usize| name.clone().filter(|_| verts > 0 && faces == 0);
+    let check = |name: &Option<String>, verts: usize, faces: usize| name.clone().filter(|_| verts > 0 && faces == 0);
     for line in text.lines() {
         let line = line.trim_start();
         if let Some(rest) = line.strip_prefix("o ").or_else(|| line.strip_prefix("g ")) {

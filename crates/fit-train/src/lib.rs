@@ -18,6 +18,7 @@
 //! - [`complete`]: `fit-complete`, a user's assembly finished from their parts.
 //! - [`calibration`]: the `--k auto` score threshold.
 //! - [`tables`]: Table 1 and Table 3 as Markdown, JSON and CSV.
+//! - [`render`]: pictures of evaluated samples (`fit-eval --render`).
 //! - [`plot`]: training curves as a PNG.
 
 pub mod bench;
@@ -30,6 +31,7 @@ pub mod eval;
 pub mod loader;
 pub mod metrics;
 pub mod plot;
+pub mod render;
 pub mod renderer;
 pub mod run_log;
 pub mod run_metrics;

@@ -104,9 +104,7 @@ pub fn render(rows: &[EpochRow]) -> RgbImage {
 
 /// Writes the curves of `rows` to `path` as a PNG, atomically.
 pub fn write_png(rows: &[EpochRow], path: &Path) -> Result<()> {
-    let img = render(rows);
-    let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
+    let bytes = fit_render::png_bytes(&render(rows))?;
     fit_data::io::write_atomic(path, |w| w.write_all(&bytes))?;
     Ok(())
 }

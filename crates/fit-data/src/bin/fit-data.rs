@@ -34,6 +34,9 @@ enum Command {
         /// Output folder (PartNet root).
         #[arg(long)]
         out: PathBuf,
+        /// Also draw a contact sheet of the first 16 generated shapes to this PNG.
+        #[arg(long)]
+        preview: Option<PathBuf>,
     },
     /// Prepare a PartNet-layout folder: sampled, canonicalised parts as .npz per shape.
     Prepare {
@@ -83,8 +86,17 @@ enum Command {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Synth { category, count, seed, out } => {
+        Command::Synth { category, count, seed, out, preview } => {
             let splits = fit_data::synth::generate(&category, count, seed, &out)?;
+            if let Some(png) = preview {
+                let mut ids: Vec<String> = splits.iter().flatten().cloned().collect();
+                ids.sort();
+                ids.truncate(16);
+                let sheet = fit_data::preview::contact_sheet(&out, &ids, 4, 240)?;
+                let bytes = fit_render::png_bytes(&sheet).map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+                fit_data::io::write_atomic(&png, |w| w.write_all(&bytes))?;
+                println!("drew {} shapes in {}", ids.len(), png.display());
+            }
             println!(
                 "wrote {count} {category} shapes to {} (train {}, val {}, test {})",
                 out.display(),

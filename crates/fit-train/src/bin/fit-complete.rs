@@ -121,11 +121,7 @@ fn run(cli: Cli) -> Result<()> {
     fit_data::io::write_json(&cli.out.join("completion.json"), &report)?;
     let png = picture(&given.iter().map(|p| p.mesh.clone()).collect::<Vec<_>>(), &done.chosen.iter().map(|c| c.placed.clone()).collect::<Vec<_>>());
     let png_path = cli.out.join("completion.png");
-    fit_data::io::write_atomic(&png_path, |w| {
-        let mut bytes = std::io::Cursor::new(Vec::new());
-        png.write_to(&mut bytes, image::ImageFormat::Png).map_err(std::io::Error::other)?;
-        w.write_all(bytes.get_ref())
-    })?;
+    fit_data::io::write_atomic(&png_path, |w| w.write_all(&fit_render::png_bytes(&png).map_err(std::io::Error::other)?))?;
     if let Some(t) = done.threshold {
         println!("k = auto: threshold {t:.3} → {} part(s)", done.k);
     }

@@ -50,7 +50,14 @@ struct Cli {
     /// Evaluate at most this many samples per setting (spread evenly); 0 = all.
     #[arg(long, default_value_t = 0)]
     max_samples: usize,
-    /// Device (cpu, flex, ndarray); default: BURN_DEVICE, else cpu.
+    /// Draw this many evaluated samples (spread over the run) as PNGs: prediction (given grey,
+    /// correct green, wrong red) beside the ground truth.
+    #[arg(long, default_value_t = 0)]
+    render: usize,
+    /// Folder for the --render pictures [default: OUT/render].
+    #[arg(long)]
+    render_dir: Option<PathBuf>,
+    /// Device (cpu, flex, ndarray, wgpu, …); default: BURN_DEVICE, else cpu.
     #[arg(long)]
     device: Option<String>,
     /// No progress bar.
@@ -120,6 +127,18 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         })?;
+    }
+    if cli.render > 0 && !records.is_empty() {
+        let dir = cli.render_dir.clone().unwrap_or_else(|| out.join("render"));
+        let shapes: std::collections::HashMap<&str, &fit_data::PreparedShape> = data.shapes.iter().map(|s| (s.id.as_str(), s)).collect();
+        let n = cli.render.min(records.len());
+        for i in 0..n {
+            let r = &records[i * records.len() / n];
+            let Some(img) = fit_train::render::render_sample(&shapes, r, 360) else { continue };
+            let path = dir.join(format!("{:03}-{}-k{}-{}.png", i, r.shape, r.k, r.toolkit_kind));
+            fit_data::io::write_atomic(&path, |w| w.write_all(&fit_render::png_bytes(&img).map_err(std::io::Error::other)?))?;
+        }
+        eprintln!("drew {n} samples in {}", dir.display());
     }
     eprintln!("wrote {}/{stem}.{{json,csv}}", out.display());
     Ok(())

@@ -1,0 +1,117 @@
+//! Pictures of evaluated samples (`fit-eval --render N`): the prediction (given parts grey at
+//! their ground-truth poses, chosen candidates at their predicted poses, green when correct and
+//! red when not) beside the ground truth (given parts grey, missing parts blue).
+
+use std::collections::HashMap;
+
+use fit_data::geometry::Pose;
+use fit_data::prepared::PreparedShape;
+use fit_render::{Item, Rgb, RgbImage, Scene};
+
+use crate::eval::SampleRecord;
+
+const GREY: Rgb<u8> = Rgb([165, 165, 165]);
+const GREEN: Rgb<u8> = Rgb([40, 170, 70]);
+const RED: Rgb<u8> = Rgb([215, 40, 40]);
+const BLUE: Rgb<u8> = Rgb([40, 100, 215]);
+
+/// Whether each selected candidate is correct, counting a multiset: every missing part can be
+/// covered once, by a candidate of its own shape and geometric class.
+pub fn selected_correct(shapes: &HashMap<&str, &PreparedShape>, r: &SampleRecord) -> Vec<bool> {
+    let Some(own) = shapes.get(r.shape.as_str()) else { return vec![false; r.selected.len()] };
+    let mut open: Vec<i64> = r.missing.iter().map(|&m| own.geo_part_ids[m]).collect();
+    r.selected
+        .iter()
+        .map(|&j| {
+            let c = &r.toolkit[j];
+            if c.shape != r.shape {
+                return false;
+            }
+            let class = own.geo_part_ids[c.part];
+            match open.iter().position(|&g| g == class) {
+                Some(i) => {
+                    open.swap_remove(i);
+                    true
+                }
+                None => false,
+            }
+        })
+        .collect()
+}
+
+fn cloud(points: &[[f32; 3]], pose: &Pose, colour: Rgb<u8>) -> Item {
+    Item::Points { points: pose.apply(points), colour }
+}
+
+/// The two-tile picture of one evaluated sample; `None` if its shapes are not in `shapes`.
+pub fn render_sample(shapes: &HashMap<&str, &PreparedShape>, r: &SampleRecord, size: u32) -> Option<RgbImage> {
+    let own = shapes.get(r.shape.as_str())?;
+    let given: Vec<usize> = (0..own.num_parts()).filter(|i| !r.missing.contains(i)).collect();
+    let mut predicted = Scene::new();
+    let mut truth = Scene::new();
+    for &g in &given {
+        predicted.push(cloud(&own.part_pcs[g], &own.part_poses[g], GREY));
+        truth.push(cloud(&own.part_pcs[g], &own.part_poses[g], GREY));
+    }
+    for &m in &r.missing {
+        truth.push(cloud(&own.part_pcs[m], &own.part_poses[m], BLUE));
+    }
+    let correct = selected_correct(shapes, r);
+    for ((&j, pose), ok) in r.selected.iter().zip(&r.poses).zip(&correct) {
+        let c = &r.toolkit[j];
+        let src = shapes.get(c.shape.as_str())?;
+        predicted.push(cloud(&src.part_pcs[c.part], &Pose::from_array(pose), if *ok { GREEN } else { RED }));
+    }
+    let m = &r.metrics;
+    let caption = format!("{} k={} {}: MA {:.2} PA {:.2}", r.shape, r.k, r.toolkit_kind, m.ma, m.pa);
+    Some(fit_render::sheet::sheet(&[(predicted.render(size, size), caption), (truth.render(size, size), "ground truth".into())], 2))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::CandidateRecord;
+    use crate::metrics::SampleMetrics;
+
+    fn shape(id: &str, classes: &[i64]) -> PreparedShape {
+        let n = classes.len();
+        PreparedShape {
+            id: id.into(),
+            part_pcs: (0..n).map(|i| vec![[i as f32 * 0.1, 0.0, 0.0], [i as f32 * 0.1, 0.1, 0.0]]).collect(),
+            part_poses: vec![Pose::IDENTITY; n],
+            part_ids: classes.to_vec(),
+            geo_part_ids: classes.to_vec(),
+            contact_points: vec![0.0; n * n * 4],
+            sym_plane: [1.0, 0.0, 0.0, 0.0],
+            normalisation: [0.0, 0.0, 0.0, 1.0],
+        }
+    }
+
+    #[test]
+    fn correctness_is_a_multiset_over_own_shape_and_class() {
+        let a = shape("a", &[0, 1, 1, 2]);
+        // Shape b's parts lie elsewhere, so its (wrong) part is not hidden behind a's.
+        let mut b = shape("b", &[0, 1, 1, 2]);
+        b.part_pcs.iter_mut().flatten().for_each(|p| p[1] += 0.5);
+        let shapes: HashMap<&str, &PreparedShape> = [("a", &a), ("b", &b)].into_iter().collect();
+        let cand = |s: &str, p: usize| CandidateRecord { shape: s.into(), part: p };
+        let r = SampleRecord {
+            shape: "a".into(),
+            k: 2,
+            toolkit_kind: "original",
+            missing: vec![1, 3],
+            // Two legs of class 1 for one missing class-1 part, and a class-1 part of "b".
+            toolkit: vec![cand("a", 1), cand("a", 2), cand("b", 1), cand("a", 3)],
+            scores: vec![0.9, 0.8, 0.7, 0.1],
+            selected: vec![0, 1, 2],
+            poses: vec![Pose::IDENTITY.to_array(); 3],
+            identical: false,
+            metrics: SampleMetrics { ma: 0.5, scd: 0.0, pa: 0.0, ca: None },
+        };
+        assert_eq!(selected_correct(&shapes, &r), vec![true, false, false]);
+        let img = render_sample(&shapes, &r, 64).unwrap();
+        let [greenish, reddish] = [(1, 0), (0, 1)].map(|(hi, lo)| img.pixels().filter(|p| i32::from(p.0[hi]) > i32::from(p.0[lo]) + 50 && p.0[2] < 120).count());
+        assert!(greenish > 0, "a correct part is drawn green");
+        assert!(reddish > 0, "a wrong part is drawn red");
+    }
+}
