@@ -94,6 +94,19 @@ fn binaries_train_and_print_table_1() {
     let t3 = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--quiet", "--table", "3", "--baseline", "random", "--out"]).arg(tmp.path().join("t3")).arg("--config").arg(&cfg_path).output().unwrap();
     assert!(t3.status.success(), "{}", String::from_utf8_lossy(&t3.stderr));
     assert!(String::from_utf8_lossy(&t3.stdout).contains("original / identical"));
+    // The oracle bounds the metrics: the right parts at the ground-truth poses.
+    let oracle = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--quiet", "--k", "1,2", "--baseline", "oracle", "--out"]).arg(tmp.path().join("oracle")).arg("--config").arg(&cfg_path).output().unwrap();
+    assert!(oracle.status.success(), "{}", String::from_utf8_lossy(&oracle.stderr));
+    let table = String::from_utf8_lossy(&oracle.stdout);
+    for row in ["| 1 | original | 100.00 | 0.0000 | 100.00 |", "| 2 | blended | 100.00 | 0.0000 | 100.00 |"] {
+        assert!(table.contains(row), "missing {row:?} in\n{table}");
+    }
+    // Finished evaluations side by side.
+    let cmp = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--out"]).arg(tmp.path().join("cmp")).arg("--compare").arg(&out).arg(tmp.path().join("oracle/table1-test.json")).output().unwrap();
+    assert!(cmp.status.success(), "{}", String::from_utf8_lossy(&cmp.stderr));
+    let table = String::from_utf8_lossy(&cmp.stdout);
+    assert!(table.contains("| run | k | toolkit |") && table.contains("| run | 1 | original |") && table.contains("| table1-test | 1 | original | 100.00 |"), "{table}");
+    assert_eq!(std::fs::read_to_string(tmp.path().join("cmp/compare-table1-test.csv")).unwrap().lines().count(), 1 + 4 + 4);
     // Bad input: a missing checkpoint is a one-line error naming it.
     let bad = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--quiet", "--checkpoint", "/nonexistent/ck", "--config"]).arg(&cfg_path).output().unwrap();
     assert!(!bad.status.success());
@@ -108,11 +121,17 @@ fn resumed_run_equals_uninterrupted_run() {
     let device = fit_train::device::parse("cpu").unwrap();
     let devices = std::slice::from_ref(&device);
     let (a_cfg, a_text) = tiny(&prep, &tmp.path().join("a"), "");
-    let a = train(&a_cfg, &a_text, devices, &RunOptions { resume: false, progress: false, stop_after: 0 }).unwrap();
+    let a = train(&a_cfg, &a_text, devices, &RunOptions { resume: false, progress: false, stop_after: 0, ddp: false }).unwrap();
     let (b_cfg, b_text) = tiny(&prep, &tmp.path().join("b"), "");
-    train(&b_cfg, &b_text, devices, &RunOptions { resume: false, progress: false, stop_after: 1 }).unwrap();
+    train(&b_cfg, &b_text, devices, &RunOptions { resume: false, progress: false, stop_after: 1, ddp: false }).unwrap();
     assert_eq!(checkpoint::latest_complete(&tmp.path().join("b")), Some(1));
-    let b = train(&b_cfg, &b_text, devices, &RunOptions { resume: true, progress: false, stop_after: 0 }).unwrap();
+    // Leftovers of a killed epoch (a lone record, partial logs) do not survive the resume.
+    let stale = checkpoint::file(&tmp.path().join("b"), "model", 9);
+    std::fs::write(&stale, b"stale").unwrap();
+    std::fs::create_dir_all(tmp.path().join("b/valid/epoch-2")).unwrap();
+    std::fs::write(tmp.path().join("b/valid/epoch-2/val_ma.log"), "0.0,1\n").unwrap();
+    let b = train(&b_cfg, &b_text, devices, &RunOptions { resume: true, progress: false, stop_after: 0, ddp: false }).unwrap();
+    assert!(!stale.exists());
     assert_eq!(a.epochs.len(), 2);
     assert_eq!(b.epochs.len(), 2);
     for (x, y) in a.epochs.iter().zip(&b.epochs) {
@@ -140,11 +159,11 @@ fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
     let devices = std::slice::from_ref(&device);
     let out = tmp.path().join("run");
     let (cfg, text) = tiny(&prep, &out, "");
-    train(&cfg, &text, devices, &RunOptions { resume: false, progress: false, stop_after: 1 }).unwrap();
+    train(&cfg, &text, devices, &RunOptions { resume: false, progress: false, stop_after: 1, ddp: false }).unwrap();
     // Resume with an absurd learning rate: the weights blow up and the loss becomes NaN.
     let blown = text.replace("learning_rate = 1e-3", "learning_rate = 1e30").replace("epochs = 2", "epochs = 4");
     let cfg = Config::parse(&blown, Path::new("blown.toml")).unwrap();
-    let err = train(&cfg, &blown, devices, &RunOptions { resume: true, progress: false, stop_after: 0 }).unwrap_err().to_string();
+    let err = train(&cfg, &blown, devices, &RunOptions { resume: true, progress: false, stop_after: 0, ddp: false }).unwrap_err().to_string();
     assert!(err.contains("non-finite loss") && err.contains("last good checkpoint (epoch 1)"), "{err}");
     assert_eq!(checkpoint::latest_complete(&out), Some(1));
     assert_eq!(checkpoint::model_epochs(&out), vec![1]);
@@ -179,7 +198,7 @@ fn two_cpu_devices_follow_the_single_device_loss_curve() {
     let tmp = tempfile::tempdir().unwrap();
     let prep = prepared(tmp.path());
     let cpu = fit_train::device::parse("cpu").unwrap();
-    let opts = RunOptions { resume: false, progress: false, stop_after: 0 };
+    let opts = RunOptions { resume: false, progress: false, stop_after: 0, ddp: false };
     let (one_cfg, one_text) = tiny_no_dropout(&prep, &tmp.path().join("one"));
     let one = train(&one_cfg, &one_text, std::slice::from_ref(&cpu), &opts).unwrap();
     let (two_cfg, two_text) = tiny_no_dropout(&prep, &tmp.path().join("two"));
@@ -279,7 +298,7 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
     let run = dir.join("run");
     let (cfg, text) = tiny(&prep, &run, "");
     let cpu = fit_train::device::parse("cpu").unwrap();
-    train(&cfg, &text, std::slice::from_ref(&cpu), &RunOptions { resume: false, progress: false, stop_after: 0 }).unwrap();
+    train(&cfg, &text, std::slice::from_ref(&cpu), &RunOptions { resume: false, progress: false, stop_after: 0, ddp: false }).unwrap();
     assert!(fit_train::calibration::path(&run).is_file(), "training writes the --k auto threshold");
 
     // The user's data: a chair in millimetres with one part taken out; the box holds that part
@@ -364,4 +383,14 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
             assert!(err.contains(n), "{n:?} not in {err:?}");
         }
     }
+}
+
+#[test]
+fn ddp_off_cuda_is_a_clear_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let prep = prepared(tmp.path());
+    let (cfg, text) = tiny(&prep, &tmp.path().join("run"), "");
+    let devices = fit_train::device::parse_list("cpu:0,cpu:1").unwrap();
+    let err = train(&cfg, &text, &devices, &RunOptions { resume: false, progress: false, stop_after: 0, ddp: true }).unwrap_err().to_string();
+    assert!(err.contains("--ddp") && err.contains("CUDA"), "{err}");
 }

@@ -88,6 +88,30 @@ pub fn latest_complete(run: &Path) -> Option<usize> {
     model_epochs(run).into_iter().rev().find(|&e| ["optim", "scheduler"].iter().all(|k| file(run, k, e).is_file()))
 }
 
+/// Removes what a run wrote after `epoch` (all of it for 0): checkpoint records, burn's
+/// per-epoch logs and the calibration, so a fresh or resumed run never mixes with leftovers of
+/// an earlier one (a killed epoch's partial logs, another run's checkpoints).
+pub fn clear_after(run: &Path, epoch: usize) -> std::io::Result<()> {
+    let number = |name: &str, prefix: &str, suffix: &str| name.strip_prefix(prefix)?.strip_suffix(suffix)?.parse::<usize>().ok();
+    for entry in std::fs::read_dir(dir(run)).into_iter().flatten().flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if ["model-", "optim-", "scheduler-"].iter().any(|p| number(&name, p, ".bpk").is_some_and(|e| e > epoch)) {
+            std::fs::remove_file(entry.path())?;
+        }
+    }
+    for split in ["train", "valid"] {
+        for entry in std::fs::read_dir(run.join(split)).into_iter().flatten().flatten() {
+            if number(&entry.file_name().to_string_lossy(), "epoch-", "").is_some_and(|e| e > epoch) {
+                std::fs::remove_dir_all(entry.path())?;
+            }
+        }
+    }
+    match std::fs::remove_file(crate::calibration::path(run)) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    }
+}
+
 /// The best epoch with a model file: highest validation MA in `metrics.csv`, the earliest on
 /// ties (burn-train's rule); the newest when the CSV has no usable rows.
 pub fn best(run: &Path) -> Option<usize> {

@@ -2,8 +2,6 @@
 //! and blended toolkits, scored by [`crate::metrics`].
 
 use burn::prelude::*;
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -21,19 +19,15 @@ pub enum Predictor<'a> {
     Model(&'a Fit, &'a Device),
     /// The random-selection reference: seeded uniform scores, identity poses at the origin.
     Random(u64),
+    /// The oracle: the right parts at the ground-truth poses ([`crate::baselines::oracle`]).
+    Oracle,
 }
 
 /// Scores and poses per sample.
 pub fn predict(predictor: &Predictor, shapes: &[PreparedShape], samples: &[Sample], batch_size: usize) -> Vec<(Vec<f32>, Vec<Pose>)> {
     match predictor {
-        Predictor::Random(seed) => samples
-            .iter()
-            .enumerate()
-            .map(|(i, s)| {
-                let mut rng = ChaCha8Rng::seed_from_u64(fit_data::prepare::stable_hash(&[b"random", &seed.to_le_bytes(), &(i as u64).to_le_bytes()]));
-                ((0..s.toolkit.len()).map(|_| rng.random::<f32>()).collect(), vec![Pose::IDENTITY; s.toolkit.len()])
-            })
-            .collect(),
+        Predictor::Random(seed) => crate::baselines::random(*seed, samples),
+        Predictor::Oracle => crate::baselines::oracle(shapes, samples),
         Predictor::Model(model, device) => {
             let mut out = Vec::with_capacity(samples.len());
             for chunk in samples.chunks(batch_size.max(1)) {

@@ -17,10 +17,12 @@
 //! - [`eval`]: evaluation over every missing-part combination and toolkit (`fit-eval`).
 //! - [`complete`]: `fit-complete`, a user's assembly finished from their parts.
 //! - [`calibration`]: the `--k auto` score threshold.
+//! - [`baselines`]: the random and oracle references.
 //! - [`tables`]: Table 1 and Table 3 as Markdown, JSON and CSV.
 //! - [`render`]: pictures of evaluated samples (`fit-eval --render`).
 //! - [`plot`]: training curves as a PNG.
 
+pub mod baselines;
 pub mod bench;
 pub mod calibration;
 pub mod checkpoint;

@@ -144,13 +144,22 @@ pub struct Summary {
     /// Samples.
     pub samples: usize,
     /// Mean MA.
+    #[serde(deserialize_with = "nan_if_null")]
     pub ma: f64,
     /// Mean SCD.
+    #[serde(deserialize_with = "nan_if_null")]
     pub scd: f64,
     /// Mean PA.
+    #[serde(deserialize_with = "nan_if_null")]
     pub pa: f64,
     /// Mean CA over samples with contact pairs (NaN when none has).
+    #[serde(deserialize_with = "nan_if_null")]
     pub ca: f64,
+}
+
+/// JSON writes NaN as `null`; read it back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// Averages per-sample metrics.

@@ -2,13 +2,13 @@
 //! Table 3 (k = 2 split into identical / non-identical pairs, with their proportion), as
 //! Markdown, JSON and CSV. MA, PA and CA are in percent as in the paper.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::eval::SampleRecord;
 use crate::metrics::{Summary, summarise};
 
 /// One table row.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Row {
     /// Missing parts.
     pub k: usize,
@@ -79,4 +79,57 @@ pub fn csv(rows: &[Row]) -> String {
         s.push_str(&format!("{},{},{},{},{},{},{},{}\n", r.k, r.group, r.proportion, m.samples, m.ma, m.scd, m.pa, m.ca));
     }
     s
+}
+
+/// Runs side by side (`fit-eval --compare`): the rows of each, labelled with its name.
+pub fn compare_markdown(runs: &[(String, Vec<Row>)], with_proportion: bool) -> String {
+    let mut s = String::from(if with_proportion {
+        "| run | k | pair | prop. | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |\n|---|---|---|---|---|---|---|---|---|\n"
+    } else {
+        "| run | k | toolkit | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |\n|---|---|---|---|---|---|---|---|\n"
+    });
+    // Rows grouped by (k, toolkit) so the runs of one setting sit together, as in the paper.
+    let mut keys: Vec<(usize, String)> = runs.iter().flat_map(|(_, rows)| rows.iter().map(|r| (r.k, r.group.clone()))).collect();
+    keys.sort();
+    keys.dedup();
+    for (k, group) in keys {
+        for (name, rows) in runs {
+            for r in rows.iter().filter(|r| r.k == k && r.group == group) {
+                let m = &r.summary;
+                let prop = if with_proportion { format!(" {} |", pct(r.proportion)) } else { String::new() };
+                s.push_str(&format!("| {name} | {k} | {group} |{prop} {} | {:.4} | {} | {} | {} |\n", pct(m.ma), m.scd, pct(m.pa), pct(m.ca), m.samples));
+            }
+        }
+    }
+    s
+}
+
+/// CSV of [`compare_markdown`]'s rows.
+pub fn compare_csv(runs: &[(String, Vec<Row>)]) -> String {
+    let mut s = String::from("run,k,group,proportion,samples,ma,scd,pa,ca\n");
+    for (name, rows) in runs {
+        for r in rows {
+            let m = &r.summary;
+            s.push_str(&format!("{name},{},{},{},{},{},{},{},{}\n", r.k, r.group, r.proportion, m.samples, m.ma, m.scd, m.pa, m.ca));
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(k: usize, group: &str, ma: f64) -> Row {
+        Row { k, group: group.into(), proportion: 1.0, summary: Summary { ma, scd: 0.001, pa: 0.5, ca: f64::NAN, samples: 10 } }
+    }
+
+    #[test]
+    fn comparison_groups_settings_and_labels_runs() {
+        let runs = vec![("fit".to_string(), vec![row(1, "original", 0.9), row(2, "original", 0.7)]), ("random".to_string(), vec![row(1, "original", 0.2)])];
+        let md = compare_markdown(&runs, false);
+        let lines: Vec<&str> = md.lines().skip(2).collect();
+        assert_eq!(lines, ["| fit | 1 | original | 90.00 | 0.0010 | 50.00 | n/a | 10 |", "| random | 1 | original | 20.00 | 0.0010 | 50.00 | n/a | 10 |", "| fit | 2 | original | 70.00 | 0.0010 | 50.00 | n/a | 10 |"]);
+        assert_eq!(compare_csv(&runs).lines().count(), 4);
+    }
 }

@@ -24,6 +24,7 @@ use burn::prelude::*;
 use burn::train::checkpoint::{ComposedCheckpointingStrategy, KeepLastNCheckpoints, MetricCheckpointingStrategy};
 use burn::train::logger::FileMetricLogger;
 use burn::train::metric::store::{Aggregate, Direction, Split as MetricSplit};
+use burn::tensor::distributed::{DistributedConfig, ReduceOperation};
 use burn::train::{ExecutionStrategy, Interrupter, Learner, MultiDeviceOptim, SupervisedTraining, TrainingStrategy};
 
 use fit_data::partnet::Split;
@@ -49,6 +50,9 @@ pub struct RunOptions {
     pub progress: bool,
     /// Stop after this many epochs of this invocation (for tests of resuming); 0 = no limit.
     pub stop_after: usize,
+    /// With several devices: burn-train's DDP strategy (a model replica per device, gradients
+    /// all-reduced) instead of its multi-device strategy (gradients summed on the first device).
+    pub ddp: bool,
 }
 
 /// What a run did.
@@ -75,6 +79,11 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
     if train_data.shapes.is_empty() {
         bail!("{}: the training split has no shapes", cfg.data.prep.display());
     }
+    // burn 0.22 implements DDP's all-reduce for CUDA (and remote) devices only; elsewhere it
+    // panics mid-launch.
+    if opts.ddp && devices.len() > 1 && !devices.iter().all(|d| format!("{d:?}").contains("Cuda")) {
+        bail!("--ddp: burn 0.22 runs DDP's all-reduce on CUDA devices only; without --ddp the multi-device strategy trains on {devices:?}");
+    }
     if t.batch_size < devices.len() {
         bail!("train.batch_size = {} is smaller than the {} devices it is split across", t.batch_size, devices.len());
     }
@@ -88,6 +97,7 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
         checkpoint::check_resumable(&out, epoch, &cfg.model, device)?;
     }
     let done = resumed.unwrap_or(0);
+    checkpoint::clear_after(&out, done).with_context(|| format!("clearing {} after epoch {done}", out.display()))?;
     let csv_path = out.join("metrics.csv");
     let rows = if done > 0 { read_rows(&csv_path, done) } else { Vec::new() };
     fit_data::io::write_atomic(&out.join("config.toml"), |w| w.write_all(config_text.as_bytes()))?;
@@ -125,6 +135,9 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
         .build();
     let strategy: TrainingStrategy<_> = if devices.len() == 1 {
         ExecutionStrategy::SingleDevice(ad.clone()).into()
+    } else if opts.ddp {
+        // Sum: each shard's loss is already weighted by its share of the batch.
+        ExecutionStrategy::ddp(devices.iter().map(|d| d.clone().autodiff()).collect(), DistributedConfig { all_reduce_op: ReduceOperation::Sum }).into()
     } else {
         ExecutionStrategy::MultiDevice(devices.iter().map(|d| d.clone().autodiff()).collect(), MultiDeviceOptim::OptimMainDevice).into()
     };

@@ -20,13 +20,18 @@ use fit_train::tables;
 #[command(name = "fit-eval", version, about)]
 struct Cli {
     /// TOML configuration (data location, evaluation defaults).
-    #[arg(long)]
-    config: PathBuf,
+    #[arg(long, required_unless_present = "compare")]
+    config: Option<PathBuf>,
+    /// Instead of evaluating: put finished evaluations side by side, one table. Each is a run
+    /// folder (its eval/tableN-SPLIT.json, as --table and --split say) or such a JSON file.
+    #[arg(long, num_args = 1.., value_name = "RUN")]
+    compare: Vec<PathBuf>,
     /// A run folder (its best epoch by validation MA) or a RUN/checkpoint/model-E.bpk file; not
     /// needed with --baseline.
     #[arg(long)]
     checkpoint: Option<PathBuf>,
-    /// Reference instead of a model: `random` (random selection, identity poses).
+    /// Reference instead of a model: `random` (random selection, identity poses) or `oracle`
+    /// (the right parts at their ground-truth poses: the bound of the metrics).
     #[arg(long)]
     baseline: Option<String>,
     /// Numbers of missing parts, comma separated [default: config's eval.ks].
@@ -65,8 +70,31 @@ struct Cli {
     quiet: bool,
 }
 
+/// `--compare`: the tables of finished evaluations side by side.
+fn compare(cli: &Cli) -> Result<()> {
+    let stem = format!("table{}-{}", cli.table, cli.split);
+    let mut runs = Vec::new();
+    for p in &cli.compare {
+        let (file, name) = if p.is_dir() {
+            (p.join("eval").join(format!("{stem}.json")), p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
+        } else {
+            (p.clone(), p.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
+        };
+        let rows: Vec<tables::Row> = fit_data::io::read_json(&file).with_context(|| format!("{}: run fit-eval on it first (with --table {} --split {})", p.display(), cli.table, cli.split))?;
+        runs.push((name, rows));
+    }
+    println!("Table {} — {} split\n\n{}", cli.table, cli.split, tables::compare_markdown(&runs, cli.table == 3));
+    let out = cli.out.clone().unwrap_or_else(|| PathBuf::from("runs/compare"));
+    fit_data::io::write_atomic(&out.join(format!("compare-{stem}.csv")), |w| w.write_all(tables::compare_csv(&runs).as_bytes()))?;
+    eprintln!("wrote {}/compare-{stem}.csv", out.display());
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<()> {
-    let cfg = Config::load(&cli.config)?;
+    if !cli.compare.is_empty() {
+        return compare(&cli);
+    }
+    let cfg = Config::load(cli.config.as_ref().expect("clap requires --config without --compare"))?;
     let split: Split = cli.split.parse()?;
     let ks = cli.k.clone().unwrap_or_else(|| cfg.eval.ks.clone());
     let kinds: Vec<ToolkitKind> = match &cli.toolkit {
@@ -82,7 +110,8 @@ fn run(cli: Cli) -> Result<()> {
     let loaded;
     let predictor = match (&cli.baseline, &cli.checkpoint) {
         (Some(b), _) if b == "random" => Predictor::Random(cfg.eval.seed),
-        (Some(b), _) => bail!("unknown baseline '{b}' (expected random)"),
+        (Some(b), _) if b == "oracle" => Predictor::Oracle,
+        (Some(b), _) => bail!("unknown baseline '{b}' (expected random or oracle)"),
         (None, Some(ck)) => {
             let resolved = fit_train::checkpoint::resolve(ck)?;
             if !cli.quiet {
@@ -91,7 +120,7 @@ fn run(cli: Cli) -> Result<()> {
             loaded = fit_train::checkpoint::load(&resolved, &device)?;
             Predictor::Model(&loaded, &device)
         }
-        (None, None) => bail!("give --checkpoint RUN (or --baseline random)"),
+        (None, None) => bail!("give --checkpoint RUN (or --baseline random|oracle)"),
     };
     if !cli.quiet {
         eprintln!("device: {name}; {} split: {} shapes", split.name(), data.shapes.len());

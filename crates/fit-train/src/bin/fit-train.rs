@@ -36,6 +36,10 @@ struct Cli {
     /// cuda:N, …; e.g. cuda:0,cuda:1); default: BURN_DEVICE, else cpu.
     #[arg(long, visible_alias = "devices")]
     device: Option<String>,
+    /// With several devices, use burn-train's DDP strategy (replicas with all-reduced gradients)
+    /// instead of the multi-device one (gradients gathered on the first device).
+    #[arg(long)]
+    ddp: bool,
     /// No progress bars or per-epoch lines.
     #[arg(long)]
     quiet: bool,
@@ -60,10 +64,14 @@ fn run(cli: Cli) -> Result<()> {
     let text = std::fs::read_to_string(&config).with_context(|| format!("reading {}", config.display()))?;
     let cfg = Config::parse(&text, &config)?;
     if !cli.quiet {
-        let strategy = if devices.len() > 1 { format!("data-parallel over {} devices", devices.len()) } else { "single device".into() };
+        let strategy = match (devices.len(), cli.ddp) {
+            (1, _) => "single device".to_string(),
+            (n, false) => format!("data-parallel over {n} devices, gradients summed on the first"),
+            (n, true) => format!("DDP over {n} devices, gradients all-reduced"),
+        };
         eprintln!("device: {name} ({devices:?}, {strategy}); output: {}", cfg.train.out.display());
     }
-    let report = train(&cfg, &text, &devices, &RunOptions { resume: cli.resume, progress: !cli.quiet, stop_after: 0 })?;
+    let report = train(&cfg, &text, &devices, &RunOptions { resume: cli.resume, progress: !cli.quiet, stop_after: 0, ddp: cli.ddp })?;
     if let Some(last) = report.epochs.last() {
         let best = fit_train::checkpoint::best(&report.out).map(|e| fit_train::checkpoint::file(&report.out, "model", e).display().to_string()).unwrap_or_else(|| "none".into());
         println!("trained {} epochs; last validation MA {:.3} PA {:.3}; best checkpoint: {best} (evaluate with --checkpoint {})", last.epoch, last.val.ma, last.val.pa, report.out.display());
