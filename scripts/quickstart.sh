@@ -8,6 +8,7 @@ work=runs/quickstart
 count="${QUICKSTART_SHAPES:-200}"
 start=$(date +%s)
 cargo build --release -p fit-data -p fit-train
+built=$(date +%s)
 bin=target/release
 "$bin/fit-data" synth --category chair --count "$count" --seed 0 --out "$work/partnet"
 "$bin/fit-data" prepare --partnet "$work/partnet" --category chair --out "$work/prep" --points 256
@@ -15,4 +16,5 @@ bin=target/release
 "$bin/fit-train" --config configs/quickstart.toml
 "$bin/fit-eval" --config configs/quickstart.toml --checkpoint "$work/train"
 "$bin/fit-eval" --config configs/quickstart.toml --baseline random --k 1 --toolkit original --out "$work/eval-random"
-echo "quickstart finished in $(( $(date +%s) - start )) s (including the build)"
+end=$(date +%s)
+echo "quickstart finished in $(( end - start )) s: build $(( built - start )) s, data + training + evaluation $(( end - built )) s"

@@ -105,7 +105,7 @@ fn binaries_train_and_print_table_1() {
     let cmp = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--out"]).arg(tmp.path().join("cmp")).arg("--compare").arg(&out).arg(tmp.path().join("oracle/table1-test.json")).output().unwrap();
     assert!(cmp.status.success(), "{}", String::from_utf8_lossy(&cmp.stderr));
     let table = String::from_utf8_lossy(&cmp.stdout);
-    assert!(table.contains("| run | k | toolkit |") && table.contains("| run | 1 | original |") && table.contains("| table1-test | 1 | original | 100.00 |"), "{table}");
+    assert!(table.contains("| run | k | toolkit |") && table.contains("| run | 1 | original |") && table.contains("| oracle | 1 | original | 100.00 |"), "{table}");
     assert_eq!(std::fs::read_to_string(tmp.path().join("cmp/compare-table1-test.csv")).unwrap().lines().count(), 1 + 4 + 4);
     // Bad input: a missing checkpoint is a one-line error naming it.
     let bad = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--quiet", "--checkpoint", "/nonexistent/ck", "--config"]).arg(&cfg_path).output().unwrap();

@@ -78,7 +78,9 @@ fn compare(cli: &Cli) -> Result<()> {
         let (file, name) = if p.is_dir() {
             (p.join("eval").join(format!("{stem}.json")), p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
         } else {
-            (p.clone(), p.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
+            // fit-eval names its files tableN-SPLIT.json, so the folder says which run it is.
+            let label = p.parent().and_then(|d| d.file_name()).or(p.file_stem());
+            (p.clone(), label.map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
         };
         let rows: Vec<tables::Row> = fit_data::io::read_json(&file).with_context(|| format!("{}: run fit-eval on it first (with --table {} --split {})", p.display(), cli.table, cli.split))?;
         runs.push((name, rows));
