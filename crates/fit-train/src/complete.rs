@@ -84,12 +84,8 @@ fn checked(path: &Path, parts: Vec<(String, TriMesh)>) -> anyhow::Result<Vec<Par
     let mut out = Vec::with_capacity(parts.len());
     for (i, (name, mesh)) in parts.into_iter().enumerate() {
         let name = if name.trim().is_empty() { format!("part{i}") } else { name };
-        if mesh.faces.is_empty() {
-            return Err(problem(path, format!("part '{name}' has no faces")));
-        }
-        if mesh.vertices.iter().flatten().any(|c| !c.is_finite()) {
-            return Err(problem(path, format!("part '{name}' has non-finite (NaN or infinite) coordinates")));
-        }
+        // TriMesh::validate names the problem: no faces, a non-finite coordinate, a bad index,
+        // zero area.
         if let Err(e) = mesh.validate() {
             return Err(problem(path, format!("part '{name}': {e}")));
         }

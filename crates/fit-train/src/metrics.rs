@@ -62,6 +62,27 @@ pub fn select_top_k(scores: &[f32], k: usize) -> Vec<usize> {
     idx
 }
 
+/// Which selected candidates cover a missing part: `missing` holds the missing parts'
+/// geometric classes, `selected` each selected candidate's class (`None` for a part of another
+/// shape, which never counts). A multiset cover: two selected legs can cover two missing legs,
+/// not three.
+pub fn cover(missing: &[i64], selected: &[Option<i64>]) -> Vec<bool> {
+    let mut need: HashMap<i64, usize> = HashMap::new();
+    for &m in missing {
+        *need.entry(m).or_default() += 1;
+    }
+    selected
+        .iter()
+        .map(|c| match c.and_then(|class| need.get_mut(&class)) {
+            Some(n) if *n > 0 => {
+                *n -= 1;
+                true
+            }
+            _ => false,
+        })
+        .collect()
+}
+
 /// Scores one sample. `poses[j]` is the predicted pose of toolkit candidate `j` (only the
 /// selected ones are used).
 pub fn score_sample(shapes: &[PreparedShape], sample: &Sample, scores: &[f32], poses: &[Pose]) -> Scored {
@@ -70,21 +91,9 @@ pub fn score_sample(shapes: &[PreparedShape], sample: &Sample, scores: &[f32], p
     let selected = select_top_k(scores, k);
 
     // MA: multiset cover by geometric class, same shape only.
-    let mut need: HashMap<i64, usize> = HashMap::new();
-    for &m in &sample.missing {
-        *need.entry(shape.geo_part_ids[m]).or_default() += 1;
-    }
-    let mut covered = 0usize;
-    for &j in &selected {
-        let c = sample.toolkit[j];
-        if c.shape == sample.shape
-            && let Some(n) = need.get_mut(&shapes[c.shape].geo_part_ids[c.part])
-            && *n > 0
-        {
-            *n -= 1;
-            covered += 1;
-        }
-    }
+    let missing: Vec<i64> = sample.missing.iter().map(|&m| shape.geo_part_ids[m]).collect();
+    let chosen: Vec<Option<i64>> = selected.iter().map(|&j| sample.toolkit[j]).map(|c| (c.shape == sample.shape).then(|| shape.geo_part_ids[c.part])).collect();
+    let covered = cover(&missing, &chosen).into_iter().filter(|&c| c).count();
     let ma = covered as f64 / k.max(1) as f64;
 
     // Posed clouds.

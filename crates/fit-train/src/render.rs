@@ -19,24 +19,9 @@ const BLUE: Rgb<u8> = Rgb([40, 100, 215]);
 /// covered once, by a candidate of its own shape and geometric class.
 pub fn selected_correct(shapes: &HashMap<&str, &PreparedShape>, r: &SampleRecord) -> Vec<bool> {
     let Some(own) = shapes.get(r.shape.as_str()) else { return vec![false; r.selected.len()] };
-    let mut open: Vec<i64> = r.missing.iter().map(|&m| own.geo_part_ids[m]).collect();
-    r.selected
-        .iter()
-        .map(|&j| {
-            let c = &r.toolkit[j];
-            if c.shape != r.shape {
-                return false;
-            }
-            let class = own.geo_part_ids[c.part];
-            match open.iter().position(|&g| g == class) {
-                Some(i) => {
-                    open.swap_remove(i);
-                    true
-                }
-                None => false,
-            }
-        })
-        .collect()
+    let missing: Vec<i64> = r.missing.iter().map(|&m| own.geo_part_ids[m]).collect();
+    let chosen: Vec<Option<i64>> = r.selected.iter().map(|&j| &r.toolkit[j]).map(|c| (c.shape == r.shape).then(|| own.geo_part_ids[c.part])).collect();
+    crate::metrics::cover(&missing, &chosen)
 }
 
 fn cloud(points: &[[f32; 3]], pose: &Pose, colour: Rgb<u8>) -> Item {

@@ -144,29 +144,21 @@ fn sample_mean<K>(values: impl Iterator<Item = f64>) -> Mean<K> {
     Mean::new(if n == 0 { 0.0 } else { sum / n as f64 }, n)
 }
 
-impl Adaptor<Mean<ValMa>> for ValStepOutput {
-    fn adapt(&self) -> Mean<ValMa> {
-        sample_mean(self.metrics.iter().map(|m| m.ma))
-    }
+macro_rules! val_adaptor {
+    ($ty:ident, |$m:ident| $value:expr) => {
+        impl Adaptor<Mean<$ty>> for ValStepOutput {
+            fn adapt(&self) -> Mean<$ty> {
+                sample_mean(self.metrics.iter().filter_map(|$m| $value))
+            }
+        }
+    };
 }
 
-impl Adaptor<Mean<ValScd>> for ValStepOutput {
-    fn adapt(&self) -> Mean<ValScd> {
-        sample_mean(self.metrics.iter().map(|m| m.scd))
-    }
-}
-
-impl Adaptor<Mean<ValPa>> for ValStepOutput {
-    fn adapt(&self) -> Mean<ValPa> {
-        sample_mean(self.metrics.iter().map(|m| m.pa))
-    }
-}
-
-impl Adaptor<Mean<ValCa>> for ValStepOutput {
-    fn adapt(&self) -> Mean<ValCa> {
-        sample_mean(self.metrics.iter().filter_map(|m| m.ca))
-    }
-}
+val_adaptor!(ValMa, |m| Some(m.ma));
+val_adaptor!(ValScd, |m| Some(m.scd));
+val_adaptor!(ValPa, |m| Some(m.pa));
+// CA only over the samples that have contact pairs.
+val_adaptor!(ValCa, |m| m.ca);
 
 #[cfg(test)]
 mod tests {
