@@ -146,8 +146,11 @@ impl FitOutput {
 }
 
 impl Fit {
-    fn features(&self, points: Tensor<4>, inter: Tensor<2, Int>, intra: Tensor<2, Int>) -> Tensor<3> {
-        let f = self.pointnet.forward(points);
+    /// Per-slot features: the slot's cloud's PointNet feature, then its positions.
+    fn features(&self, cloud_features: &Tensor<2>, index: Tensor<1, Int>, inter: Tensor<2, Int>, intra: Tensor<2, Int>) -> Tensor<3> {
+        let [b, s] = inter.dims();
+        let [_, d] = cloud_features.dims();
+        let f = cloud_features.clone().select(0, index).reshape([b, s, d]);
         match &self.position {
             Some(pe) => Tensor::cat(vec![f, pe.forward(inter, intra)], 2),
             None => f,
@@ -160,9 +163,12 @@ impl Fit {
     /// - input: see [`FitInput`] (`B` samples, `G` given slots, `C` candidate slots)
     /// - output: logits `[B, C]`, poses `[B, C, 7]`, memory `[B, G, d]`
     pub fn forward(&self, input: &FitInput) -> FitOutput {
-        let given = self.features(input.given_points.clone(), input.given_inter.clone(), input.given_intra.clone());
+        // PointNet once per distinct cloud of the batch (see `FitInput`).
+        let [u, _, _] = input.clouds.dims();
+        let clouds = self.pointnet.forward(input.clouds.clone().unsqueeze_dim::<4>(0)).reshape([u, self.pointnet.out_dim()]);
+        let given = self.features(&clouds, input.given_cloud.clone(), input.given_inter.clone(), input.given_intra.clone());
         let memory = self.encoder.forward(given, input.given_poses.clone(), input.given_pad.clone());
-        let cands = self.features(input.cand_points.clone(), input.cand_inter.clone(), input.cand_intra.clone());
+        let cands = self.features(&clouds, input.cand_cloud.clone(), input.cand_inter.clone(), input.cand_intra.clone());
         let q = self.decoder.forward(cands, input.cand_pad.clone(), memory.clone(), input.given_pad.clone());
         let [b, c, _] = q.dims();
         let logits = self.score_head.forward(q.clone()).reshape([b, c]);

@@ -147,11 +147,13 @@ impl LossConfig {
 
         let need_pose = self.translation > 0.0 || self.rotation > 0.0 || self.shape > 0.0 || self.symmetry > 0.0;
         if need_pose {
-            let idx = Tensor::<1, Int>::from_data(TensorData::new(index, [b * k]), &device);
-            let pred = out.poses.clone().reshape([b * c, 7]).select(0, idx.clone()); // [B·K, 7]
+            let idx = Tensor::<1, Int>::from_data(TensorData::new(index.clone(), [b * k]), &device);
+            let pred = out.poses.clone().reshape([b * c, 7]).select(0, idx); // [B·K, 7]
             let gt = float(&batch.missing_poses, [b * k, 7], &device);
             let w = float(&w_missing, [b * k], &device);
-            let cand_pts = float(&batch.cand_points, [b * c, n, 3], &device).select(0, idx); // [B·K, n, 3]
+            // The matched candidates' clouds, gathered on the host: only B·K clouds go to the device.
+            let matched: Vec<f32> = index.iter().flat_map(|&i| &batch.cand_points[i as usize * n * 3..(i as usize + 1) * n * 3]).copied().collect();
+            let cand_pts = float(&matched, [b * k, n, 3], &device);
 
             if self.translation > 0.0 {
                 let dt = (pred.clone().slice([0..b * k, 0..3]) - gt.clone().slice([0..b * k, 0..3])).square().sum_dim(1).reshape([b * k]);

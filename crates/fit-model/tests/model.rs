@@ -69,6 +69,10 @@ fn padded_slots_never_change_real_outputs() {
     let out_alone = model.forward(&FitInput::from_batch(&alone, &device));
     let run = |b: &Batch| model.forward(&FitInput::from_batch(b, &device));
     let out_mixed = run(&mixed);
+    // Identical clouds (same-class parts, the padding) are held once: PointNet runs on fewer
+    // clouds than there are slots, and the outputs below still match sample 2 alone.
+    let slots = mixed.size * (mixed.max_given + mixed.max_candidates);
+    assert!(FitInput::from_batch(&mixed, &device).clouds.dims()[0] < slots);
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     for (i, m) in mixed.given_mask.iter().enumerate() {
         if *m == 0.0 {

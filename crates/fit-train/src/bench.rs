@@ -3,9 +3,9 @@
 //! 10 given parts + 1 missing, a 30-part toolkit, 1000 points a part — and reports one JSON
 //! line. The assemblies are random clouds (the cost does not depend on their content).
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use burn::optim::{AdamWConfig, GradientsParams};
+use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -16,7 +16,7 @@ use fit_data::geometry::Pose;
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::training_samples;
 use fit_model::matcher::match_output;
-use fit_model::{FitConfig, FitInput, LossConfig};
+use fit_model::{Fit, FitConfig, FitInput, LossConfig};
 
 /// What the benchmark prints.
 #[derive(Debug, Clone, Serialize)]
@@ -48,8 +48,9 @@ pub fn peak_rss_mb() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
-/// Random 11-part assemblies with a few repeated classes, `points` points a part.
-fn shapes(count: usize, points: usize, seed: u64) -> Vec<PreparedShape> {
+/// Random 11-part assemblies with a few repeated classes, `points` points a part (the
+/// benchmarks' data).
+pub fn shapes(count: usize, points: usize, seed: u64) -> Vec<PreparedShape> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let classes: [i64; 11] = [0, 0, 0, 0, 1, 2, 3, 3, 4, 5, 5];
     (0..count)
@@ -66,31 +67,54 @@ fn shapes(count: usize, points: usize, seed: u64) -> Vec<PreparedShape> {
         .collect()
 }
 
+/// The train step of [`bench_step`], one piece at a time (criterion drives it too).
+pub struct StepBench {
+    device: Device,
+    data: Vec<PreparedShape>,
+    ids: Vec<usize>,
+    model: Option<Fit>,
+    optim: ModuleOptimizer,
+    loss: LossConfig,
+}
+
+impl StepBench {
+    /// A fresh paper-sized (or `model_cfg`-sized) model on `device` (autodiff is added here).
+    pub fn new(model_cfg: &FitConfig, loss: &LossConfig, device: &Device, batch: usize, points: usize) -> StepBench {
+        let ad = device.clone().autodiff();
+        ad.seed(0);
+        let batch = batch.max(1);
+        let data = shapes(batch.max(2), points, 0);
+        StepBench { model: Some(model_cfg.init(&ad)), device: ad, data, ids: (0..batch).collect(), optim: AdamWConfig::new().init(), loss: loss.clone() }
+    }
+
+    /// One whole step with the data of step `i`; returns the time of forward + losses.
+    pub fn step(&mut self, i: u64) -> Duration {
+        let samples = training_samples(&self.data, &self.ids, 1, fit_data::toolkit::NEGATIVES, &mut ChaCha8Rng::seed_from_u64(i));
+        let b = Batch::collate(&self.data, &samples);
+        let model = self.model.take().expect("a model between steps");
+        let t = Instant::now();
+        let out = model.forward(&FitInput::from_batch(&b, &self.device));
+        let matches = match_output(&b, &out, self.loss.match_points);
+        let l = self.loss.forward(&out, &b, &matches);
+        let forward = t.elapsed();
+        let grads = GradientsParams::from_grads(l.total.backward(), &model);
+        self.model = Some(self.optim.step(1e-4, model, grads));
+        let _ = self.device.sync();
+        forward
+    }
+}
+
 /// Runs one warm-up step and `steps` timed steps.
 pub fn bench_step(model_cfg: &FitConfig, loss: &LossConfig, device: &Device, batch: usize, steps: usize, points: usize) -> StepReport {
-    let ad = device.clone().autodiff();
-    ad.seed(0);
-    let data = shapes(batch.max(2), points, 0);
-    let mut model = model_cfg.init(&ad);
-    let mut optim = AdamWConfig::new().init();
+    let mut bench = StepBench::new(model_cfg, loss, device, batch, points);
     let (mut step_ms, mut fwd_ms) = (Vec::new(), Vec::new());
-    let ids: Vec<usize> = (0..batch.max(2)).take(batch).collect();
     for i in 0..=steps {
         let t0 = Instant::now();
-        let samples = training_samples(&data, &ids, 1, fit_data::toolkit::NEGATIVES, &mut ChaCha8Rng::seed_from_u64(i as u64));
-        let b = Batch::collate(&data, &samples);
-        let t1 = Instant::now();
-        let out = model.forward(&FitInput::from_batch(&b, &ad));
-        let matches = match_output(&b, &out, loss.match_points);
-        let l = loss.forward(&out, &b, &matches);
-        let t2 = Instant::now();
-        let grads = GradientsParams::from_grads(l.total.backward(), &model);
-        model = optim.step(1e-4, model, grads);
-        let _ = ad.sync();
+        let forward = bench.step(i as u64);
         if i > 0 {
             step_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-            fwd_ms.push((t2 - t1).as_secs_f64() * 1e3);
+            fwd_ms.push(forward.as_secs_f64() * 1e3);
         }
     }
-    StepReport { backend: format!("{device:?}"), batch, steps, step_ms_median: median(step_ms), forward_ms_median: median(fwd_ms), peak_rss_mb: peak_rss_mb() }
+    StepReport { backend: format!("{device:?}"), batch: batch.max(1), steps, step_ms_median: median(step_ms), forward_ms_median: median(fwd_ms), peak_rss_mb: peak_rss_mb() }
 }
