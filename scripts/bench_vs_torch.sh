@@ -44,8 +44,14 @@ trap 'rm -rf "$out"' EXIT
 cargo build --release --quiet -p fit-train --bin fit-train
 echo "== fit-rs (flex)" >&2
 target/release/fit-train --bench-step --device cpu --batch "$batch" --steps "$steps" | tee "$out/rust.json"
+"$py" scripts/torch_twin.py --check >&2
 echo "== PyTorch twin, tiled Chamfer" >&2
 "$py" scripts/torch_twin.py --chamfer tiled --batch "$batch" --steps "$steps" | tee "$out/tiled.json"
+# fit-rs raises glibc's mmap and trim thresholds at start-up (crates/fit-train/src/allocator.rs);
+# the same settings for the twin, so the comparison is not about malloc.
+echo "== PyTorch twin, tiled Chamfer, fit-rs's malloc thresholds" >&2
+GLIBC_TUNABLES=glibc.malloc.mmap_threshold=1073741824:glibc.malloc.trim_threshold=1073741824 \
+  "$py" scripts/torch_twin.py --chamfer tiled --batch "$batch" --steps "$steps" | tee "$out/tiled-malloc.json"
 if [ "$dense" = 1 ]; then
   echo "== PyTorch twin, dense Chamfer" >&2
   "$py" scripts/torch_twin.py --chamfer dense --batch "$batch" --steps "$steps" | tee "$out/dense.json"
@@ -55,7 +61,8 @@ python3 - "$out" <<'PY'
 import json, os, sys
 out = sys.argv[1]
 rows = [(name, json.load(open(os.path.join(out, f)))) for name, f in
-        [("fit-rs", "rust.json"), ("PyTorch, tiled Chamfer", "tiled.json"), ("PyTorch, dense Chamfer", "dense.json")]
+        [("fit-rs", "rust.json"), ("PyTorch, tiled Chamfer", "tiled.json"),
+         ("PyTorch, tiled Chamfer, fit-rs's malloc thresholds", "tiled-malloc.json"), ("PyTorch, dense Chamfer", "dense.json")]
         if os.path.exists(os.path.join(out, f))]
 rust = rows[0][1]
 print()

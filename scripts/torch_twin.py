@@ -192,7 +192,7 @@ def chamfer_dense(a, b):  # -> [N]
     return d.min(2).values.mean(1) + d.min(1).values.mean(1)
 
 
-def nearest(a, b, tile=2048):  # index of each a-point's nearest b-point, no graph
+def nearest(a, b, tile=512):  # index of each a-point's nearest b-point, no graph
     with torch.no_grad():
         return torch.cat([sq_dist(a[:, i:i + tile], b).argmin(2) for i in range(0, a.shape[1], tile)], 1)
 

@@ -238,7 +238,7 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
     // A checkpoint written on the CPU ...
     let cpu = fit_train::device::parse("cpu").unwrap().autodiff();
     cpu.seed(7);
-    let trainee = fit_train::checkpoint::trainee(&cfg.model, &cfg.loss, 8, &cpu);
+    let trainee = fit_train::checkpoint::trainee(&cfg.model, &cfg.loss, 8, false, &cpu);
     let run = tmp.path().join("run");
     std::fs::create_dir_all(fit_train::checkpoint::dir(&run)).unwrap();
     std::fs::write(run.join("config.toml"), &text).unwrap();
@@ -393,4 +393,49 @@ fn ddp_off_cuda_is_a_clear_error() {
     let devices = fit_train::device::parse_list("cpu:0,cpu:1").unwrap();
     let err = train(&cfg, &text, &devices, &RunOptions { resume: false, progress: false, stop_after: 0, ddp: true }).unwrap_err().to_string();
     assert!(err.contains("--ddp") && err.contains("CUDA"), "{err}");
+}
+
+/// Table 6's "pose pred" row through the binaries: `--set` overrides make a pose-only run
+/// (λ_c = 0, missing parts known); its config.toml records them, validation reports no MA and
+/// keeps the epoch with the best PA, and fit-eval selects by the oracle (MA n/a).
+#[test]
+fn pose_only_run_with_known_parts_via_set() {
+    let tmp = tempfile::tempdir().unwrap();
+    let prep = prepared(tmp.path());
+    let out = tmp.path().join("pose-only");
+    let (_, text) = tiny(&prep, &out, "");
+    let cfg_path = tmp.path().join("tiny.toml");
+    std::fs::write(&cfg_path, text).unwrap();
+    let train = Command::new(env!("CARGO_BIN_EXE_fit-train"))
+        .args(["--quiet", "--set", "loss.classification=0", "--set", "eval.known_parts=true", "--config"])
+        .arg(&cfg_path)
+        .output()
+        .unwrap();
+    assert!(train.status.success(), "{}", String::from_utf8_lossy(&train.stderr));
+    let recorded = Config::load(&out.join("config.toml")).unwrap();
+    assert_eq!(recorded.loss.classification, 0.0);
+    assert!(recorded.eval.known_parts);
+    let rows = fit_train::run_log::read_rows(&out.join("metrics.csv"), usize::MAX);
+    assert_eq!(rows.len(), 2);
+    assert!(rows.iter().all(|r| r.val.ma.is_nan() && r.val.pa.is_finite() && r.loss.classification == 0.0), "{rows:?}");
+    let best_pa = rows.iter().map(|r| r.val.pa).fold(f64::MIN, f64::max);
+    let best = checkpoint::best(&out).unwrap();
+    assert_eq!(rows.iter().find(|r| r.epoch == best).unwrap().val.pa, best_pa);
+
+    let dump = tmp.path().join("pred.jsonl");
+    let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--quiet", "--k", "1", "--toolkit", "original", "--config"]).arg(&cfg_path).arg("--checkpoint").arg(&out).arg("--dump-predictions").arg(&dump).output().unwrap();
+    assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+    let table = String::from_utf8_lossy(&eval.stdout);
+    assert!(table.contains("| 1 | original | n/a |"), "{table}");
+    // The selection is the oracle's: with the original toolkit that is the missing part itself.
+    for line in std::fs::read_to_string(&dump).unwrap().lines() {
+        let l: serde_json::Value = serde_json::from_str(line).unwrap();
+        let chosen = &l["toolkit"][l["selected"][0].as_u64().unwrap() as usize];
+        assert_eq!((chosen["shape"].as_str(), chosen["part"].as_u64()), (l["shape"].as_str(), l["missing"][0].as_u64()), "{l}");
+    }
+    // A bad override is a one-line error naming it.
+    let bad = Command::new(env!("CARGO_BIN_EXE_fit-train")).args(["--quiet", "--set", "loss.symetry=0", "--config"]).arg(&cfg_path).output().unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("symetry") && err.contains("--set"), "{err}");
 }

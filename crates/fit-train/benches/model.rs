@@ -18,6 +18,7 @@ use fit_train::bench::{StepBench, shapes};
 use fit_train::eval::{Predictor, predict, score_chunk};
 
 fn device() -> Device {
+    fit_train::allocator::tune_for_tensors();
     let name = std::env::var("FIT_BENCH_DEVICE").unwrap_or_else(|_| "cpu".into());
     fit_train::device::parse(&name).unwrap_or_else(|e| panic!("FIT_BENCH_DEVICE: {e}"))
 }

@@ -112,15 +112,18 @@ pub fn clear_after(run: &Path, epoch: usize) -> std::io::Result<()> {
     }
 }
 
-/// The best epoch with a model file: highest validation MA in `metrics.csv`, the earliest on
+/// The best epoch with a model file: highest validation MA in `metrics.csv` — or highest PA
+/// when the run validated with the missing parts known and measured no MA — the earliest on
 /// ties (burn-train's rule); the newest when the CSV has no usable rows.
 pub fn best(run: &Path) -> Option<usize> {
     let epochs = model_epochs(run);
-    let rows = crate::run_log::read_rows(&run.join("metrics.csv"), usize::MAX);
+    let rows: Vec<_> = crate::run_log::read_rows(&run.join("metrics.csv"), usize::MAX).into_iter().filter(|r| epochs.contains(&r.epoch)).collect();
+    let by_pa = !rows.iter().any(|r| r.val.ma.is_finite());
     let mut best: Option<(f64, usize)> = None;
-    for r in rows.iter().filter(|r| epochs.contains(&r.epoch) && r.val.ma.is_finite()) {
-        if best.is_none_or(|(ma, _)| r.val.ma > ma) {
-            best = Some((r.val.ma, r.epoch));
+    for r in &rows {
+        let v = if by_pa { r.val.pa } else { r.val.ma };
+        if v.is_finite() && best.is_none_or(|(b, _)| v > b) {
+            best = Some((v, r.epoch));
         }
     }
     best.map(|(_, e)| e).or_else(|| epochs.last().copied())
@@ -137,6 +140,9 @@ pub struct Resolved {
     pub model_file: PathBuf,
     /// The model configuration (from the run's `config.toml`).
     pub model: FitConfig,
+    /// Whether the run was trained and validated with the missing parts known
+    /// (`eval.known_parts`, the pose-only setting).
+    pub known_parts: bool,
 }
 
 /// Resolves a run folder (its best epoch) or a `RUN/checkpoint/model-E.bpk` file.
@@ -155,20 +161,20 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
         bail!("{}: no such checkpoint (give a run folder or RUN/checkpoint/model-E.bpk)", path.display());
     };
     let config = run.join("config.toml");
-    let model = Config::load(&config).with_context(|| format!("{}: the run's config.toml holds the model's settings", path.display()))?.model;
-    Ok(Resolved { model_file: file(&run, "model", epoch), run, epoch, model })
+    let cfg = Config::load(&config).with_context(|| format!("{}: the run's config.toml holds the model's settings", path.display()))?;
+    Ok(Resolved { model_file: file(&run, "model", epoch), run, epoch, model: cfg.model, known_parts: cfg.eval.known_parts })
 }
 
 /// The trainee as a fresh module (weights initialised on `device`).
-pub fn trainee(model: &FitConfig, loss: &LossConfig, val_batch: usize, device: &Device) -> Trainee {
-    Trainee { fit: model.init(device), loss: loss.clone(), val_batch }
+pub fn trainee(model: &FitConfig, loss: &LossConfig, val_batch: usize, known_parts: bool, device: &Device) -> Trainee {
+    Trainee { fit: model.init(device), loss: loss.clone(), val_batch, known_parts }
 }
 
 /// Loads a resolved checkpoint's weights onto `device`.
 pub fn load(resolved: &Resolved, device: &Device) -> Result<Fit> {
     let path = &resolved.model_file;
     let record = ModuleRecord::load(path).map_err(|e| anyhow!("{}: cannot read weights: {e:?}", path.display()))?;
-    let t = trainee(&resolved.model, &LossConfig::default(), 1, device);
+    let t = trainee(&resolved.model, &LossConfig::default(), 1, false, device);
     let t = t.try_load_record(record).map_err(|e| anyhow!("{}: the weights do not fit the model in {}: {e:?}", path.display(), resolved.run.join("config.toml").display()))?;
     Ok(t.fit)
 }
@@ -176,7 +182,7 @@ pub fn load(resolved: &Resolved, device: &Device) -> Result<Fit> {
 /// Checks that the records of `epoch` read and fit `model`, so resuming fails with a message
 /// instead of burn-train's panic.
 pub fn check_resumable(run: &Path, epoch: usize, model: &FitConfig, device: &Device) -> Result<()> {
-    load(&Resolved { run: run.to_path_buf(), epoch, model_file: file(run, "model", epoch), model: model.clone() }, device)?;
+    load(&Resolved { run: run.to_path_buf(), epoch, model_file: file(run, "model", epoch), model: model.clone(), known_parts: false }, device)?;
     for kind in ["optim", "scheduler"] {
         let path = file(run, kind, epoch);
         std::fs::metadata(&path).with_context(|| format!("{}: cannot resume without it", path.display()))?;

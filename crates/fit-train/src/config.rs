@@ -104,11 +104,15 @@ pub struct EvalConfig {
     pub seed: u64,
     /// Samples per forward pass.
     pub batch_size: usize,
+    /// The missing parts are known (paper Table 6, "pose pred"): the oracle selects, the model
+    /// only places; MA is not reported, and training keeps the epoch with the best
+    /// validation PA. Pair it with `loss.classification = 0` for pose-only training.
+    pub known_parts: bool,
 }
 
 impl Default for EvalConfig {
     fn default() -> Self {
-        EvalConfig { ks: vec![1, 2, 3, 5], toolkits: vec!["original".into(), "blended".into()], seed: 0, batch_size: 32 }
+        EvalConfig { ks: vec![1, 2, 3, 5], toolkits: vec!["original".into(), "blended".into()], seed: 0, batch_size: 32, known_parts: false }
     }
 }
 
@@ -125,6 +129,23 @@ impl Config {
         let config: Config = toml::from_str(text).map_err(|e| anyhow::anyhow!("{}: {}", origin.display(), e.to_string().trim_end()))?;
         config.validate().map_err(|e| anyhow::anyhow!("{}: {e}", origin.display()))?;
         Ok(config)
+    }
+
+    /// Parses TOML text with `KEY=VALUE` overrides applied (`fit-train --set`), and returns
+    /// the effective configuration as TOML text too (what a run records as its `config.toml`).
+    /// A key is a dotted path (`loss.translation`, `model.pose_concat`); a value is TOML
+    /// (`0`, `false`, `[1, 2]`, `"x"`), or else taken as a string (`pose_concat=none`).
+    pub fn parse_with_overrides(text: &str, origin: &Path, overrides: &[String]) -> anyhow::Result<(Config, String)> {
+        if overrides.is_empty() {
+            return Ok((Self::parse(text, origin)?, text.to_string()));
+        }
+        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", origin.display(), e.to_string().trim_end()))?;
+        for o in overrides {
+            apply_override(&mut table, o).map_err(|e| anyhow::anyhow!("--set {o}: {e}"))?;
+        }
+        let effective = format!("# {} with --set {}\n{}", origin.display(), overrides.join(" --set "), toml::to_string(&table)?);
+        let what = format!("{} with --set {}", origin.display(), overrides.join(", "));
+        Ok((Self::parse(&effective, Path::new(&what))?, effective))
     }
 
     /// Reads and parses a config file.
@@ -155,9 +176,47 @@ impl Config {
     }
 }
 
+/// Sets `key.path = value` in a TOML table (see [`Config::parse_with_overrides`]).
+fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), String> {
+    let (key, value) = assignment.split_once('=').ok_or("expected KEY=VALUE")?;
+    let path: Vec<&str> = key.trim().split('.').collect();
+    if path.iter().any(|p| p.is_empty()) {
+        return Err(format!("'{}' is not a dotted key", key.trim()));
+    }
+    let value = value.trim();
+    let parsed = format!("v = {value}").parse::<toml::Table>().ok().and_then(|mut t| t.remove("v")).unwrap_or_else(|| toml::Value::String(value.to_string()));
+    let (last, parents) = path.split_last().expect("non-empty path");
+    let mut at = table;
+    for p in parents {
+        at = at.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new())).as_table_mut().ok_or_else(|| format!("'{p}' is not a table"))?;
+    }
+    at.insert(last.to_string(), parsed);
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn overrides_set_dotted_keys_and_are_checked_like_the_file() {
+        let base = "[data]\nprep = \"x\"\n[loss]\ntranslation = 10.0\n";
+        let sets = ["loss.translation=0".to_string(), "model.pose_concat=none".into(), "train.out=\"runs/a b\"".into(), "eval.ks=[1, 2]".into()];
+        let (c, text) = Config::parse_with_overrides(base, Path::new("c.toml"), &sets).unwrap();
+        assert_eq!(c.loss.translation, 0.0);
+        assert_eq!(c.model.pose_concat, fit_model::fit::PoseConcat::None);
+        assert_eq!(c.train.out, PathBuf::from("runs/a b"));
+        assert_eq!(c.eval.ks, vec![1, 2]);
+        // The effective text parses to the same configuration (it becomes the run's config.toml).
+        assert_eq!(Config::parse(&text, Path::new("run")).unwrap(), c);
+        // Unknown keys and bad values are rejected as in a file, naming the override.
+        let err = Config::parse_with_overrides(base, Path::new("c.toml"), &["loss.translaton=0".into()]).unwrap_err().to_string();
+        assert!(err.contains("translaton") && err.contains("--set"), "{err}");
+        let err = Config::parse_with_overrides(base, Path::new("c.toml"), &["loss.translation=-1".into()]).unwrap_err().to_string();
+        assert!(err.contains("non-negative"), "{err}");
+        assert!(Config::parse_with_overrides(base, Path::new("c.toml"), &["loss".into()]).is_err());
+        assert!(Config::parse_with_overrides(base, Path::new("c.toml"), &["data.prep.x=1".into()]).is_err());
+    }
 
     #[test]
     fn unknown_keys_are_rejected_by_name() {

@@ -91,6 +91,30 @@ pub struct EvalRun {
     pub batch_size: usize,
     /// At most this many samples (spread evenly over the split); 0 = all.
     pub limit: usize,
+    /// The missing parts are known (see [`with_known_parts`]).
+    pub known_parts: bool,
+}
+
+/// Table 6's "pose pred" setting, where the ground-truth missing parts are known: the
+/// selection is the oracle's (each missing part's own candidate, else an unused one of its
+/// class) and only the poses are the predictor's.
+pub fn with_known_parts(shapes: &[PreparedShape], samples: &[Sample], preds: Vec<(Vec<f32>, Vec<Pose>)>) -> Vec<(Vec<f32>, Vec<Pose>)> {
+    let oracle = crate::baselines::oracle(shapes, samples);
+    preds.into_iter().zip(oracle).map(|((_, poses), (scores, _))| (scores, poses)).collect()
+}
+
+/// Predicts and scores samples. With `known_parts`, the selection is given
+/// ([`with_known_parts`]) and MA, which then measures nothing, is NaN ("n/a" in tables).
+pub fn predict_and_score(predictor: &Predictor, shapes: &[PreparedShape], samples: &[Sample], batch_size: usize, kind: ToolkitKind, known_parts: bool) -> Vec<SampleRecord> {
+    let mut preds = predict(predictor, shapes, samples, batch_size);
+    if known_parts {
+        preds = with_known_parts(shapes, samples, preds);
+    }
+    let mut records = score_chunk(shapes, samples, &preds, kind);
+    if known_parts {
+        records.iter_mut().for_each(|r| r.metrics.ma = f64::NAN);
+    }
+    records
 }
 
 /// The evaluation samples of one (k, toolkit) setting, at most `limit` (0 = all), spread
@@ -106,13 +130,12 @@ pub fn limited_samples(shapes: &[PreparedShape], k: usize, kind: ToolkitKind, se
 
 /// Evaluates one (k, toolkit) setting on a split.
 pub fn evaluate(predictor: &Predictor, shapes: &[PreparedShape], k: usize, kind: ToolkitKind, run: EvalRun, progress: &indicatif::ProgressBar) -> Vec<SampleRecord> {
-    let EvalRun { seed, batch_size, limit } = run;
+    let EvalRun { seed, batch_size, limit, known_parts } = run;
     let samples = limited_samples(shapes, k, kind, seed, limit);
     progress.set_length(progress.length().unwrap_or(0) + samples.len() as u64);
     let mut records = Vec::with_capacity(samples.len());
     for chunk in samples.chunks(batch_size.max(1) * 4) {
-        let preds = predict(predictor, shapes, chunk, batch_size);
-        records.extend(score_chunk(shapes, chunk, &preds, kind));
+        records.extend(predict_and_score(predictor, shapes, chunk, batch_size, kind, known_parts));
         progress.inc(chunk.len() as u64);
     }
     records

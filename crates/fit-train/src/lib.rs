@@ -3,6 +3,7 @@
 //! The applications around FiT: configuration, device choice, the training engine,
 //! checkpoints, the evaluation metrics (MA, SCD, PA, CA) and the paper's tables.
 //!
+//! - [`allocator`]: malloc settings for tensor-sized buffers.
 //! - [`bench`]: the train-step benchmark (`fit-train --bench-step`).
 //! - [`config`]: TOML configs (serde, unknown keys rejected, explicit defaults).
 //! - [`device`]: `--device` / `BURN_DEVICE` → a Burn device.
@@ -22,6 +23,7 @@
 //! - [`render`]: pictures of evaluated samples (`fit-eval --render`).
 //! - [`plot`]: training curves as a PNG.
 
+pub mod allocator;
 pub mod baselines;
 pub mod bench;
 pub mod calibration;

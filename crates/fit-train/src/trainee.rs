@@ -14,7 +14,7 @@ use fit_model::loss::LossTerms;
 use fit_model::matcher::match_output;
 use fit_model::{Fit, FitInput, LossConfig};
 
-use crate::eval::{Predictor, predict, score_chunk};
+use crate::eval::{Predictor, predict_and_score};
 use crate::loader::{TrainItem, ValItem};
 use crate::metrics::SampleMetrics;
 
@@ -30,6 +30,9 @@ pub struct Trainee {
     /// Samples per forward pass in validation.
     #[module(skip)]
     pub val_batch: usize,
+    /// Validate with the missing parts known (`eval.known_parts`, the pose-only setting).
+    #[module(skip)]
+    pub known_parts: bool,
 }
 
 /// What one training step reports.
@@ -98,8 +101,7 @@ impl InferenceStep for Trainee {
 
     fn step(&self, item: ValItem) -> ValStepOutput {
         let device = self.device();
-        let preds = predict(&Predictor::Model(&self.fit, &device), &item.shapes, &item.samples, self.val_batch);
-        let records = score_chunk(&item.shapes, &item.samples, &preds, ToolkitKind::Original);
+        let records = predict_and_score(&Predictor::Model(&self.fit, &device), &item.shapes, &item.samples, self.val_batch, ToolkitKind::Original, self.known_parts);
         ValStepOutput { metrics: records.into_iter().map(|r| r.metrics).collect() }
     }
 }

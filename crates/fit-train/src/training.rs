@@ -109,7 +109,7 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
 
     let ad = device.clone().autodiff();
     ad.seed(t.seed);
-    let model = checkpoint::trainee(&cfg.model, &cfg.loss, cfg.eval.batch_size, &ad);
+    let model = checkpoint::trainee(&cfg.model, &cfg.loss, cfg.eval.batch_size, cfg.eval.known_parts, &ad);
     let optim = AdamWConfig::new().with_weight_decay(t.weight_decay as f32).init();
     let steps = train_data.shapes.len().div_ceil(t.batch_size);
     let scheduler: ModuleLrScheduler = match t.lr_schedule {
@@ -131,7 +131,12 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
     let ckpt_dir = checkpoint::dir(&out);
     let keep = ComposedCheckpointingStrategy::builder()
         .add(KeepLastNCheckpoints::new(1))
-        .add(MetricCheckpointingStrategy::new(&MeanMetric::<ValMa>::default(), Aggregate::Mean, Direction::Highest, MetricSplit::Valid))
+        .add(if cfg.eval.known_parts {
+            // No MA with the parts known: the best epoch is the one with the best PA.
+            MetricCheckpointingStrategy::new(&MeanMetric::<ValPa>::default(), Aggregate::Mean, Direction::Highest, MetricSplit::Valid)
+        } else {
+            MetricCheckpointingStrategy::new(&MeanMetric::<ValMa>::default(), Aggregate::Mean, Direction::Highest, MetricSplit::Valid)
+        })
         .build();
     let strategy: TrainingStrategy<_> = if devices.len() == 1 {
         ExecutionStrategy::SingleDevice(ad.clone()).into()
@@ -183,7 +188,7 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
     }
     // The --k auto threshold of fit-complete, from the best checkpoint.
     if let Some(best) = checkpoint::best(&out) {
-        let resolved = checkpoint::Resolved { run: out.clone(), epoch: best, model_file: checkpoint::file(&out, "model", best), model: cfg.model.clone() };
+        let resolved = checkpoint::Resolved { run: out.clone(), epoch: best, model_file: checkpoint::file(&out, "model", best), model: cfg.model.clone(), known_parts: cfg.eval.known_parts };
         let fit = checkpoint::load(&resolved, device)?;
         let cal = calibration::calibrate(&fit, device, &val_shapes, t.k_max, cfg.eval.seed, t.val_samples, cfg.eval.batch_size, best);
         fit_data::io::write_json(&calibration::path(&out), &cal)?;

@@ -133,5 +133,6 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    fit_train::allocator::tune_for_tensors();
     fit_data::cli::exit_code(run(Cli::parse()))
 }

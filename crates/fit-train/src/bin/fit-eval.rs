@@ -52,6 +52,10 @@ struct Cli {
     /// Folder for tableN.json / tableN.csv [default: next to the checkpoint, or runs/eval].
     #[arg(long)]
     out: Option<PathBuf>,
+    /// The missing parts are known (Table 6's "pose pred"): the oracle selects, the model only
+    /// places, MA is n/a. Also on when the config or the checkpoint's run sets eval.known_parts.
+    #[arg(long)]
+    known_parts: bool,
     /// Evaluate at most this many samples per setting (spread evenly); 0 = all.
     #[arg(long, default_value_t = 0)]
     max_samples: usize,
@@ -110,6 +114,7 @@ fn run(cli: Cli) -> Result<()> {
     let data = Dataset::load(&cfg.data.prep, split).with_context(|| format!("loading the {} split", split.name()))?;
     let (device, name) = fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let loaded;
+    let mut known_parts = cli.known_parts || cfg.eval.known_parts;
     let predictor = match (&cli.baseline, &cli.checkpoint) {
         (Some(b), _) if b == "random" => Predictor::Random(cfg.eval.seed),
         (Some(b), _) if b == "oracle" => Predictor::Oracle,
@@ -119,6 +124,7 @@ fn run(cli: Cli) -> Result<()> {
             if !cli.quiet {
                 eprintln!("checkpoint: {} (epoch {})", resolved.model_file.display(), resolved.epoch);
             }
+            known_parts |= resolved.known_parts;
             loaded = fit_train::checkpoint::load(&resolved, &device)?;
             Predictor::Model(&loaded, &device)
         }
@@ -131,7 +137,7 @@ fn run(cli: Cli) -> Result<()> {
     let mut records: Vec<SampleRecord> = Vec::new();
     for &k in &ks {
         for &kind in &kinds {
-            let run = EvalRun { seed: cfg.eval.seed, batch_size: cfg.eval.batch_size, limit: cli.max_samples };
+            let run = EvalRun { seed: cfg.eval.seed, batch_size: cfg.eval.batch_size, limit: cli.max_samples, known_parts };
             records.extend(evaluate(&predictor, &data.shapes, k, kind, run, &progress));
         }
     }
@@ -176,5 +182,6 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    fit_train::allocator::tune_for_tensors();
     fit_data::cli::exit_code(run(Cli::parse()))
 }

@@ -1,4 +1,4 @@
-//! `fit-train --config configs/chair.toml [--resume] [--device cpu | --devices cuda:0,cuda:1]`
+//! `fit-train --config configs/chair.toml [--set KEY=VALUE …] [--resume] [--device cpu | --devices cuda:0,cuda:1]`
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -29,6 +29,10 @@ struct Cli {
     /// Points per part in the benchmark.
     #[arg(long, default_value_t = 1000)]
     points: usize,
+    /// Override a config value, e.g. `--set loss.symmetry=0 --set train.out=runs/no-sym`
+    /// (repeatable; dotted keys, TOML values). The run's config.toml records the result.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
     /// Continue from the run's last checkpoint.
     #[arg(long)]
     resume: bool,
@@ -51,7 +55,8 @@ fn run(cli: Cli) -> Result<()> {
     if cli.bench_step {
         let (model, loss) = match &cli.config {
             Some(path) => {
-                let cfg = Config::load(path)?;
+                let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+                let (cfg, _) = Config::parse_with_overrides(&text, path, &cli.set)?;
                 (cfg.model, cfg.loss)
             }
             None => (fit_model::FitConfig::default(), fit_model::LossConfig::default()),
@@ -62,7 +67,7 @@ fn run(cli: Cli) -> Result<()> {
     }
     let config = cli.config.clone().expect("clap requires --config without --bench-step");
     let text = std::fs::read_to_string(&config).with_context(|| format!("reading {}", config.display()))?;
-    let cfg = Config::parse(&text, &config)?;
+    let (cfg, text) = Config::parse_with_overrides(&text, &config, &cli.set)?;
     if !cli.quiet {
         let strategy = match (devices.len(), cli.ddp) {
             (1, _) => "single device".to_string(),
@@ -80,5 +85,6 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    fit_train::allocator::tune_for_tensors();
     fit_data::cli::exit_code(run(Cli::parse()))
 }
