@@ -26,6 +26,31 @@ pub fn chamfer_indexed(a: &[Point], ia: &NearestIndex, b: &[Point], ib: &Nearest
     one_sided(a, ib) + one_sided(b, ia)
 }
 
+/// `chamfer(shared ∪ a, shared ∪ b)` without searching from the shared points: each of them
+/// finds itself in the other cloud at distance 0, so only `a` and `b` are searched, against the
+/// shared points' index (built once by the caller) and the other side's own points. This is the
+/// metrics' SCD, where the given parts are common to the completed and the true assembly.
+pub fn chamfer_with_shared(shared: &NearestIndex, a: &[Point], b: &[Point]) -> f64 {
+    let (ia, ib) = (NearestIndex::new(a), NearestIndex::new(b));
+    let side = |from: &[Point], own: &NearestIndex| -> f64 {
+        let n = shared.len() + from.len();
+        if n == 0 {
+            return 0.0;
+        }
+        let nearest = |index: &NearestIndex, p: &Point| index.nearest(p).map_or(f32::INFINITY, |(_, d)| d);
+        let total: f64 = from
+            .iter()
+            .map(|p| {
+                let d = nearest(shared, p).min(nearest(own, p));
+                // An empty other cloud contributes nothing, as in `one_sided`.
+                if d.is_finite() { d as f64 } else { 0.0 }
+            })
+            .sum();
+        total / n as f64
+    };
+    side(a, &ib) + side(b, &ia)
+}
+
 /// Chamfer distance by the double loop (O(N·M)); the reference for tests and small clouds.
 pub fn chamfer_dense(a: &[Point], b: &[Point]) -> f64 {
     let side = |x: &[Point], y: &[Point]| {
@@ -36,6 +61,26 @@ pub fn chamfer_dense(a: &[Point], b: &[Point]) -> f64 {
             / x.len() as f64
     };
     side(a, b) + side(b, a)
+}
+
+#[cfg(test)]
+mod shared_tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn shared_points_give_the_same_distance_as_the_union() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut cloud = |n: usize| -> Vec<Point> { (0..n).map(|_| [rng.random(), rng.random(), rng.random()]).collect() };
+        for (ns, na, nb) in [(300, 40, 25), (0, 30, 30), (50, 0, 20), (80, 10, 0), (0, 0, 0)] {
+            let (shared, a, b) = (cloud(ns), cloud(na), cloud(nb));
+            let union = |x: &[Point]| shared.iter().chain(x).copied().collect::<Vec<_>>();
+            let want = chamfer_dense(&union(&a), &union(&b));
+            let got = chamfer_with_shared(&NearestIndex::new(&shared), &a, &b);
+            assert!((got - want).abs() < 1e-9, "{ns}/{na}/{nb}: {got} vs {want}");
+        }
+    }
 }
 
 #[cfg(test)]

@@ -4,12 +4,13 @@
 //! direction, the two directions **summed**:
 //! `d_c(X, Y) = mean_x min_y ‖x − y‖² + mean_y min_x ‖x − y‖²`.
 //!
-//! - [`chamfer_dense`] builds the full distance matrix: for part-sized clouds (≈1000 points).
-//! - [`chamfer_nn`] is for whole assemblies (10 000–20 000 points), where that matrix would be
-//!   gigabytes: nearest neighbours are found outside the autodiff graph with a k-d tree on the
-//!   CPU, then the neighbours are gathered and the distances computed with tensor ops. The
-//!   value equals the dense form, and so does the gradient (the min's gradient flows only
-//!   through the arg-min pair in both forms).
+//! - [`chamfer_nn`], used by every loss term: nearest neighbours are found outside the autodiff
+//!   graph with a k-d tree on the CPU, then the neighbours are gathered and the distances
+//!   computed with tensor ops. Memory is linear in the points (whole assemblies of 10 000–20 000
+//!   points would need gigabytes for the matrix). The value equals the dense form, and so does
+//!   the gradient (the min's gradient flows only through the arg-min pair in both forms).
+//! - [`chamfer_dense`] builds the full distance matrix: the reference of the tests and the
+//!   benchmarks.
 
 use burn::prelude::*;
 use burn::tensor::TensorData;

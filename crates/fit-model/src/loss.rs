@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use fit_data::batch::Batch;
 
-use crate::chamfer::{chamfer_dense, chamfer_nn};
+use crate::chamfer::chamfer_nn;
 use crate::fit::FitOutput;
 use crate::geometry::{apply_pose, mirror, normalize_quaternion, quaternion_to_matrix, rotate};
 use crate::input::float;
@@ -164,7 +164,10 @@ impl LossConfig {
             if self.rotation > 0.0 {
                 let r_pred = quaternion_to_matrix(normalize_quaternion(pred.clone().slice([0..b * k, 3..7])));
                 let r_gt = quaternion_to_matrix(normalize_quaternion(gt.clone().slice([0..b * k, 3..7])));
-                let cd = chamfer_dense(rotate(cand_pts.clone(), r_pred), rotate(cand_pts.clone(), r_gt));
+                // Nearest neighbours by k-d tree here too: the dense [B·K, n, n] matrix and its
+                // backward were ~7 % of a paper-sized step.
+                let all = vec![true; b * k * n];
+                let cd = chamfer_nn(rotate(cand_pts.clone(), r_pred), &all, rotate(cand_pts.clone(), r_gt), &all);
                 let l = (cd * w).sum().div_scalar(n_missing);
                 terms.rotation = scalar(&l);
                 total = total + l.mul_scalar(self.rotation);

@@ -18,7 +18,8 @@
 
 use std::collections::HashMap;
 
-use fit_data::chamfer::chamfer;
+use fit_data::chamfer::{chamfer, chamfer_with_shared};
+use fit_data::nn::NearestIndex;
 use fit_data::geometry::{Pose, dist2};
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::Sample;
@@ -108,13 +109,12 @@ pub fn score_sample(shapes: &[PreparedShape], sample: &Sample, scores: &[f32], p
     let pairing = fit_model::matcher::hungarian_min(&cost);
     let pa = pairing.iter().enumerate().filter(|&(i, &j)| cost[i][j] < PART_THRESHOLD).count() as f64 / k.max(1) as f64;
 
-    // SCD.
+    // SCD: the given parts are common to the completed and the true shape.
     let given: Vec<usize> = sample.given(shape.num_parts());
-    let mut completed: Vec<fit_data::Point> = given.iter().flat_map(|&g| shape.posed_part(g)).collect();
-    let mut whole = completed.clone();
-    completed.extend(placed.iter().flatten());
-    whole.extend(truth.iter().flatten());
-    let scd = chamfer(&completed, &whole);
+    let given_points: Vec<fit_data::Point> = given.iter().flat_map(|&g| shape.posed_part(g)).collect();
+    let placed_points: Vec<fit_data::Point> = placed.iter().flatten().copied().collect();
+    let truth_points: Vec<fit_data::Point> = truth.iter().flatten().copied().collect();
+    let scd = chamfer_with_shared(&NearestIndex::new(&given_points), &placed_points, &truth_points);
 
     // CA.
     let missing_slot: HashMap<usize, usize> = sample.missing.iter().enumerate().map(|(i, &m)| (m, i)).collect();
