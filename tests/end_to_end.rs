@@ -248,7 +248,7 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
     // ... loads on wgpu; both take one step on the same batch with the same matching.
     let gpu = fit_train::device::parse("wgpu").unwrap().autodiff();
     let matches = match_output(&batch, &trainee.fit.forward(&FitInput::from_batch(&batch, &cpu)), cfg.loss.match_points);
-    let step = |fit: fit_model::Fit, device: &burn::prelude::Device| {
+    let step = |fit: fit_model::Model, device: &burn::prelude::Device| {
         let out = fit.forward(&FitInput::from_batch(&batch, device));
         let (logits, poses) = (host(out.logits.clone()), host(out.poses.clone()));
         let loss = cfg.loss.forward(&out, &batch, &matches);
@@ -438,4 +438,41 @@ fn pose_only_run_with_known_parts_via_set() {
     assert!(!bad.status.success());
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("symetry") && err.contains("--set"), "{err}");
+}
+
+/// Table 2's learned baselines train and evaluate through the same binaries (`model.kind`),
+/// and their checkpoints load back as the same kind.
+#[test]
+fn baselines_train_and_evaluate_through_the_same_binaries() {
+    let tmp = tempfile::tempdir().unwrap();
+    let prep = prepared(tmp.path());
+    let (_, text) = tiny(&prep, &tmp.path().join("unused"), "");
+    let cfg_path = tmp.path().join("tiny.toml");
+    std::fs::write(&cfg_path, text).unwrap();
+    for kind in ["global_feature", "complement", "dgl"] {
+        let out = tmp.path().join(kind);
+        let train = Command::new(env!("CARGO_BIN_EXE_fit-train"))
+            .args(["--quiet", "--set", &format!("model.kind={kind}"), "--set"])
+            .arg(format!("train.out={:?}", out.display().to_string()))
+            .arg("--config")
+            .arg(&cfg_path)
+            .output()
+            .unwrap();
+        assert!(train.status.success(), "{kind}: {}", String::from_utf8_lossy(&train.stderr));
+        let rows = fit_train::run_log::read_rows(&out.join("metrics.csv"), usize::MAX);
+        assert_eq!(rows.len(), 2, "{kind}");
+        assert!(rows.iter().all(|r| r.loss.total.is_finite() && r.loss.classification > 0.0 && r.loss.shape > 0.0 && r.val.ma.is_finite()), "{kind}: {rows:?}");
+        let resolved = checkpoint::resolve(&out).unwrap();
+        let model = checkpoint::load(&resolved, &fit_train::device::parse("cpu").unwrap()).unwrap();
+        let tag = match model {
+            fit_model::Model::Fit(_) => "fit",
+            fit_model::Model::GlobalFeature(_) => "global_feature",
+            fit_model::Model::Complement(_) => "complement",
+            fit_model::Model::Dgl(_) => "dgl",
+        };
+        assert_eq!(tag, kind);
+        let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--quiet", "--k", "1", "--toolkit", "original", "--config"]).arg(&cfg_path).arg("--checkpoint").arg(&out).output().unwrap();
+        assert!(eval.status.success(), "{kind}: {}", String::from_utf8_lossy(&eval.stderr));
+        assert!(String::from_utf8_lossy(&eval.stdout).contains("| 1 | original |"), "{kind}");
+    }
 }

@@ -8,7 +8,8 @@ use crate::decoder::Decoder;
 use crate::encoder::{Encoder, LayerShape};
 use crate::heads::{Mlp3, pose_from_raw};
 use crate::input::FitInput;
-use crate::pointnet::{PointNet, PointNetConfig};
+use crate::baselines::{Complement, DglStyle, GlobalFeature};
+use crate::pointnet::{PointNet, PointNetConfig, per_slot};
 use crate::position::PartPositionEncoding;
 
 /// Where the given parts' poses are concatenated (paper Table 4).
@@ -25,11 +26,31 @@ pub enum PoseConcat {
     Both,
 }
 
+/// Which model a config builds: FiT, or one of the paper's learned baselines (Table 2; see
+/// `docs/baselines.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelKind {
+    /// FiT (the default).
+    Fit,
+    /// One PointNet feature of the whole incomplete shape with each candidate's ("Single
+    /// Image" row, on point clouds).
+    GlobalFeature,
+    /// Embeddings of the shape and of each candidate, scored by similarity (after Sung et al.
+    /// 2017).
+    Complement,
+    /// Iterative message passing over given parts and candidates with pose refinement (after
+    /// Zhan et al. 2020).
+    Dgl,
+}
+
 /// Model hyper-parameters. Parsed from the `[model]` table of a TOML config; every field has
 /// an explicit default (the paper's settings where it gives them).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FitConfig {
+    /// The model: `fit` (default), `global_feature`, `complement` or `dgl`.
+    pub kind: ModelKind,
     /// PointNet widths (paper: a vanilla PointNet to 256-d).
     pub pointnet: Vec<usize>,
     /// Channels of each of the two positional encodings (inter, intra); 0 disables them.
@@ -50,6 +71,8 @@ pub struct FitConfig {
     pub decoder_self_attention: bool,
     /// Hidden width of the two predictors (paper: 256).
     pub head_hidden: usize,
+    /// Message-passing iterations of the `dgl` baseline (DGL: 5).
+    pub graph_iterations: usize,
 }
 
 impl Default for FitConfig {
@@ -65,6 +88,8 @@ impl Default for FitConfig {
             pose_concat: PoseConcat::Both,
             decoder_self_attention: true,
             head_hidden: 256,
+            kind: ModelKind::Fit,
+            graph_iterations: 5,
         }
     }
 }
@@ -89,34 +114,59 @@ impl FitConfig {
         if self.ff_dim == 0 || self.head_hidden == 0 {
             return Err("model.ff_dim and model.head_hidden must be positive".into());
         }
+        if self.kind == ModelKind::Dgl && self.graph_iterations == 0 {
+            return Err("model.graph_iterations must be positive for the dgl model".into());
+        }
         Ok(())
     }
 
-    /// Builds the model. Panics on an invalid configuration (call [`FitConfig::validate`]
-    /// first when the configuration comes from a user).
-    pub fn init(&self, device: &Device) -> Fit {
+    /// Builds the model the config names. Panics on an invalid configuration (call
+    /// [`FitConfig::validate`] first when the configuration comes from a user).
+    pub fn init(&self, device: &Device) -> Model {
         if let Err(e) = self.validate() {
             panic!("invalid FiT configuration: {e}");
         }
-        let shape = LayerShape { d_model: self.d_model(), heads: self.heads, d_ff: self.ff_dim, dropout: self.dropout };
-        let (pose_layers, pose_memory) = match self.pose_concat {
-            PoseConcat::None => (false, false),
-            PoseConcat::Encoder => (true, false),
-            PoseConcat::Memory => (false, true),
-            PoseConcat::Both => (true, true),
-        };
-        Fit {
-            pointnet: PointNetConfig { widths: self.pointnet.clone() }.init(device),
-            encoder: Encoder::new(&shape, self.encoder_layers, pose_layers, pose_memory, device),
-            decoder: Decoder::new(&shape, self.decoder_layers, self.decoder_self_attention, device),
-            score_head: Mlp3::new(shape.d_model, self.head_hidden, 1, device),
-            pose_head: Mlp3::new(shape.d_model, self.head_hidden, 7, device),
-            position: (self.position_dim > 0).then(|| PartPositionEncoding::new(self.position_dim, device)),
+        match self.kind {
+            ModelKind::Fit => Model::Fit(Fit::new(self, device)),
+            ModelKind::GlobalFeature => Model::GlobalFeature(GlobalFeature::new(self, device)),
+            ModelKind::Complement => Model::Complement(Complement::new(self, device)),
+            ModelKind::Dgl => Model::Dgl(DglStyle::new(self, device)),
         }
     }
 }
 
-/// FiT.
+/// The models of [`ModelKind`], one module type so that training, checkpoints and evaluation
+/// serve them all.
+#[derive(Module, Debug)]
+pub enum Model {
+    /// FiT.
+    Fit(Fit),
+    /// The global-feature baseline.
+    GlobalFeature(GlobalFeature),
+    /// The Complement baseline.
+    Complement(Complement),
+    /// The DGL-style baseline.
+    Dgl(DglStyle),
+}
+
+impl Model {
+    /// Scores and poses for every candidate of every sample.
+    ///
+    /// # Shapes
+    /// - input: see [`FitInput`] (`B` samples, `G` given slots, `C` candidate slots)
+    /// - output: logits `[B, C]`, poses `[B, C, 7]`, memory `[B, G′, d]` (the model's summary
+    ///   of the given parts: FiT's memory, a baseline's shape feature or given-part nodes)
+    pub fn forward(&self, input: &FitInput) -> FitOutput {
+        match self {
+            Model::Fit(m) => m.forward(input),
+            Model::GlobalFeature(m) => m.forward(input),
+            Model::Complement(m) => m.forward(input),
+            Model::Dgl(m) => m.forward(input),
+        }
+    }
+}
+
+/// FiT (paper Fig. 1).
 #[derive(Module, Debug)]
 pub struct Fit {
     pointnet: PointNet,
@@ -146,11 +196,29 @@ impl FitOutput {
 }
 
 impl Fit {
+    /// Builds FiT from a config (whatever its `kind`).
+    pub fn new(cfg: &FitConfig, device: &Device) -> Fit {
+        let shape = LayerShape { d_model: cfg.d_model(), heads: cfg.heads, d_ff: cfg.ff_dim, dropout: cfg.dropout };
+        let (pose_layers, pose_memory) = match cfg.pose_concat {
+            PoseConcat::None => (false, false),
+            PoseConcat::Encoder => (true, false),
+            PoseConcat::Memory => (false, true),
+            PoseConcat::Both => (true, true),
+        };
+        Fit {
+            pointnet: PointNetConfig { widths: cfg.pointnet.clone() }.init(device),
+            encoder: Encoder::new(&shape, cfg.encoder_layers, pose_layers, pose_memory, device),
+            decoder: Decoder::new(&shape, cfg.decoder_layers, cfg.decoder_self_attention, device),
+            score_head: Mlp3::new(shape.d_model, cfg.head_hidden, 1, device),
+            pose_head: Mlp3::new(shape.d_model, cfg.head_hidden, 7, device),
+            position: (cfg.position_dim > 0).then(|| PartPositionEncoding::new(cfg.position_dim, device)),
+        }
+    }
+
     /// Per-slot features: the slot's cloud's PointNet feature, then its positions.
     fn features(&self, cloud_features: &Tensor<2>, index: Tensor<1, Int>, inter: Tensor<2, Int>, intra: Tensor<2, Int>) -> Tensor<3> {
         let [b, s] = inter.dims();
-        let [_, d] = cloud_features.dims();
-        let f = cloud_features.clone().select(0, index).reshape([b, s, d]);
+        let f = per_slot(cloud_features, index, b, s);
         match &self.position {
             Some(pe) => Tensor::cat(vec![f, pe.forward(inter, intra)], 2),
             None => f,
@@ -164,8 +232,7 @@ impl Fit {
     /// - output: logits `[B, C]`, poses `[B, C, 7]`, memory `[B, G, d]`
     pub fn forward(&self, input: &FitInput) -> FitOutput {
         // PointNet once per distinct cloud of the batch (see `FitInput`).
-        let [u, _, _] = input.clouds.dims();
-        let clouds = self.pointnet.forward(input.clouds.clone().unsqueeze_dim::<4>(0)).reshape([u, self.pointnet.out_dim()]);
+        let clouds = self.pointnet.forward_clouds(input.clouds.clone());
         let given = self.features(&clouds, input.given_cloud.clone(), input.given_inter.clone(), input.given_intra.clone());
         let memory = self.encoder.forward(given, input.given_poses.clone(), input.given_pad.clone());
         let cands = self.features(&clouds, input.cand_cloud.clone(), input.cand_inter.clone(), input.cand_intra.clone());

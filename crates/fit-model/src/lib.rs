@@ -8,13 +8,15 @@
 //! - [`encoder`]: self-attention over the given parts, with pose concatenation.
 //! - [`decoder`]: candidates as queries, self-attention and cross-attention to the memory.
 //! - [`heads`]: score and pose predictors.
-//! - [`fit`]: the whole model and its configuration.
+//! - [`fit`]: the whole model, its configuration, and [`Model`] (FiT or a baseline).
+//! - [`baselines`]: the paper's learned baselines (global feature, Complement, DGL-style).
 //! - [`input`]: fit-data batches as tensors.
 //! - [`geometry`]: quaternions, poses and mirrors as differentiable tensor ops.
 //! - [`chamfer`]: part-level (dense) and shape-level (nearest neighbours + gather) Chamfer.
 //! - [`matcher`]: bipartite part matching (Kuhn–Munkres from `pathfinding`).
 //! - [`loss`]: L_c, L_t, L_r, L_s, L_sym and their weighted sum.
 
+pub mod baselines;
 pub mod chamfer;
 pub mod decoder;
 pub mod encoder;
@@ -27,6 +29,6 @@ pub mod matcher;
 pub mod pointnet;
 pub mod position;
 
-pub use fit::{Fit, FitConfig, FitOutput};
+pub use fit::{Fit, FitConfig, FitOutput, Model, ModelKind};
 pub use input::FitInput;
 pub use loss::{FitLoss, LossConfig};

@@ -61,4 +61,23 @@ impl PointNet {
         let d = self.out_dim();
         x.reshape([b * p, n, d]).max_dim(1).reshape([b, p, d])
     }
+
+    /// One feature per cloud of a stack of clouds (the distinct clouds of a batch, see
+    /// [`crate::FitInput`]).
+    ///
+    /// # Shapes
+    /// - clouds: `[U, n, 3]` → `[U, out_dim]`
+    pub fn forward_clouds(&self, clouds: Tensor<3>) -> Tensor<2> {
+        let [u, _, _] = clouds.dims();
+        self.forward(clouds.unsqueeze_dim::<4>(0)).reshape([u, self.out_dim()])
+    }
+}
+
+/// The rows of per-cloud features that each slot of a batch holds.
+///
+/// # Shapes
+/// - features: `[U, d]`, index: `[B·S]` → `[B, S, d]`
+pub fn per_slot(features: &Tensor<2>, index: Tensor<1, Int>, b: usize, s: usize) -> Tensor<3> {
+    let [_, d] = features.dims();
+    features.clone().select(0, index).reshape([b, s, d])
 }

@@ -11,16 +11,25 @@ use fit_data::batch::Batch;
 use fit_data::geometry::Pose;
 use fit_data::toolkit::{Candidate, Sample};
 use fit_model::fit::PoseConcat;
-use fit_model::{FitConfig, FitInput, FitOutput, LossConfig};
+use fit_model::{FitConfig, FitInput, FitOutput, LossConfig, ModelKind};
 
 mod common;
 use common::{N, host, samples, shape, shapes, small_config};
 
+/// Every model kind: FiT and the baselines.
+const KINDS: [ModelKind; 4] = [ModelKind::Fit, ModelKind::GlobalFeature, ModelKind::Complement, ModelKind::Dgl];
+
 #[test]
 fn padded_slots_never_change_real_outputs() {
+    for kind in KINDS {
+        padded_slots_never_change_real_outputs_of(kind);
+    }
+}
+
+fn padded_slots_never_change_real_outputs_of(kind: ModelKind) {
     let device = Device::default();
     device.seed(0);
-    let model = small_config().init(&device);
+    let model = FitConfig { kind, ..small_config() }.init(&device);
     let shapes = shapes();
     let all = samples(&shapes, 3);
     // Sample 2 (3 parts) alone, and in a batch with larger samples, then with garbage padding.
@@ -55,10 +64,10 @@ fn padded_slots_never_change_real_outputs() {
     let (pa, pm, pg) = (host(out_alone.poses), host(out_mixed.poses), host(out_garbage.poses));
     for j in 0..real {
         let (a, m, gb) = (la[j], lm[2 * c_mixed + j], lg[2 * c_mixed + j]);
-        assert!((a - m).abs() < 1e-4 && (a - gb).abs() < 1e-4, "logit {j}: {a} {m} {gb}");
+        assert!((a - m).abs() < 1e-4 && (a - gb).abs() < 1e-4, "{kind:?} logit {j}: {a} {m} {gb}");
         for d in 0..7 {
             let a = pa[j * 7 + d];
-            assert!((a - pm[(2 * c_mixed + j) * 7 + d]).abs() < 1e-4 && (a - pg[(2 * c_mixed + j) * 7 + d]).abs() < 1e-4);
+            assert!((a - pm[(2 * c_mixed + j) * 7 + d]).abs() < 1e-4 && (a - pg[(2 * c_mixed + j) * 7 + d]).abs() < 1e-4, "{kind:?} pose {j}");
         }
     }
     assert_eq!(c_alone, real);
@@ -97,8 +106,9 @@ fn one_optimiser_step_changes_every_parameter() {
     device.seed(1);
     let shapes = shapes();
     let batch = Batch::collate(&shapes, &samples(&shapes, 2));
-    for pose_concat in [PoseConcat::Both, PoseConcat::None] {
-        let model = FitConfig { pose_concat, ..small_config() }.init(&device);
+    let variants = [(ModelKind::Fit, PoseConcat::Both), (ModelKind::Fit, PoseConcat::None), (ModelKind::GlobalFeature, PoseConcat::Both), (ModelKind::Complement, PoseConcat::Both), (ModelKind::Dgl, PoseConcat::Both)];
+    for (kind, pose_concat) in variants {
+        let model = FitConfig { kind, pose_concat, ..small_config() }.init(&device);
         let before = params(&model);
         let loss = LossConfig::default();
         let out = model.forward(&FitInput::from_batch(&batch, &device));
@@ -111,7 +121,7 @@ fn one_optimiser_step_changes_every_parameter() {
         let after = params(&model);
         assert_eq!(before.len(), after.len());
         for (i, (a, b)) in before.iter().zip(&after).enumerate() {
-            assert!(a.iter().zip(b).any(|(x, y)| x != y), "parameter {i} (of {}) did not change with {pose_concat:?}", before.len());
+            assert!(a.iter().zip(b).any(|(x, y)| x != y), "parameter {i} (of {}) of {kind:?} did not change with {pose_concat:?}", before.len());
         }
     }
 }

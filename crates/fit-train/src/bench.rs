@@ -16,7 +16,7 @@ use fit_data::geometry::Pose;
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::training_samples;
 use fit_model::matcher::match_output;
-use fit_model::{Fit, FitConfig, FitInput, LossConfig};
+use fit_model::{Model, FitConfig, FitInput, LossConfig};
 
 /// What the benchmark prints.
 #[derive(Debug, Clone, Serialize)]
@@ -72,7 +72,7 @@ pub struct StepBench {
     device: Device,
     data: Vec<PreparedShape>,
     ids: Vec<usize>,
-    model: Option<Fit>,
+    model: Option<Model>,
     optim: ModuleOptimizer,
     loss: LossConfig,
 }

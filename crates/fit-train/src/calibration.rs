@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::ToolkitKind;
-use fit_model::Fit;
+use fit_model::Model;
 
 use crate::eval::{Predictor, limited_samples, predict};
 
@@ -57,7 +57,7 @@ pub fn best_threshold(samples: &[(Vec<f32>, usize)]) -> (f64, f64) {
 }
 
 /// Calibrates `model` on validation shapes.
-pub fn calibrate(model: &Fit, device: &Device, shapes: &[PreparedShape], k_max: usize, seed: u64, limit: usize, batch_size: usize, epoch: usize) -> Calibration {
+pub fn calibrate(model: &Model, device: &Device, shapes: &[PreparedShape], k_max: usize, seed: u64, limit: usize, batch_size: usize, epoch: usize) -> Calibration {
     let ks: Vec<usize> = (1..=k_max.clamp(1, 3)).collect();
     let mut scored = Vec::new();
     for &k in &ks {

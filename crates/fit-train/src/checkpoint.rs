@@ -18,7 +18,7 @@ use burn::prelude::Device;
 use burn::store::ModuleRecord;
 use burn::train::checkpoint::{Checkpoint, Checkpointer, CheckpointerError};
 
-use fit_model::{Fit, FitConfig, LossConfig};
+use fit_model::{Model, FitConfig, LossConfig};
 
 use crate::config::Config;
 use crate::trainee::Trainee;
@@ -171,7 +171,7 @@ pub fn trainee(model: &FitConfig, loss: &LossConfig, val_batch: usize, known_par
 }
 
 /// Loads a resolved checkpoint's weights onto `device`.
-pub fn load(resolved: &Resolved, device: &Device) -> Result<Fit> {
+pub fn load(resolved: &Resolved, device: &Device) -> Result<Model> {
     let path = &resolved.model_file;
     let record = ModuleRecord::load(path).map_err(|e| anyhow!("{}: cannot read weights: {e:?}", path.display()))?;
     let t = trainee(&resolved.model, &LossConfig::default(), 1, false, device);

@@ -20,7 +20,7 @@ use fit_data::prepare::prepare_meshes_with;
 use fit_data::prepared::PrepareSettings;
 use fit_data::toolkit::{Candidate, Sample};
 use fit_data::canonical::Normalisation;
-use fit_model::Fit;
+use fit_model::Model;
 
 use crate::eval::{Predictor, predict};
 use crate::metrics::select_top_k;
@@ -169,7 +169,7 @@ pub fn read_toolkit(path: &Path) -> anyhow::Result<Vec<Part>> {
 }
 
 /// Completes `given` from `toolkit` with the model on `device`.
-pub fn complete(model: &Fit, device: &Device, given: &[Part], toolkit: &[Part], k: KChoice, settings: &PrepareSettings, toolkit_path: &Path) -> anyhow::Result<Completion> {
+pub fn complete(model: &Model, device: &Device, given: &[Part], toolkit: &[Part], k: KChoice, settings: &PrepareSettings, toolkit_path: &Path) -> anyhow::Result<Completion> {
     if let KChoice::Fixed(n) = k
         && toolkit.len() < n
     {

@@ -9,14 +9,14 @@ use fit_data::batch::Batch;
 use fit_data::geometry::Pose;
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::{Sample, ToolkitKind, eval_samples};
-use fit_model::{Fit, FitInput};
+use fit_model::{Model, FitInput};
 
 use crate::metrics::{SampleMetrics, score_sample};
 
 /// What produces scores and poses.
 pub enum Predictor<'a> {
     /// A trained model on a device (no autodiff).
-    Model(&'a Fit, &'a Device),
+    Model(&'a Model, &'a Device),
     /// The random-selection reference: seeded uniform scores, identity poses at the origin.
     Random(u64),
     /// The oracle: the right parts at the ground-truth poses ([`crate::baselines::oracle`]).

@@ -12,7 +12,7 @@ use burn::train::{InferenceStep, TrainOutput, TrainStep};
 use fit_data::toolkit::ToolkitKind;
 use fit_model::loss::LossTerms;
 use fit_model::matcher::match_output;
-use fit_model::{Fit, FitInput, LossConfig};
+use fit_model::{Model, FitInput, LossConfig};
 
 use crate::eval::{Predictor, predict_and_score};
 use crate::loader::{TrainItem, ValItem};
@@ -23,7 +23,7 @@ use crate::metrics::SampleMetrics;
 #[derive(Module, Debug)]
 pub struct Trainee {
     /// The network.
-    pub fit: Fit,
+    pub fit: Model,
     /// Loss weights and matching settings.
     #[module(skip)]
     pub loss: LossConfig,

@@ -30,7 +30,7 @@ use burn::train::{ExecutionStrategy, Interrupter, Learner, MultiDeviceOptim, Sup
 use fit_data::partnet::Split;
 use fit_data::prepared::Dataset;
 use fit_data::toolkit::ToolkitKind;
-use fit_model::Fit;
+use fit_model::Model;
 
 use crate::calibration;
 use crate::checkpoint::{self, AtomicCheckpointer};
@@ -197,7 +197,7 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
 }
 
 /// Checks that a model trained to the same point is identical (used by the resume test).
-pub fn parameters(model: &Fit) -> Vec<f32> {
+pub fn parameters(model: &Model) -> Vec<f32> {
     struct Collect(Vec<f32>);
     impl burn::module::ModuleVisitor for Collect {
         fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {

@@ -1,0 +1,65 @@
+//! The paper's learned baselines (Table 2), adapted to this task's inputs and outputs so that the
+//! same engine, losses and metrics serve them (see `docs/baselines.md` for what each keeps and
+//! leaves out of its original):
+//!
+//! - [`GlobalFeature`]: one PointNet feature of the whole incomplete shape, concatenated with each
+//!   candidate's feature; MLP heads. No part-level relations.
+//! - [`Complement`]: embeddings of the incomplete shape and of each candidate, scored by their
+//!   similarity and trained contrastively (the missing parts against the rest of the toolkit);
+//!   a placement head for the pose.
+//! - [`DglStyle`]: iterative message passing over the given parts and the candidates, each
+//!   candidate's pose re-predicted at every iteration and fed back.
+
+mod complement;
+mod dgl;
+mod global_feature;
+
+pub use complement::Complement;
+pub use dgl::{DglStyle, GraphStep};
+pub use global_feature::GlobalFeature;
+
+use burn::prelude::*;
+
+/// Max over the real slots (padded ones never win).
+///
+/// # Shapes
+/// - x: `[B, S, d]`, pad: `[B, S]` (true = padded) → `[B, d]`
+pub(crate) fn masked_max(x: Tensor<3>, pad: Tensor<2, Bool>) -> Tensor<2> {
+    let [b, _, d] = x.dims();
+    x.mask_fill(pad.unsqueeze_dim::<3>(2), -1e9).max_dim(1).reshape([b, d])
+}
+
+/// The feature of the whole incomplete shape: PointNet of the union of the given parts' posed
+/// points. The per-point MLP is shared and max-pooling is associative, so that is the max over
+/// the given parts of their own PointNet features — computed from the batch's distinct clouds.
+///
+/// # Shapes
+/// - shape_net features of the distinct clouds `[U, d]` → `[B, d]`
+pub(crate) fn shape_feature(cloud_features: &Tensor<2>, input: &crate::FitInput) -> Tensor<2> {
+    let [b, g] = input.given_pad.dims();
+    masked_max(crate::pointnet::per_slot(cloud_features, input.given_cloud.clone(), b, g), input.given_pad.clone())
+}
+
+/// `[shape ; candidate]` per candidate.
+///
+/// # Shapes
+/// - shape: `[B, d]`, cands: `[B, C, e]` → `[B, C, d + e]`
+pub(crate) fn with_shape(shape: Tensor<2>, cands: Tensor<3>) -> Tensor<3> {
+    let [b, c, _] = cands.dims();
+    let [_, d] = shape.dims();
+    Tensor::cat(vec![shape.unsqueeze_dim::<3>(1).expand([b, c, d]), cands], 2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn masked_max_ignores_padded_slots() {
+        let device = Device::default();
+        let x = Tensor::<3>::from_floats([[[1.0, 5.0], [3.0, -2.0], [9.0, 9.0]]], &device);
+        let pad = Tensor::<2, Bool>::from_data(burn::tensor::TensorData::new(vec![false, false, true], [1, 3]), &device);
+        let m: Vec<f32> = masked_max(x, pad).into_data().try_to_vec().unwrap();
+        assert_eq!(m, vec![3.0, 5.0]);
+    }
+}

@@ -1,0 +1,108 @@
+#!/usr/bin/env bash
+# One command per table of the paper's comparisons: trains every variant the table needs (the
+# same fit-train binary, switches set with --set), evaluates each with fit-eval, and prints the
+# table (Markdown) with a CSV beside it, via `fit-eval --compare`.
+#
+#   scripts/table.sh TABLE [--config FILE] [--epochs N] [--out DIR] [--only a,b] [--set K=V]… [--force]
+#
+#   TABLE      2   baselines: FiT against the references (random, oracle)         (k = 1, original)
+#              4   pose concatenation: none / encoder / memory / both              (k = 1, original)
+#              5   loss terms: all, and without L_t, L_r, L_s, L_sym in turn       (k = 1, original)
+#              6   tasks: part match only, pose only (parts known), multi-task, and
+#                  all-correct labels instead of bipartite matching                (k = 1, original)
+#              7   encoder = decoder layers 1…6                                    (k = 1, original)
+#              3a  decoder self-attention on / off × m2 = 0, 10, 20 negatives      (k = 1, both toolkits)
+#   --config   base config (default configs/quickstart.toml; its procedural data is made and
+#              prepared first if missing, as scripts/quickstart.sh does)
+#   --epochs   train.epochs for every variant (default: the config's)
+#   --out      where the runs and the table go (default runs/tables); finished variants (with
+#              an evaluation) are reused unless --force; interrupted ones are resumed
+#   --only     train and evaluate only these variants (names as printed)
+#   --set      an extra override for every variant (repeatable)
+#
+# Output: OUT/tableT/VARIANT/ (a fit-train run with its eval/), OUT/tableT/compare-table1-test.csv,
+# and the Markdown table on stdout.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+table="${1:-}"
+[ -n "$table" ] || { sed -n '2,22p' "$0" >&2; exit 2; }
+shift
+config=configs/quickstart.toml epochs="" out=runs/tables only="" force=0
+extra=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --config) config="$2"; shift ;;
+    --epochs) epochs="$2"; shift ;;
+    --out) out="$2"; shift ;;
+    --only) only="$2"; shift ;;
+    --set) extra+=(--set "$2"); shift ;;
+    --force) force=1 ;;
+    *) echo "table.sh: unknown argument '$1'" >&2; exit 2 ;;
+  esac
+  shift
+done
+
+# Variants: "name|override override …" (overrides are --set values; none = the config as is).
+ks=1 toolkits=original refs=""
+case "$table" in
+  2) variants=("fit|model.kind=fit" "global-feature|model.kind=global_feature"
+               "complement|model.kind=complement" "dgl|model.kind=dgl") refs="random oracle" ;;
+  4) variants=("concat-none|model.pose_concat=none" "concat-encoder|model.pose_concat=encoder"
+               "concat-memory|model.pose_concat=memory" "concat-both|model.pose_concat=both") ;;
+  5) variants=("all-terms|" "no-L_t|loss.translation=0" "no-L_r|loss.rotation=0"
+               "no-L_s|loss.shape=0" "no-L_sym|loss.symmetry=0") ;;
+  6) variants=("part-match|loss.translation=0 loss.rotation=0 loss.shape=0 loss.symmetry=0"
+               "pose-pred|loss.classification=0 eval.known_parts=true"
+               "multi-task|" "multi-task-all-correct|loss.labels=all_correct") ;;
+  7) variants=()
+     for n in 1 2 3 4 5 6; do variants+=("layers-$n|model.encoder_layers=$n model.decoder_layers=$n"); done ;;
+  3a) toolkits=original,blended variants=()
+      for m2 in 0 10 20; do
+        variants+=("self-attn-m2-$m2|model.decoder_self_attention=true train.negatives=$m2"
+                   "no-self-attn-m2-$m2|model.decoder_self_attention=false train.negatives=$m2")
+      done ;;
+  *) echo "table.sh: no table '$table' (2, 4, 5, 6, 7 or 3a)" >&2; exit 2 ;;
+esac
+
+cargo build --release --quiet -p fit-data -p fit-train
+bin=target/release
+prep=$(sed -n 's/^prep *= *"\(.*\)"/\1/p' "$config" | head -1)
+if [ "$config" = configs/quickstart.toml ] && [ ! -f "$prep/manifest.json" ]; then
+  echo "== making the quickstart data ($prep)" >&2
+  "$bin/fit-data" synth --category chair --count 200 --seed 0 --out runs/quickstart/partnet
+  "$bin/fit-data" prepare --partnet runs/quickstart/partnet --category chair --out "$prep" --points 256
+fi
+
+dir="$out/table$table"
+mkdir -p "$dir"
+runs=()
+start=$(date +%s)
+for v in "${variants[@]}"; do
+  name="${v%%|*}" sets="${v#*|}"
+  if [ -n "$only" ] && ! [[ ",$only," == *",$name,"* ]]; then continue; fi
+  run="$dir/$name"
+  runs+=("$run")
+  if [ "$force" = 0 ] && [ -f "$run/eval/table1-test.json" ]; then
+    echo "== $name: finished earlier, reused" >&2
+    continue
+  fi
+  args=(--quiet --config "$config" --set "train.out=\"$run\"")
+  [ -n "$epochs" ] && args+=(--set "train.epochs=$epochs")
+  for s in $sets; do args+=(--set "$s"); done
+  args+=("${extra[@]}")
+  resume=()
+  if [ "$force" = 0 ] && ls "$run"/checkpoint/model-*.bpk >/dev/null 2>&1; then resume=(--resume); fi
+  t0=$(date +%s)
+  echo "== $name: fit-train ${sets:-(config as is)} ${resume[*]}" >&2
+  [ "$force" = 1 ] && rm -rf "$run"
+  "$bin/fit-train" "${args[@]}" "${resume[@]}"
+  "$bin/fit-eval" --quiet --config "$config" --checkpoint "$run" --k "$ks" --toolkit "$toolkits" >/dev/null
+  echo "== $name: $(( $(date +%s) - t0 )) s" >&2
+done
+for r in $refs; do
+  "$bin/fit-eval" --quiet --config "$config" --baseline "$r" --k "$ks" --toolkit "$toolkits" --out "$dir/$r" >/dev/null
+  runs+=("$dir/$r/table1-test.json")
+done
+"$bin/fit-eval" --compare "${runs[@]}" --out "$dir"
+echo "table $table: $(( $(date +%s) - start )) s; runs in $dir" >&2
