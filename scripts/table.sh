@@ -68,7 +68,7 @@ esac
 cargo build --release --quiet -p fit-data -p fit-train
 bin=target/release
 prep=$(sed -n 's/^prep *= *"\(.*\)"/\1/p' "$config" | head -1)
-if [ "$config" = configs/quickstart.toml ] && [ ! -f "$prep/manifest.json" ]; then
+if [ "$config" = configs/quickstart.toml ] && [ ! -f "$prep/test/manifest.json" ]; then
   echo "== making the quickstart data ($prep)" >&2
   "$bin/fit-data" synth --category chair --count 200 --seed 0 --out runs/quickstart/partnet
   "$bin/fit-data" prepare --partnet runs/quickstart/partnet --category chair --out "$prep" --points 256
