@@ -22,6 +22,9 @@ pub struct FitInput {
     pub clouds: Tensor<3>,
     /// `[B·G]` row of `clouds` holding each given slot's cloud.
     pub given_cloud: Tensor<1, Int>,
+    /// The given parts' clouds are the first rows of `clouds`, `0..given_clouds` (they are
+    /// numbered first), so a network that only needs them can skip the candidates'.
+    pub given_clouds: usize,
     /// `[B, G, 7]` given parts' poses `[t, q]`.
     pub given_poses: Tensor<3>,
     /// `[B, G]` true for padded slots.
@@ -54,7 +57,8 @@ fn pad(mask: &[f32], shape: [usize; 2], device: &Device) -> Tensor<2, Bool> {
 }
 
 /// The distinct clouds of several `[slots, len]` buffers (compared bit for bit) and, per
-/// buffer, the index of each slot's cloud among them.
+/// buffer, the index of each slot's cloud among them. Clouds are numbered in order of first
+/// appearance, buffer by buffer.
 pub fn distinct_clouds(buffers: &[&[f32]], len: usize) -> (Vec<f32>, Vec<Vec<i64>>) {
     let len = len.max(1);
     // Buckets by a hash of a prefix; equality is then checked on the whole cloud.
@@ -94,6 +98,7 @@ impl FitInput {
         let u = clouds.len() / (n * 3).max(1);
         FitInput {
             clouds: float(&clouds, [u, n, 3], device),
+            given_clouds: idx[0].iter().max().map_or(0, |&m| m as usize + 1),
             given_cloud: int(&idx[0], [bs * g], device),
             given_poses: float(&b.given_poses, [bs, g, 7], device),
             given_pad: pad(&b.given_mask, [bs, g], device),

@@ -54,7 +54,7 @@ impl Complement {
     ///   shape feature)
     pub fn forward(&self, input: &FitInput) -> FitOutput {
         let [b, c] = input.cand_pad.dims();
-        let shape = shape_feature(&self.shape_net.forward_clouds(input.clouds.clone()), input);
+        let shape = shape_feature(&self.shape_net, input);
         let cands = per_slot(&self.part_net.forward_clouds(input.clouds.clone()), input.cand_cloud.clone(), b, c);
         let es = unit(self.shape_embedding.forward(shape.clone().unsqueeze_dim::<3>(1))); // [B, 1, e]
         let ec = unit(self.part_embedding.forward(cands.clone())); // [B, C, e]

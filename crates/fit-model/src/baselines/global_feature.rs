@@ -33,7 +33,7 @@ impl GlobalFeature {
     ///   shape feature)
     pub fn forward(&self, input: &FitInput) -> FitOutput {
         let [b, c] = input.cand_pad.dims();
-        let shape = shape_feature(&self.shape_net.forward_clouds(input.clouds.clone()), input);
+        let shape = shape_feature(&self.shape_net, input);
         let cands = per_slot(&self.part_net.forward_clouds(input.clouds.clone()), input.cand_cloud.clone(), b, c);
         let x = with_shape(shape.clone(), cands);
         let logits = self.score_head.forward(x.clone()).reshape([b, c]);

@@ -31,13 +31,16 @@ pub(crate) fn masked_max(x: Tensor<3>, pad: Tensor<2, Bool>) -> Tensor<2> {
 
 /// The feature of the whole incomplete shape: PointNet of the union of the given parts' posed
 /// points. The per-point MLP is shared and max-pooling is associative, so that is the max over
-/// the given parts of their own PointNet features — computed from the batch's distinct clouds.
+/// the given parts of their own PointNet features — computed once per distinct given cloud
+/// (the first `given_clouds` rows of the batch's clouds; the candidates' are not needed).
 ///
 /// # Shapes
-/// - shape_net features of the distinct clouds `[U, d]` → `[B, d]`
-pub(crate) fn shape_feature(cloud_features: &Tensor<2>, input: &crate::FitInput) -> Tensor<2> {
+/// - input: see [`crate::FitInput`] → `[B, d]`
+pub(crate) fn shape_feature(shape_net: &crate::pointnet::PointNet, input: &crate::FitInput) -> Tensor<2> {
     let [b, g] = input.given_pad.dims();
-    masked_max(crate::pointnet::per_slot(cloud_features, input.given_cloud.clone(), b, g), input.given_pad.clone())
+    let [_, n, _] = input.clouds.dims();
+    let given = shape_net.forward_clouds(input.clouds.clone().slice([0..input.given_clouds, 0..n, 0..3]));
+    masked_max(crate::pointnet::per_slot(&given, input.given_cloud.clone(), b, g), input.given_pad.clone())
 }
 
 /// `[shape ; candidate]` per candidate.
