@@ -7,8 +7,8 @@ use std::process::Command;
 use fit_data::partnet::Split;
 use fit_data::prepare::{PrepareOptions, prepare};
 use fit_data::prepared::PrepareSettings;
-use fit_train::config::Config;
 use fit_train::checkpoint;
+use fit_train::config::Config;
 use fit_train::training::{RunOptions, parameters, train};
 
 fn root() -> PathBuf {
@@ -19,8 +19,21 @@ fn root() -> PathBuf {
 fn prepared(dir: &Path) -> PathBuf {
     let (pn, prep) = (dir.join("partnet"), dir.join("prep"));
     fit_data::synth::generate("chair", 16, 1, &pn).unwrap();
-    let settings = PrepareSettings { points_per_part: 64, dense_points: 512, ..PrepareSettings::defaults() };
-    prepare(&PrepareOptions { partnet: pn, category: "chair".into(), out: prep.clone(), split_dir: None, settings, force: false, progress: false }).unwrap();
+    let settings = PrepareSettings {
+        points_per_part: 64,
+        dense_points: 512,
+        ..PrepareSettings::defaults()
+    };
+    prepare(&PrepareOptions {
+        partnet: pn,
+        category: "chair".into(),
+        out: prep.clone(),
+        split_dir: None,
+        settings,
+        force: false,
+        progress: false,
+    })
+    .unwrap();
     prep
 }
 
@@ -28,8 +41,14 @@ fn prepared(dir: &Path) -> PathBuf {
 fn tiny(prep: &Path, out: &Path, train_extra: &str) -> (Config, String) {
     let text = std::fs::read_to_string(root().join("configs/tiny.toml")).unwrap();
     let text = text
-        .replace("prep = \"runs/tiny/prep\"", &format!("prep = {:?}", prep.display().to_string()))
-        .replace("out = \"runs/tiny/train\"", &format!("out = {:?}\n{train_extra}", out.display().to_string()));
+        .replace(
+            "prep = \"runs/tiny/prep\"",
+            &format!("prep = {:?}", prep.display().to_string()),
+        )
+        .replace(
+            "out = \"runs/tiny/train\"",
+            &format!("out = {:?}\n{train_extra}", out.display().to_string()),
+        );
     (Config::parse(&text, Path::new("tiny.toml")).unwrap(), text)
 }
 
@@ -54,14 +73,25 @@ fn binaries_train_and_print_table_1() {
     let (_, text) = tiny(&prep, &out, "");
     let cfg_path = tmp.path().join("tiny.toml");
     std::fs::write(&cfg_path, text).unwrap();
-    let train = Command::new(env!("CARGO_BIN_EXE_fit-train")).args(["--quiet", "--config"]).arg(&cfg_path).output().unwrap();
-    assert!(train.status.success(), "{}", String::from_utf8_lossy(&train.stderr));
+    let train = Command::new(env!("CARGO_BIN_EXE_fit-train"))
+        .args(["--quiet", "--config"])
+        .arg(&cfg_path)
+        .output()
+        .unwrap();
+    assert!(
+        train.status.success(),
+        "{}",
+        String::from_utf8_lossy(&train.stderr)
+    );
     let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "header + 2 epochs:\n{csv}");
     let png = image::open(out.join("curves.png")).unwrap().to_rgb8();
     assert_eq!(png.dimensions(), (1100, 440));
     let inked = png.pixels().filter(|p| p.0 != [255, 255, 255]).count();
-    assert!(inked > 2000, "the curves image is nearly blank ({inked} pixels drawn)");
+    assert!(
+        inked > 2000,
+        "the curves image is nearly blank ({inked} pixels drawn)"
+    );
     let dump = tmp.path().join("pred.jsonl");
     let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
         .args(["--quiet", "--k", "1,2", "--config"])
@@ -72,46 +102,117 @@ fn binaries_train_and_print_table_1() {
         .arg(&dump)
         .output()
         .unwrap();
-    assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+    assert!(
+        eval.status.success(),
+        "{}",
+        String::from_utf8_lossy(&eval.stderr)
+    );
     let table = String::from_utf8_lossy(&eval.stdout);
-    for needle in ["| k | toolkit | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |", "| 1 | blended |", "| 2 | original |"] {
+    for needle in [
+        "| k | toolkit | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |",
+        "| 1 | blended |",
+        "| 2 | original |",
+    ] {
         assert!(table.contains(needle), "missing {needle:?} in\n{table}");
     }
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("eval/table1-test.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("eval/table1-test.json")).unwrap())
+            .unwrap();
     assert_eq!(json.as_array().unwrap().len(), 4);
-    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&dump).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&dump)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
     assert!(!lines.is_empty());
     for l in &lines {
-        for key in ["shape", "k", "missing", "toolkit", "scores", "selected", "poses", "metrics"] {
+        for key in [
+            "shape", "k", "missing", "toolkit", "scores", "selected", "poses", "metrics",
+        ] {
             assert!(l.get(key).is_some(), "no {key} in {l}");
         }
         let k = l["k"].as_u64().unwrap() as usize;
         assert_eq!(l["selected"].as_array().unwrap().len(), k);
         assert_eq!(l["poses"].as_array().unwrap().len(), k);
-        assert_eq!(l["scores"].as_array().unwrap().len(), l["toolkit"].as_array().unwrap().len());
+        assert_eq!(
+            l["scores"].as_array().unwrap().len(),
+            l["toolkit"].as_array().unwrap().len()
+        );
     }
     // Table 3 and the random reference run through the same code.
-    let t3 = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--quiet", "--table", "3", "--baseline", "random", "--out"]).arg(tmp.path().join("t3")).arg("--config").arg(&cfg_path).output().unwrap();
-    assert!(t3.status.success(), "{}", String::from_utf8_lossy(&t3.stderr));
+    let t3 = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+        .args(["--quiet", "--table", "3", "--baseline", "random", "--out"])
+        .arg(tmp.path().join("t3"))
+        .arg("--config")
+        .arg(&cfg_path)
+        .output()
+        .unwrap();
+    assert!(
+        t3.status.success(),
+        "{}",
+        String::from_utf8_lossy(&t3.stderr)
+    );
     assert!(String::from_utf8_lossy(&t3.stdout).contains("original / identical"));
     // The oracle bounds the metrics: the right parts at the ground-truth poses.
-    let oracle = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--quiet", "--k", "1,2", "--baseline", "oracle", "--out"]).arg(tmp.path().join("oracle")).arg("--config").arg(&cfg_path).output().unwrap();
-    assert!(oracle.status.success(), "{}", String::from_utf8_lossy(&oracle.stderr));
+    let oracle = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+        .args(["--quiet", "--k", "1,2", "--baseline", "oracle", "--out"])
+        .arg(tmp.path().join("oracle"))
+        .arg("--config")
+        .arg(&cfg_path)
+        .output()
+        .unwrap();
+    assert!(
+        oracle.status.success(),
+        "{}",
+        String::from_utf8_lossy(&oracle.stderr)
+    );
     let table = String::from_utf8_lossy(&oracle.stdout);
-    for row in ["| 1 | original | 100.00 | 0.0000 | 100.00 |", "| 2 | blended | 100.00 | 0.0000 | 100.00 |"] {
+    for row in [
+        "| 1 | original | 100.00 | 0.0000 | 100.00 |",
+        "| 2 | blended | 100.00 | 0.0000 | 100.00 |",
+    ] {
         assert!(table.contains(row), "missing {row:?} in\n{table}");
     }
     // Finished evaluations side by side.
-    let cmp = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--out"]).arg(tmp.path().join("cmp")).arg("--compare").arg(&out).arg(tmp.path().join("oracle/table1-test.json")).output().unwrap();
-    assert!(cmp.status.success(), "{}", String::from_utf8_lossy(&cmp.stderr));
+    let cmp = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+        .args(["--out"])
+        .arg(tmp.path().join("cmp"))
+        .arg("--compare")
+        .arg(&out)
+        .arg(tmp.path().join("oracle/table1-test.json"))
+        .output()
+        .unwrap();
+    assert!(
+        cmp.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cmp.stderr)
+    );
     let table = String::from_utf8_lossy(&cmp.stdout);
-    assert!(table.contains("| run | k | toolkit |") && table.contains("| run | 1 | original |") && table.contains("| oracle | 1 | original | 100.00 |"), "{table}");
-    assert_eq!(std::fs::read_to_string(tmp.path().join("cmp/compare-table1-test.csv")).unwrap().lines().count(), 1 + 4 + 4);
+    assert!(
+        table.contains("| run | k | toolkit |")
+            && table.contains("| run | 1 | original |")
+            && table.contains("| oracle | 1 | original | 100.00 |"),
+        "{table}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(tmp.path().join("cmp/compare-table1-test.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        1 + 4 + 4
+    );
     // Bad input: a missing checkpoint is a one-line error naming it.
-    let bad = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--quiet", "--checkpoint", "/nonexistent/ck", "--config"]).arg(&cfg_path).output().unwrap();
+    let bad = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+        .args(["--quiet", "--checkpoint", "/nonexistent/ck", "--config"])
+        .arg(&cfg_path)
+        .output()
+        .unwrap();
     assert!(!bad.status.success());
     let err = String::from_utf8_lossy(&bad.stderr);
-    assert!(err.contains("/nonexistent/ck") && err.lines().count() == 1, "{err}");
+    assert!(
+        err.contains("/nonexistent/ck") && err.lines().count() == 1,
+        "{err}"
+    );
 }
 
 #[test]
@@ -121,30 +222,72 @@ fn resumed_run_equals_uninterrupted_run() {
     let device = fit_train::device::parse("cpu").unwrap();
     let devices = std::slice::from_ref(&device);
     let (a_cfg, a_text) = tiny(&prep, &tmp.path().join("a"), "");
-    let a = train(&a_cfg, &a_text, devices, &RunOptions { resume: false, progress: false, stop_after: 0, ddp: false }).unwrap();
+    let a = train(
+        &a_cfg,
+        &a_text,
+        devices,
+        &RunOptions {
+            resume: false,
+            progress: false,
+            stop_after: 0,
+            ddp: false,
+        },
+    )
+    .unwrap();
     let (b_cfg, b_text) = tiny(&prep, &tmp.path().join("b"), "");
-    train(&b_cfg, &b_text, devices, &RunOptions { resume: false, progress: false, stop_after: 1, ddp: false }).unwrap();
+    train(
+        &b_cfg,
+        &b_text,
+        devices,
+        &RunOptions {
+            resume: false,
+            progress: false,
+            stop_after: 1,
+            ddp: false,
+        },
+    )
+    .unwrap();
     assert_eq!(checkpoint::latest_complete(&tmp.path().join("b")), Some(1));
     // Leftovers of a killed epoch (a lone record, partial logs) do not survive the resume.
     let stale = checkpoint::file(&tmp.path().join("b"), "model", 9);
     std::fs::write(&stale, b"stale").unwrap();
     std::fs::create_dir_all(tmp.path().join("b/valid/epoch-2")).unwrap();
     std::fs::write(tmp.path().join("b/valid/epoch-2/val_ma.log"), "0.0,1\n").unwrap();
-    let b = train(&b_cfg, &b_text, devices, &RunOptions { resume: true, progress: false, stop_after: 0, ddp: false }).unwrap();
+    let b = train(
+        &b_cfg,
+        &b_text,
+        devices,
+        &RunOptions {
+            resume: true,
+            progress: false,
+            stop_after: 0,
+            ddp: false,
+        },
+    )
+    .unwrap();
     assert!(!stale.exists());
     assert_eq!(a.epochs.len(), 2);
     assert_eq!(b.epochs.len(), 2);
     for (x, y) in a.epochs.iter().zip(&b.epochs) {
         assert_eq!((x.epoch, x.loss, x.val), (y.epoch, y.loss, y.val));
     }
-    let last = |run: &Path| checkpoint::load(&checkpoint::resolve(&checkpoint::file(run, "model", 2)).unwrap(), &device).unwrap();
+    let last = |run: &Path| {
+        checkpoint::load(
+            &checkpoint::resolve(&checkpoint::file(run, "model", 2)).unwrap(),
+            &device,
+        )
+        .unwrap()
+    };
     assert_eq!(parameters(&last(&a.out)), parameters(&last(&b.out)));
     // Only the last epoch and the best one are kept, each with all three records.
     for run in [&a.out, &b.out] {
         let best = checkpoint::best(run).unwrap();
         let mut kept = checkpoint::model_epochs(run);
         kept.dedup();
-        assert!(kept.contains(&2) && kept.contains(&best) && kept.len() <= 2, "{kept:?}");
+        assert!(
+            kept.contains(&2) && kept.contains(&best) && kept.len() <= 2,
+            "{kept:?}"
+        );
         for kind in ["model", "optim", "scheduler"] {
             assert!(checkpoint::file(run, kind, 2).is_file(), "{kind}-2.bpk");
         }
@@ -159,12 +302,40 @@ fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
     let devices = std::slice::from_ref(&device);
     let out = tmp.path().join("run");
     let (cfg, text) = tiny(&prep, &out, "");
-    train(&cfg, &text, devices, &RunOptions { resume: false, progress: false, stop_after: 1, ddp: false }).unwrap();
+    train(
+        &cfg,
+        &text,
+        devices,
+        &RunOptions {
+            resume: false,
+            progress: false,
+            stop_after: 1,
+            ddp: false,
+        },
+    )
+    .unwrap();
     // Resume with an absurd learning rate: the weights blow up and the loss becomes NaN.
-    let blown = text.replace("learning_rate = 1e-3", "learning_rate = 1e30").replace("epochs = 2", "epochs = 4");
+    let blown = text
+        .replace("learning_rate = 1e-3", "learning_rate = 1e30")
+        .replace("epochs = 2", "epochs = 4");
     let cfg = Config::parse(&blown, Path::new("blown.toml")).unwrap();
-    let err = train(&cfg, &blown, devices, &RunOptions { resume: true, progress: false, stop_after: 0, ddp: false }).unwrap_err().to_string();
-    assert!(err.contains("non-finite loss") && err.contains("last good checkpoint (epoch 1)"), "{err}");
+    let err = train(
+        &cfg,
+        &blown,
+        devices,
+        &RunOptions {
+            resume: true,
+            progress: false,
+            stop_after: 0,
+            ddp: false,
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("non-finite loss") && err.contains("last good checkpoint (epoch 1)"),
+        "{err}"
+    );
     assert_eq!(checkpoint::latest_complete(&out), Some(1));
     assert_eq!(checkpoint::model_epochs(&out), vec![1]);
     assert!(checkpoint::load(&checkpoint::resolve(&out).unwrap(), &device).is_ok());
@@ -173,12 +344,33 @@ fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
 
 #[test]
 fn bench_step_prints_one_json_line() {
-    let out = Command::new(env!("CARGO_BIN_EXE_fit-train")).args(["--bench-step", "--batch", "2", "--steps", "1", "--points", "64"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_fit-train"))
+        .args([
+            "--bench-step",
+            "--batch",
+            "2",
+            "--steps",
+            "1",
+            "--points",
+            "64",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(text.lines().count(), 1, "{text}");
     let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
-    for key in ["backend", "batch", "step_ms_median", "forward_ms_median", "peak_rss_mb"] {
+    for key in [
+        "backend",
+        "batch",
+        "step_ms_median",
+        "forward_ms_median",
+        "peak_rss_mb",
+    ] {
         assert!(v.get(key).is_some(), "no {key} in {v}");
     }
     assert_eq!(v["batch"], 2);
@@ -198,11 +390,22 @@ fn two_cpu_devices_follow_the_single_device_loss_curve() {
     let tmp = tempfile::tempdir().unwrap();
     let prep = prepared(tmp.path());
     let cpu = fit_train::device::parse("cpu").unwrap();
-    let opts = RunOptions { resume: false, progress: false, stop_after: 0, ddp: false };
+    let opts = RunOptions {
+        resume: false,
+        progress: false,
+        stop_after: 0,
+        ddp: false,
+    };
     let (one_cfg, one_text) = tiny_no_dropout(&prep, &tmp.path().join("one"));
     let one = train(&one_cfg, &one_text, std::slice::from_ref(&cpu), &opts).unwrap();
     let (two_cfg, two_text) = tiny_no_dropout(&prep, &tmp.path().join("two"));
-    let two = train(&two_cfg, &two_text, &fit_train::device::parse_list("cpu:0,cpu:1").unwrap(), &opts).unwrap();
+    let two = train(
+        &two_cfg,
+        &two_text,
+        &fit_train::device::parse_list("cpu:0,cpu:1").unwrap(),
+        &opts,
+    )
+    .unwrap();
     assert_eq!(one.epochs.len(), 2);
     assert_eq!(two.epochs.len(), 2);
     // Same global batches, each device takes half of every batch and the halves' gradients
@@ -210,7 +413,13 @@ fn two_cpu_devices_follow_the_single_device_loss_curve() {
     // the loss terms and float summation order.
     for (a, b) in one.epochs.iter().zip(&two.epochs) {
         let rel = (a.loss.total - b.loss.total).abs() / a.loss.total.abs();
-        assert!(rel < 0.05, "epoch {}: one device {:?}, two devices {:?}", a.epoch, a.loss, b.loss);
+        assert!(
+            rel < 0.05,
+            "epoch {}: one device {:?}, two devices {:?}",
+            a.epoch,
+            a.loss,
+            b.loss
+        );
     }
     // The first step starts from the same weights on the same samples.
     assert!(two.epochs[0].loss.total.is_finite());
@@ -231,7 +440,12 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
     let prep = prepared(tmp.path());
     let (cfg, text) = tiny_no_dropout(&prep, &tmp.path().join("run"));
     let data = fit_data::prepared::Dataset::load(&prep, Split::Train).unwrap();
-    let plan = fit_train::loader::TrainPlan { batch_size: 4, k_max: 2, negatives: 6, seed: 3 };
+    let plan = fit_train::loader::TrainPlan {
+        batch_size: 4,
+        k_max: 2,
+        negatives: 6,
+        seed: 3,
+    };
     let samples = fit_train::loader::batch_samples(&data.shapes, &plan, 1, 0, &[0, 1, 2, 3]);
     let batch = Batch::collate(&data.shapes, &samples);
 
@@ -242,12 +456,20 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
     let run = tmp.path().join("run");
     std::fs::create_dir_all(fit_train::checkpoint::dir(&run)).unwrap();
     std::fs::write(run.join("config.toml"), &text).unwrap();
-    trainee.clone().into_record().save(fit_train::checkpoint::file(&run, "model", 1)).unwrap();
+    trainee
+        .clone()
+        .into_record()
+        .save(fit_train::checkpoint::file(&run, "model", 1))
+        .unwrap();
     let resolved = fit_train::checkpoint::resolve(&run).unwrap();
 
     // ... loads on wgpu; both take one step on the same batch with the same matching.
     let gpu = fit_train::device::parse("wgpu").unwrap().autodiff();
-    let matches = match_output(&batch, &trainee.fit.forward(&FitInput::from_batch(&batch, &cpu)), cfg.loss.match_points);
+    let matches = match_output(
+        &batch,
+        &trainee.fit.forward(&FitInput::from_batch(&batch, &cpu)),
+        cfg.loss.match_points,
+    );
     let step = |fit: fit_model::Model, device: &burn::prelude::Device| {
         let out = fit.forward(&FitInput::from_batch(&batch, device));
         let (logits, poses) = (host(out.logits.clone()), host(out.poses.clone()));
@@ -256,12 +478,21 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
         let fit = AdamWConfig::new().init().step(1e-3, fit, grads);
         (logits, poses, loss.terms, parameters(&fit.valid()))
     };
-    let (l_cpu, p_cpu, t_cpu, w_cpu) = step(fit_train::checkpoint::load(&resolved, &cpu).unwrap(), &cpu);
-    let (l_gpu, p_gpu, t_gpu, w_gpu) = step(fit_train::checkpoint::load(&resolved, &gpu).unwrap(), &gpu);
+    let (l_cpu, p_cpu, t_cpu, w_cpu) =
+        step(fit_train::checkpoint::load(&resolved, &cpu).unwrap(), &cpu);
+    let (l_gpu, p_gpu, t_gpu, w_gpu) =
+        step(fit_train::checkpoint::load(&resolved, &gpu).unwrap(), &gpu);
     let close = |what: &str, a: &[f32], b: &[f32], tol: f32| {
         assert_eq!(a.len(), b.len(), "{what}");
-        let worst = a.iter().zip(b).map(|(x, y)| (x - y).abs() / (1.0 + x.abs())).fold(0.0f32, f32::max);
-        assert!(worst < tol, "{what}: worst relative difference {worst} ≥ {tol}");
+        let worst = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs() / (1.0 + x.abs()))
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst < tol,
+            "{what}: worst relative difference {worst} ≥ {tol}"
+        );
     };
     close("logits", &l_cpu, &l_gpu, 1e-3);
     close("poses", &p_cpu, &p_gpu, 1e-3);
@@ -277,16 +508,35 @@ fn host<const D: usize>(t: burn::prelude::Tensor<D>) -> Vec<f32> {
 
 /// A procedural chair's parts (one per OBJ file of its PartNet folder), in PartNet's frame.
 fn chair_parts(pn: &Path, id: &str) -> Vec<(String, fit_data::mesh::TriMesh)> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(pn.join(id).join("objs")).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(pn.join(id).join("objs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     files.sort();
-    files.iter().map(|f| (f.file_stem().unwrap().to_string_lossy().into_owned(), fit_data::mesh::load_obj(f).unwrap())).collect()
+    files
+        .iter()
+        .map(|f| {
+            (
+                f.file_stem().unwrap().to_string_lossy().into_owned(),
+                fit_data::mesh::load_obj(f).unwrap(),
+            )
+        })
+        .collect()
 }
 
 /// A random rigid motion applied to a mesh (a loose part lying anywhere in the box).
 fn tossed(m: &fit_data::mesh::TriMesh, seed: u64) -> fit_data::mesh::TriMesh {
     use rand::{RngExt, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let pose = fit_data::geometry::Pose::from_array(&[rng.random::<f32>() * 2.0 - 1.0, rng.random::<f32>(), rng.random::<f32>() * 2.0 - 1.0, rng.random(), rng.random(), rng.random(), rng.random()]);
+    let pose = fit_data::geometry::Pose::from_array(&[
+        rng.random::<f32>() * 2.0 - 1.0,
+        rng.random::<f32>(),
+        rng.random::<f32>() * 2.0 - 1.0,
+        rng.random(),
+        rng.random(),
+        rng.random(),
+        rng.random(),
+    ]);
     m.map_vertices(|p| pose.apply(std::slice::from_ref(p))[0])
 }
 
@@ -298,19 +548,41 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
     let run = dir.join("run");
     let (cfg, text) = tiny(&prep, &run, "");
     let cpu = fit_train::device::parse("cpu").unwrap();
-    train(&cfg, &text, std::slice::from_ref(&cpu), &RunOptions { resume: false, progress: false, stop_after: 0, ddp: false }).unwrap();
-    assert!(fit_train::calibration::path(&run).is_file(), "training writes the --k auto threshold");
+    train(
+        &cfg,
+        &text,
+        std::slice::from_ref(&cpu),
+        &RunOptions {
+            resume: false,
+            progress: false,
+            stop_after: 0,
+            ddp: false,
+        },
+    )
+    .unwrap();
+    assert!(
+        fit_train::calibration::path(&run).is_file(),
+        "training writes the --k auto threshold"
+    );
 
     // The user's data: a chair in millimetres with one part taken out; the box holds that part
     // and three parts of another chair, each tossed to a random pose.
     let pn = dir.join("partnet");
-    let mm = |m: &fit_data::mesh::TriMesh| m.map_vertices(|p| [p[0] * 1000.0, p[1] * 1000.0, p[2] * 1000.0]);
+    let mm = |m: &fit_data::mesh::TriMesh| {
+        m.map_vertices(|p| [p[0] * 1000.0, p[1] * 1000.0, p[2] * 1000.0])
+    };
     let mut parts = chair_parts(&pn, "100000");
     let removed = parts.remove(2);
     let partial: Vec<_> = parts.iter().map(|(n, m)| (n.clone(), mm(m))).collect();
     let other = chair_parts(&pn, "100001");
     let mut toolkit = vec![(format!("removed-{}", removed.0), tossed(&mm(&removed.1), 1))];
-    toolkit.extend(other.iter().take(3).enumerate().map(|(i, (n, m))| (format!("other-{n}"), tossed(&mm(m), 10 + i as u64))));
+    toolkit.extend(
+        other
+            .iter()
+            .take(3)
+            .enumerate()
+            .map(|(i, (n, m))| (format!("other-{n}"), tossed(&mm(m), 10 + i as u64))),
+    );
     let (assembly, box_) = (dir.join("partial.obj"), dir.join("parts.obj"));
     fit_data::mesh::write_obj_objects(&assembly, &partial).unwrap();
     fit_data::mesh::write_obj_objects(&box_, &toolkit).unwrap();
@@ -331,9 +603,15 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
     for (k, added) in [("1", Some(1)), ("2", Some(2)), ("auto", None)] {
         let out = dir.join(format!("done-{k}"));
         let o = complete(&assembly, &box_, k, &out);
-        assert!(o.status.success(), "--k {k}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "--k {k}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         let objects = fit_data::mesh::load_obj_objects(&out.join("completed.obj")).unwrap();
-        let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("completion.json")).unwrap()).unwrap();
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("completion.json")).unwrap())
+                .unwrap();
         let n = report["chosen"].as_array().unwrap().len();
         assert_eq!(objects.len(), partial.len() + n);
         if let Some(a) = added {
@@ -346,16 +624,30 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
         for ((name, mesh), (n2, m2)) in partial.iter().zip(&objects) {
             assert_eq!(name, n2);
             assert_eq!(mesh.faces.len(), m2.faces.len());
-            assert!(mesh.vertices.iter().zip(&m2.vertices).all(|(a, b)| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-2)));
+            assert!(
+                mesh.vertices
+                    .iter()
+                    .zip(&m2.vertices)
+                    .all(|(a, b)| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-2))
+            );
         }
         // An added part is its own mesh moved rigidly (edge lengths kept).
         let chosen = report["chosen"][0]["candidate"].as_u64().unwrap() as usize;
         let (src, placed) = (&toolkit[chosen].1, &objects[partial.len()].1);
-        let edge = |m: &fit_data::mesh::TriMesh| fit_data::geometry::dist2(&m.vertices[m.faces[0][0] as usize], &m.vertices[m.faces[0][1] as usize]).sqrt();
+        let edge = |m: &fit_data::mesh::TriMesh| {
+            fit_data::geometry::dist2(
+                &m.vertices[m.faces[0][0] as usize],
+                &m.vertices[m.faces[0][1] as usize],
+            )
+            .sqrt()
+        };
         assert!((edge(src) - edge(placed)).abs() < 1e-2 * edge(src).max(1.0));
         let png = image::open(out.join("completion.png")).unwrap().to_rgb8();
         let inked = png.pixels().filter(|p| p.0 != [255, 255, 255]).count();
-        assert!(inked > 5000, "completion.png is nearly blank ({inked} pixels)");
+        assert!(
+            inked > 5000,
+            "completion.png is nearly blank ({inked} pixels)"
+        );
     }
 
     // Bad input: one line naming the file (and the part).
@@ -365,14 +657,56 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
         p
     };
     let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
-    let many: String = (0..21).map(|i| format!("o p{i}\nv {i} 0 0\nv {i} 1 0\nv {i} 0 1\nf {} {} {}\n", 3 * i + 1, 3 * i + 2, 3 * i + 3)).collect();
+    let many: String = (0..21)
+        .map(|i| {
+            format!(
+                "o p{i}\nv {i} 0 0\nv {i} 1 0\nv {i} 0 1\nf {} {} {}\n",
+                3 * i + 1,
+                3 * i + 2,
+                3 * i + 3
+            )
+        })
+        .collect();
     let cases = [
-        (write("empty.obj", ""), box_.clone(), "1", vec!["empty.obj", "no parts"]),
-        (write("notobj.obj", "\u{89}PNG this is not a mesh\n"), box_.clone(), "1", vec!["notobj.obj", "no parts"]),
-        (write("nofaces.obj", &format!("o seat\n{tri}o leg\nv 0 0 0\nv 1 0 0\n")), box_.clone(), "1", vec!["nofaces.obj", "'leg'", "no faces"]),
-        (write("nan.obj", "o seat\nv 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"), box_.clone(), "1", vec!["nan.obj", "'seat'", "non-finite"]),
-        (write("many.obj", &many), box_.clone(), "1", vec!["many.obj", "21 parts"]),
-        (assembly.clone(), box_.clone(), "5", vec!["parts.obj", "fewer than k = 5"]),
+        (
+            write("empty.obj", ""),
+            box_.clone(),
+            "1",
+            vec!["empty.obj", "no parts"],
+        ),
+        (
+            write("notobj.obj", "\u{89}PNG this is not a mesh\n"),
+            box_.clone(),
+            "1",
+            vec!["notobj.obj", "no parts"],
+        ),
+        (
+            write(
+                "nofaces.obj",
+                &format!("o seat\n{tri}o leg\nv 0 0 0\nv 1 0 0\n"),
+            ),
+            box_.clone(),
+            "1",
+            vec!["nofaces.obj", "'leg'", "no faces"],
+        ),
+        (
+            write("nan.obj", "o seat\nv 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n"),
+            box_.clone(),
+            "1",
+            vec!["nan.obj", "'seat'", "non-finite"],
+        ),
+        (
+            write("many.obj", &many),
+            box_.clone(),
+            "1",
+            vec!["many.obj", "21 parts"],
+        ),
+        (
+            assembly.clone(),
+            box_.clone(),
+            "5",
+            vec!["parts.obj", "fewer than k = 5"],
+        ),
     ];
     for (a, t, k, needles) in cases {
         let o = complete(&a, &t, k, &dir.join("bad"));
@@ -391,7 +725,19 @@ fn ddp_off_cuda_is_a_clear_error() {
     let prep = prepared(tmp.path());
     let (cfg, text) = tiny(&prep, &tmp.path().join("run"), "");
     let devices = fit_train::device::parse_list("cpu:0,cpu:1").unwrap();
-    let err = train(&cfg, &text, &devices, &RunOptions { resume: false, progress: false, stop_after: 0, ddp: true }).unwrap_err().to_string();
+    let err = train(
+        &cfg,
+        &text,
+        &devices,
+        &RunOptions {
+            resume: false,
+            progress: false,
+            stop_after: 0,
+            ddp: true,
+        },
+    )
+    .unwrap_err()
+    .to_string();
     assert!(err.contains("--ddp") && err.contains("CUDA"), "{err}");
 }
 
@@ -407,34 +753,72 @@ fn pose_only_run_with_known_parts_via_set() {
     let cfg_path = tmp.path().join("tiny.toml");
     std::fs::write(&cfg_path, text).unwrap();
     let train = Command::new(env!("CARGO_BIN_EXE_fit-train"))
-        .args(["--quiet", "--set", "loss.classification=0", "--set", "eval.known_parts=true", "--config"])
+        .args([
+            "--quiet",
+            "--set",
+            "loss.classification=0",
+            "--set",
+            "eval.known_parts=true",
+            "--config",
+        ])
         .arg(&cfg_path)
         .output()
         .unwrap();
-    assert!(train.status.success(), "{}", String::from_utf8_lossy(&train.stderr));
+    assert!(
+        train.status.success(),
+        "{}",
+        String::from_utf8_lossy(&train.stderr)
+    );
     let recorded = Config::load(&out.join("config.toml")).unwrap();
     assert_eq!(recorded.loss.classification, 0.0);
     assert!(recorded.eval.known_parts);
     let rows = fit_train::run_log::read_rows(&out.join("metrics.csv"), usize::MAX);
     assert_eq!(rows.len(), 2);
-    assert!(rows.iter().all(|r| r.val.ma.is_nan() && r.val.pa.is_finite() && r.loss.classification == 0.0), "{rows:?}");
+    assert!(
+        rows.iter()
+            .all(|r| r.val.ma.is_nan() && r.val.pa.is_finite() && r.loss.classification == 0.0),
+        "{rows:?}"
+    );
     let best_pa = rows.iter().map(|r| r.val.pa).fold(f64::MIN, f64::max);
     let best = checkpoint::best(&out).unwrap();
-    assert_eq!(rows.iter().find(|r| r.epoch == best).unwrap().val.pa, best_pa);
+    assert_eq!(
+        rows.iter().find(|r| r.epoch == best).unwrap().val.pa,
+        best_pa
+    );
 
     let dump = tmp.path().join("pred.jsonl");
-    let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--quiet", "--k", "1", "--toolkit", "original", "--config"]).arg(&cfg_path).arg("--checkpoint").arg(&out).arg("--dump-predictions").arg(&dump).output().unwrap();
-    assert!(eval.status.success(), "{}", String::from_utf8_lossy(&eval.stderr));
+    let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+        .args(["--quiet", "--k", "1", "--toolkit", "original", "--config"])
+        .arg(&cfg_path)
+        .arg("--checkpoint")
+        .arg(&out)
+        .arg("--dump-predictions")
+        .arg(&dump)
+        .output()
+        .unwrap();
+    assert!(
+        eval.status.success(),
+        "{}",
+        String::from_utf8_lossy(&eval.stderr)
+    );
     let table = String::from_utf8_lossy(&eval.stdout);
     assert!(table.contains("| 1 | original | n/a |"), "{table}");
     // The selection is the oracle's: with the original toolkit that is the missing part itself.
     for line in std::fs::read_to_string(&dump).unwrap().lines() {
         let l: serde_json::Value = serde_json::from_str(line).unwrap();
         let chosen = &l["toolkit"][l["selected"][0].as_u64().unwrap() as usize];
-        assert_eq!((chosen["shape"].as_str(), chosen["part"].as_u64()), (l["shape"].as_str(), l["missing"][0].as_u64()), "{l}");
+        assert_eq!(
+            (chosen["shape"].as_str(), chosen["part"].as_u64()),
+            (l["shape"].as_str(), l["missing"][0].as_u64()),
+            "{l}"
+        );
     }
     // A bad override is a one-line error naming it.
-    let bad = Command::new(env!("CARGO_BIN_EXE_fit-train")).args(["--quiet", "--set", "loss.symetry=0", "--config"]).arg(&cfg_path).output().unwrap();
+    let bad = Command::new(env!("CARGO_BIN_EXE_fit-train"))
+        .args(["--quiet", "--set", "loss.symetry=0", "--config"])
+        .arg(&cfg_path)
+        .output()
+        .unwrap();
     assert!(!bad.status.success());
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("symetry") && err.contains("--set"), "{err}");
@@ -458,10 +842,20 @@ fn baselines_train_and_evaluate_through_the_same_binaries() {
             .arg(&cfg_path)
             .output()
             .unwrap();
-        assert!(train.status.success(), "{kind}: {}", String::from_utf8_lossy(&train.stderr));
+        assert!(
+            train.status.success(),
+            "{kind}: {}",
+            String::from_utf8_lossy(&train.stderr)
+        );
         let rows = fit_train::run_log::read_rows(&out.join("metrics.csv"), usize::MAX);
         assert_eq!(rows.len(), 2, "{kind}");
-        assert!(rows.iter().all(|r| r.loss.total.is_finite() && r.loss.classification > 0.0 && r.loss.shape > 0.0 && r.val.ma.is_finite()), "{kind}: {rows:?}");
+        assert!(
+            rows.iter().all(|r| r.loss.total.is_finite()
+                && r.loss.classification > 0.0
+                && r.loss.shape > 0.0
+                && r.val.ma.is_finite()),
+            "{kind}: {rows:?}"
+        );
         let resolved = checkpoint::resolve(&out).unwrap();
         let model = checkpoint::load(&resolved, &fit_train::device::parse("cpu").unwrap()).unwrap();
         let tag = match model {
@@ -471,8 +865,21 @@ fn baselines_train_and_evaluate_through_the_same_binaries() {
             fit_model::Model::Dgl(_) => "dgl",
         };
         assert_eq!(tag, kind);
-        let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval")).args(["--quiet", "--k", "1", "--toolkit", "original", "--config"]).arg(&cfg_path).arg("--checkpoint").arg(&out).output().unwrap();
-        assert!(eval.status.success(), "{kind}: {}", String::from_utf8_lossy(&eval.stderr));
-        assert!(String::from_utf8_lossy(&eval.stdout).contains("| 1 | original |"), "{kind}");
+        let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+            .args(["--quiet", "--k", "1", "--toolkit", "original", "--config"])
+            .arg(&cfg_path)
+            .arg("--checkpoint")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            eval.status.success(),
+            "{kind}: {}",
+            String::from_utf8_lossy(&eval.stderr)
+        );
+        assert!(
+            String::from_utf8_lossy(&eval.stdout).contains("| 1 | original |"),
+            "{kind}"
+        );
     }
 }

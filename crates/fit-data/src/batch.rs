@@ -76,9 +76,24 @@ impl Batch {
     pub fn collate(shapes: &[PreparedShape], samples: &[Sample]) -> Batch {
         let n = shapes.first().map_or(0, PreparedShape::points_per_part);
         let b = samples.len();
-        let g = samples.iter().map(|s| shapes[s.shape].num_parts() - s.missing.len()).max().unwrap_or(0).max(1);
-        let c = samples.iter().map(|s| s.toolkit.len()).max().unwrap_or(0).max(1);
-        let k = samples.iter().map(|s| s.missing.len()).max().unwrap_or(0).max(1);
+        let g = samples
+            .iter()
+            .map(|s| shapes[s.shape].num_parts() - s.missing.len())
+            .max()
+            .unwrap_or(0)
+            .max(1);
+        let c = samples
+            .iter()
+            .map(|s| s.toolkit.len())
+            .max()
+            .unwrap_or(0)
+            .max(1);
+        let k = samples
+            .iter()
+            .map(|s| s.missing.len())
+            .max()
+            .unwrap_or(0)
+            .max(1);
         let mut out = Batch {
             size: b,
             points: n,
@@ -116,13 +131,18 @@ impl Batch {
             let clouds: Vec<&[crate::Point]> = given
                 .iter()
                 .map(|&p| shape.part_pcs[p].as_slice())
-                .chain(s.toolkit.iter().map(|cand| shapes[cand.shape].part_pcs[cand.part].as_slice()))
+                .chain(
+                    s.toolkit
+                        .iter()
+                        .map(|cand| shapes[cand.shape].part_pcs[cand.part].as_slice()),
+                )
                 .collect();
             let (inter, intra) = position_indices(&geometric_classes(&clouds));
             for (gi, &p) in given.iter().enumerate() {
                 let slot = bi * g + gi;
                 put(&mut out.given_points, slot, &shape.posed_part(p));
-                out.given_poses[slot * 7..slot * 7 + 7].copy_from_slice(&shape.part_poses[p].to_array());
+                out.given_poses[slot * 7..slot * 7 + 7]
+                    .copy_from_slice(&shape.part_poses[p].to_array());
                 out.given_mask[slot] = 1.0;
                 out.given_inter[slot] = inter[gi] as i64;
                 out.given_intra[slot] = intra[gi] as i64;
@@ -142,7 +162,8 @@ impl Batch {
             for (mi, &p) in s.missing.iter().enumerate() {
                 let slot = bi * k + mi;
                 put(&mut out.missing_points, slot, &shape.part_pcs[p]);
-                out.missing_poses[slot * 7..slot * 7 + 7].copy_from_slice(&shape.part_poses[p].to_array());
+                out.missing_poses[slot * 7..slot * 7 + 7]
+                    .copy_from_slice(&shape.part_poses[p].to_array());
                 out.missing_mask[slot] = 1.0;
                 out.missing_class[slot] = shape.geo_part_ids[p];
             }

@@ -28,26 +28,45 @@ pub struct Normalisation {
 impl Normalisation {
     /// The normalisation of a set of meshes (one shape): bbox centre, unit bbox diagonal.
     pub fn of_meshes<'a>(meshes: impl IntoIterator<Item = &'a TriMesh>) -> Normalisation {
-        let all: Vec<Point> = meshes.into_iter().flat_map(|m| m.vertices.iter().copied()).collect();
+        let all: Vec<Point> = meshes
+            .into_iter()
+            .flat_map(|m| m.vertices.iter().copied())
+            .collect();
         Self::of_points(&all)
     }
 
     /// The normalisation of a point set: bbox centre, unit bbox diagonal.
     pub fn of_points(points: &[Point]) -> Normalisation {
         let (lo, hi) = crate::geometry::bbox(points);
-        let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])];
-        let diag = ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt();
-        Normalisation { centre, scale: if diag > 0.0 { diag } else { 1.0 } }
+        let centre = [
+            0.5 * (lo[0] + hi[0]),
+            0.5 * (lo[1] + hi[1]),
+            0.5 * (lo[2] + hi[2]),
+        ];
+        let diag =
+            ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt();
+        Normalisation {
+            centre,
+            scale: if diag > 0.0 { diag } else { 1.0 },
+        }
     }
 
     /// Maps a point into the normalised frame.
     pub fn apply(&self, p: &Point) -> Point {
-        [(p[0] - self.centre[0]) / self.scale, (p[1] - self.centre[1]) / self.scale, (p[2] - self.centre[2]) / self.scale]
+        [
+            (p[0] - self.centre[0]) / self.scale,
+            (p[1] - self.centre[1]) / self.scale,
+            (p[2] - self.centre[2]) / self.scale,
+        ]
     }
 
     /// Maps a point from the normalised frame back to the original one.
     pub fn invert(&self, p: &Point) -> Point {
-        [p[0] * self.scale + self.centre[0], p[1] * self.scale + self.centre[1], p[2] * self.scale + self.centre[2]]
+        [
+            p[0] * self.scale + self.centre[0],
+            p[1] * self.scale + self.centre[1],
+            p[2] * self.scale + self.centre[2],
+        ]
     }
 }
 
@@ -77,7 +96,11 @@ pub fn canonicalise(points: &[Point]) -> Canonical {
     let eig = SymmetricEigen::new(cov);
     let mut order = [0usize, 1, 2];
     // Largest variance first; stable order for equal eigenvalues.
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]).then(a.cmp(&b)));
+    order.sort_by(|&a, &b| {
+        eig.eigenvalues[b]
+            .total_cmp(&eig.eigenvalues[a])
+            .then(a.cmp(&b))
+    });
     let mut axes = [Vector3::zeros(); 3];
     for (k, &i) in order.iter().enumerate() {
         axes[k] = eig.eigenvectors.column(i).into_owned().normalize();
@@ -98,7 +121,10 @@ pub fn canonicalise(points: &[Point]) -> Canonical {
     let pose = Pose::from_rotation(&r, centroid);
     // Use the stored (f32) pose to express the points, so R·p + t reproduces them to f32 accuracy.
     let canonical = pose.apply_inverse(points);
-    Canonical { points: canonical, pose }
+    Canonical {
+        points: canonical,
+        pose,
+    }
 }
 
 /// Two principal variances closer than this ratio leave their axes poorly defined (a square or
@@ -109,12 +135,20 @@ const DEGENERATE_RATIO: f64 = 0.5;
 /// Turns axes `pair` within their plane to the angle whose projected bounding rectangle has the
 /// least area (coarse-to-fine search over a quarter turn), so a square leg's frame follows its
 /// faces and its canonical bounding box is well defined.
-fn align_degenerate_pair(points: &[Point], centroid: &Vector3<f64>, axes: &mut [Vector3<f64>; 3], pair: (usize, usize)) {
+fn align_degenerate_pair(
+    points: &[Point],
+    centroid: &Vector3<f64>,
+    axes: &mut [Vector3<f64>; 3],
+    pair: (usize, usize),
+) {
     let (a, b) = (axes[pair.0], axes[pair.1]);
-    let proj: Vec<(f64, f64)> = points.iter().map(|p| {
-        let d = to_vec(p) - centroid;
-        (d.dot(&a), d.dot(&b))
-    }).collect();
+    let proj: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| {
+            let d = to_vec(p) - centroid;
+            (d.dot(&a), d.dot(&b))
+        })
+        .collect();
     let area = |t: f64| {
         let (c, s) = (t.cos(), t.sin());
         let (mut lo_u, mut hi_u, mut lo_v, mut hi_v) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
@@ -149,7 +183,12 @@ fn align_degenerate_pair(points: &[Point], centroid: &Vector3<f64>, axes: &mut [
     let (c, s) = (best.1.cos(), best.1.sin());
     let (mut u, mut v) = (a * c + b * s, b * c - a * s);
     // Keep the larger spread first.
-    let spread = |w: &Vector3<f64>| points.iter().map(|p| (to_vec(p) - centroid).dot(w).powi(2)).sum::<f64>();
+    let spread = |w: &Vector3<f64>| {
+        points
+            .iter()
+            .map(|p| (to_vec(p) - centroid).dot(w).powi(2))
+            .sum::<f64>()
+    };
     if spread(&v) > spread(&u) {
         std::mem::swap(&mut u, &mut v);
     }
@@ -216,10 +255,17 @@ mod tests {
     #[test]
     fn pose_round_trip_below_1e5() {
         let rot = Rotation3::from_euler_angles(0.4, 1.0, -2.2);
-        let pts: Vec<Point> = blob(1).iter().map(|p| to_point(rot * to_vec(p) + Vector3::new(0.3, -0.1, 0.2))).collect();
+        let pts: Vec<Point> = blob(1)
+            .iter()
+            .map(|p| to_point(rot * to_vec(p) + Vector3::new(0.3, -0.1, 0.2)))
+            .collect();
         let c = canonicalise(&pts);
         let back = c.pose.apply(&c.points);
-        let worst = pts.iter().zip(&back).map(|(a, b)| dist2(a, b).sqrt()).fold(0.0, f32::max);
+        let worst = pts
+            .iter()
+            .zip(&back)
+            .map(|(a, b)| dist2(a, b).sqrt())
+            .fold(0.0, f32::max);
         assert!(worst < 1e-5, "round trip error {worst}");
         let qn: f32 = c.pose.q.iter().map(|x| x * x).sum();
         assert!((qn - 1.0).abs() < 1e-6);
@@ -240,11 +286,22 @@ mod tests {
     fn asymmetric_part_canonicalises_to_the_same_cloud_in_any_pose() {
         let base = blob(3);
         let a = canonicalise(&base);
-        for (i, euler) in [(0.1, 0.2, 0.3), (2.0, -1.0, 0.5), (-0.7, 2.9, 1.4)].iter().enumerate() {
+        for (i, euler) in [(0.1, 0.2, 0.3), (2.0, -1.0, 0.5), (-0.7, 2.9, 1.4)]
+            .iter()
+            .enumerate()
+        {
             let rot = Rotation3::from_euler_angles(euler.0, euler.1, euler.2);
-            let moved: Vec<Point> = base.iter().map(|p| to_point(rot * to_vec(p) + Vector3::new(i as f64, 0.0, 1.0))).collect();
+            let moved: Vec<Point> = base
+                .iter()
+                .map(|p| to_point(rot * to_vec(p) + Vector3::new(i as f64, 0.0, 1.0)))
+                .collect();
             let b = canonicalise(&moved);
-            let worst = a.points.iter().zip(&b.points).map(|(p, q)| dist2(p, q).sqrt()).fold(0.0, f32::max);
+            let worst = a
+                .points
+                .iter()
+                .zip(&b.points)
+                .map(|(p, q)| dist2(p, q).sqrt())
+                .fold(0.0, f32::max);
             assert!(worst < 1e-4, "pose {i}: canonical clouds differ by {worst}");
         }
     }
@@ -260,7 +317,10 @@ mod tests {
         let pts = crate::sampling::sample_surface(&moved, 2000, &mut rng);
         let e = extents(&canonicalise(&pts).points);
         assert!((e[0] - 1.0).abs() < 0.02, "{e:?}");
-        assert!((e[1] - 0.05).abs() < 0.002 && (e[2] - 0.05).abs() < 0.002, "{e:?}");
+        assert!(
+            (e[1] - 0.05).abs() < 0.002 && (e[2] - 0.05).abs() < 0.002,
+            "{e:?}"
+        );
     }
 
     #[test]

@@ -13,7 +13,10 @@ pub fn one_sided(from: &[Point], to: &NearestIndex) -> f64 {
     if from.is_empty() {
         return 0.0;
     }
-    from.iter().map(|p| to.nearest(p).map_or(0.0, |(_, d)| d as f64)).sum::<f64>() / from.len() as f64
+    from.iter()
+        .map(|p| to.nearest(p).map_or(0.0, |(_, d)| d as f64))
+        .sum::<f64>()
+        / from.len() as f64
 }
 
 /// Chamfer distance with k-d trees (O(N log N)).
@@ -37,7 +40,8 @@ pub fn chamfer_with_shared(shared: &NearestIndex, a: &[Point], b: &[Point]) -> f
         if n == 0 {
             return 0.0;
         }
-        let nearest = |index: &NearestIndex, p: &Point| index.nearest(p).map_or(f32::INFINITY, |(_, d)| d);
+        let nearest =
+            |index: &NearestIndex, p: &Point| index.nearest(p).map_or(f32::INFINITY, |(_, d)| d);
         let total: f64 = from
             .iter()
             .map(|p| {
@@ -57,7 +61,9 @@ pub fn chamfer_dense(a: &[Point], b: &[Point]) -> f64 {
         if x.is_empty() {
             return 0.0;
         }
-        x.iter().map(|p| y.iter().map(|q| dist2(p, q)).fold(f32::INFINITY, f32::min) as f64).sum::<f64>()
+        x.iter()
+            .map(|p| y.iter().map(|q| dist2(p, q)).fold(f32::INFINITY, f32::min) as f64)
+            .sum::<f64>()
             / x.len() as f64
     };
     side(a, b) + side(b, a)
@@ -72,8 +78,18 @@ mod shared_tests {
     #[test]
     fn shared_points_give_the_same_distance_as_the_union() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
-        let mut cloud = |n: usize| -> Vec<Point> { (0..n).map(|_| [rng.random(), rng.random(), rng.random()]).collect() };
-        for (ns, na, nb) in [(300, 40, 25), (0, 30, 30), (50, 0, 20), (80, 10, 0), (0, 0, 0)] {
+        let mut cloud = |n: usize| -> Vec<Point> {
+            (0..n)
+                .map(|_| [rng.random(), rng.random(), rng.random()])
+                .collect()
+        };
+        for (ns, na, nb) in [
+            (300, 40, 25),
+            (0, 30, 30),
+            (50, 0, 20),
+            (80, 10, 0),
+            (0, 0, 0),
+        ] {
             let (shared, a, b) = (cloud(ns), cloud(na), cloud(nb));
             let union = |x: &[Point]| shared.iter().chain(x).copied().collect::<Vec<_>>();
             let want = chamfer_dense(&union(&a), &union(&b));
@@ -91,7 +107,9 @@ mod tests {
 
     fn cloud(n: usize, seed: u64) -> Vec<Point> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        (0..n).map(|_| [rng.random(), rng.random(), rng.random()]).collect()
+        (0..n)
+            .map(|_| [rng.random(), rng.random(), rng.random()])
+            .collect()
     }
 
     #[test]
@@ -112,6 +130,9 @@ mod tests {
         assert_eq!(chamfer(&a, &a), 0.0);
         let mut shuffled = b.clone();
         shuffled.reverse();
-        assert!((chamfer(&a, &shuffled) - fast).abs() < 1e-12, "order invariant");
+        assert!(
+            (chamfer(&a, &shuffled) - fast).abs() < 1e-12,
+            "order invariant"
+        );
     }
 }

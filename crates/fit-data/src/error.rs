@@ -72,18 +72,30 @@ pub enum MeshProblem {
 impl DataError {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        DataError::Io { path: path.into(), cause: source }
+        DataError::Io {
+            path: path.into(),
+            cause: source,
+        }
     }
     /// A JSON error on `path`.
     pub fn json(path: impl Into<PathBuf>, message: impl std::fmt::Display) -> Self {
-        DataError::Json { path: path.into(), message: message.to_string() }
+        DataError::Json {
+            path: path.into(),
+            message: message.to_string(),
+        }
     }
     /// A mesh problem on `path`.
     pub fn mesh(path: impl Into<PathBuf>, problem: MeshProblem) -> Self {
-        DataError::Mesh { path: path.into(), problem }
+        DataError::Mesh {
+            path: path.into(),
+            problem,
+        }
     }
     /// A prepared-file problem on `path`.
     pub fn prepared(path: impl Into<PathBuf>, message: impl std::fmt::Display) -> Self {
-        DataError::Prepared { path: path.into(), message: message.to_string() }
+        DataError::Prepared {
+            path: path.into(),
+            message: message.to_string(),
+        }
     }
 }

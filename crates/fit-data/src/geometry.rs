@@ -19,7 +19,10 @@ pub struct Pose {
 
 impl Pose {
     /// The identity pose.
-    pub const IDENTITY: Pose = Pose { t: [0.0; 3], q: [1.0, 0.0, 0.0, 0.0] };
+    pub const IDENTITY: Pose = Pose {
+        t: [0.0; 3],
+        q: [1.0, 0.0, 0.0, 0.0],
+    };
 
     /// Builds a pose from a rotation matrix (columns = canonical axes in the target frame) and a
     /// translation. The quaternion is normalised and put in the `w ≥ 0` hemisphere.
@@ -29,18 +32,28 @@ impl Pose {
         if q[0] < 0.0 {
             q.iter_mut().for_each(|c| *c = -*c);
         }
-        Pose { t: [t.x as f32, t.y as f32, t.z as f32], q: q.map(|c| c as f32) }
+        Pose {
+            t: [t.x as f32, t.y as f32, t.z as f32],
+            q: q.map(|c| c as f32),
+        }
     }
 
     /// The pose as the 7 numbers `[tx, ty, tz, qw, qx, qy, qz]`.
     pub fn to_array(&self) -> [f32; 7] {
-        [self.t[0], self.t[1], self.t[2], self.q[0], self.q[1], self.q[2], self.q[3]]
+        [
+            self.t[0], self.t[1], self.t[2], self.q[0], self.q[1], self.q[2], self.q[3],
+        ]
     }
 
     /// Reads `[tx, ty, tz, qw, qx, qy, qz]`; the quaternion is normalised.
     pub fn from_array(a: &[f32]) -> Pose {
-        let n = (a[3] * a[3] + a[4] * a[4] + a[5] * a[5] + a[6] * a[6]).sqrt().max(1e-12);
-        Pose { t: [a[0], a[1], a[2]], q: [a[3] / n, a[4] / n, a[5] / n, a[6] / n] }
+        let n = (a[3] * a[3] + a[4] * a[4] + a[5] * a[5] + a[6] * a[6])
+            .sqrt()
+            .max(1e-12);
+        Pose {
+            t: [a[0], a[1], a[2]],
+            q: [a[3] / n, a[4] / n, a[5] / n, a[6] / n],
+        }
     }
 
     /// The rotation matrix of this pose.
@@ -62,7 +75,10 @@ impl Pose {
     pub fn apply_inverse(&self, points: &[Point]) -> Vec<Point> {
         let rt = self.rotation().transpose();
         let t = Vector3::new(self.t[0] as f64, self.t[1] as f64, self.t[2] as f64);
-        points.iter().map(|p| to_point(rt * (to_vec(p) - t))).collect()
+        points
+            .iter()
+            .map(|p| to_point(rt * (to_vec(p) - t)))
+            .collect()
     }
 }
 
@@ -89,7 +105,10 @@ impl Plane {
     /// A plane through `point` with normal `n` (normalised here).
     pub fn through(n: Vector3<f64>, point: Vector3<f64>) -> Plane {
         let n = n.normalize();
-        Plane { n: [n.x, n.y, n.z], d: -n.dot(&point) }
+        Plane {
+            n: [n.x, n.y, n.z],
+            d: -n.dot(&point),
+        }
     }
 
     /// The reflection of `p` across the plane: `p − 2 (n·p + d) n`.
@@ -106,7 +125,12 @@ impl Plane {
 
     /// `[nx, ny, nz, d]` as f32.
     pub fn to_array(&self) -> [f32; 4] {
-        [self.n[0] as f32, self.n[1] as f32, self.n[2] as f32, self.d as f32]
+        [
+            self.n[0] as f32,
+            self.n[1] as f32,
+            self.n[2] as f32,
+            self.d as f32,
+        ]
     }
 }
 

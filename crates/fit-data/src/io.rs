@@ -10,8 +10,14 @@ use crate::{DataError, Result};
 
 /// Writes a file atomically: the content goes to a temporary file beside `path`, which is
 /// renamed over `path` only once it is complete, so readers never see a half-written file.
-pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| DataError::io(dir, e))?;
     let mut tmp = tempfile::Builder::new()
         .prefix(".tmp-")
@@ -22,7 +28,8 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn Write) -> std::io::
         write(&mut buf).map_err(|e| DataError::io(path, e))?;
         buf.flush().map_err(|e| DataError::io(path, e))?;
     }
-    tmp.persist(path).map_err(|e| DataError::io(path, e.error))?;
+    tmp.persist(path)
+        .map_err(|e| DataError::io(path, e.error))?;
     Ok(())
 }
 

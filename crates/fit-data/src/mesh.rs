@@ -1,6 +1,5 @@
 //! Triangle meshes: OBJ reading through `tobj`, validation, OBJ writing.
 
-
 use std::path::Path;
 
 use crate::error::MeshProblem;
@@ -21,12 +20,20 @@ impl TriMesh {
     pub fn append(&mut self, other: &TriMesh) {
         let base = self.vertices.len() as u32;
         self.vertices.extend_from_slice(&other.vertices);
-        self.faces.extend(other.faces.iter().map(|f| [f[0] + base, f[1] + base, f[2] + base]));
+        self.faces.extend(
+            other
+                .faces
+                .iter()
+                .map(|f| [f[0] + base, f[1] + base, f[2] + base]),
+        );
     }
 
     /// Maps every vertex through `f`.
     pub fn map_vertices(&self, f: impl Fn(&Point) -> Point) -> TriMesh {
-        TriMesh { vertices: self.vertices.iter().map(f).collect(), faces: self.faces.clone() }
+        TriMesh {
+            vertices: self.vertices.iter().map(f).collect(),
+            faces: self.faces.clone(),
+        }
     }
 
     /// Area of each triangle.
@@ -93,7 +100,12 @@ pub fn write_obj_objects(path: &Path, objects: &[(String, TriMesh)]) -> Result<(
 }
 
 fn load_options() -> tobj::LoadOptions {
-    tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true }
+    tobj::LoadOptions {
+        triangulate: true,
+        single_index: false,
+        ignore_points: true,
+        ignore_lines: true,
+    }
 }
 
 /// Reads an OBJ file as one mesh (all objects and groups merged). Does not validate.
@@ -117,8 +129,16 @@ pub fn load_obj_objects(path: &Path) -> Result<Vec<(String, TriMesh)>> {
         .into_iter()
         .map(|m| {
             let mesh = &m.mesh;
-            let vertices = mesh.positions.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-            let faces = mesh.indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+            let vertices = mesh
+                .positions
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect();
+            let faces = mesh
+                .indices
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect();
             (m.name, TriMesh { vertices, faces })
         })
         .collect())
@@ -129,7 +149,10 @@ mod tests {
     use super::*;
 
     fn unit_triangle() -> TriMesh {
-        TriMesh { vertices: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], faces: vec![[0, 1, 2]] }
+        TriMesh {
+            vertices: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            faces: vec![[0, 1, 2]],
+        }
     }
 
     #[test]
@@ -155,7 +178,11 @@ mod tests {
         let path = dir.path().join("two.obj");
         let mut shifted = unit_triangle();
         shifted.vertices.iter_mut().for_each(|v| v[2] += 1.0);
-        write_obj_objects(&path, &[("a".into(), unit_triangle()), ("b".into(), shifted.clone())]).unwrap();
+        write_obj_objects(
+            &path,
+            &[("a".into(), unit_triangle()), ("b".into(), shifted.clone())],
+        )
+        .unwrap();
         let objs = load_obj_objects(&path).unwrap();
         assert_eq!(objs.len(), 2);
         assert_eq!(objs[0].0, "a");

@@ -14,8 +14,15 @@ pub struct NearestIndex {
 impl NearestIndex {
     /// Builds the index. Points must be finite; an empty set gives an index that finds nothing.
     pub fn new(points: &[Point]) -> NearestIndex {
-        let tree = if points.is_empty() { None } else { ImmutableKdTree::new_from_slice(points).ok() };
-        NearestIndex { tree, points: points.to_vec() }
+        let tree = if points.is_empty() {
+            None
+        } else {
+            ImmutableKdTree::new_from_slice(points).ok()
+        };
+        NearestIndex {
+            tree,
+            points: points.to_vec(),
+        }
     }
 
     /// Number of indexed points.
@@ -37,7 +44,10 @@ impl NearestIndex {
     pub fn nearest(&self, q: &Point) -> Option<(usize, f32)> {
         match &self.tree {
             Some(tree) => {
-                let r = tree.query(q).nearest_one::<SquaredEuclidean<f32>>().execute();
+                let r = tree
+                    .query(q)
+                    .nearest_one::<SquaredEuclidean<f32>>()
+                    .execute();
                 Some((r.item as usize, r.distance))
             }
             // Only reached if the tree could not be built: exact linear scan.
@@ -60,12 +70,17 @@ mod tests {
     #[test]
     fn nearest_matches_linear_scan() {
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let pts: Vec<Point> = (0..2000).map(|_| [rng.random(), rng.random(), rng.random()]).collect();
+        let pts: Vec<Point> = (0..2000)
+            .map(|_| [rng.random(), rng.random(), rng.random()])
+            .collect();
         let idx = NearestIndex::new(&pts);
         for _ in 0..200 {
             let q: Point = [rng.random(), rng.random(), rng.random()];
             let (_, d) = idx.nearest(&q).unwrap();
-            let best = pts.iter().map(|p| dist2(p, &q)).fold(f32::INFINITY, f32::min);
+            let best = pts
+                .iter()
+                .map(|p| dist2(p, &q))
+                .fold(f32::INFINITY, f32::min);
             assert!((d - best).abs() <= 1e-7, "{d} vs {best}");
         }
         assert!(NearestIndex::new(&[]).nearest(&[0.0; 3]).is_none());

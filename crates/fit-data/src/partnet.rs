@@ -56,7 +56,12 @@ pub fn read_hierarchy(shape_dir: &Path) -> Result<Vec<Node>> {
         .iter()
         .map(|f| shape_dir.join(f))
         .find(|p| p.is_file())
-        .ok_or_else(|| DataError::json(shape_dir.join(HIERARCHY_FILES[0]), "missing (and no result.json either)"))?;
+        .ok_or_else(|| {
+            DataError::json(
+                shape_dir.join(HIERARCHY_FILES[0]),
+                "missing (and no result.json either)",
+            )
+        })?;
     let roots: Vec<Node> = crate::io::read_json(&path)?;
     if roots.is_empty() {
         return Err(DataError::json(&path, "hierarchy has no root node"));
@@ -67,9 +72,17 @@ pub fn read_hierarchy(shape_dir: &Path) -> Result<Vec<Node>> {
 /// The leaves of a hierarchy in depth-first order.
 pub fn leaves(roots: &[Node]) -> Vec<Leaf> {
     fn walk(node: &Node, prefix: &str, out: &mut Vec<Leaf>) {
-        let label = if prefix.is_empty() { node.name.clone() } else { format!("{prefix}/{}", node.name) };
+        let label = if prefix.is_empty() {
+            node.name.clone()
+        } else {
+            format!("{prefix}/{}", node.name)
+        };
         if node.children.is_empty() {
-            out.push(Leaf { label, objs: node.objs.clone(), node_id: node.id });
+            out.push(Leaf {
+                label,
+                objs: node.objs.clone(),
+                node_id: node.id,
+            });
         } else {
             node.children.iter().for_each(|c| walk(c, &label, out));
         }
@@ -92,11 +105,15 @@ pub struct Meta {
     pub model_id: Option<String>,
 }
 
-fn string_or_number<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<String, D::Error> {
+fn string_or_number<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<String, D::Error> {
     match serde_json::Value::deserialize(d)? {
         serde_json::Value::String(s) => Ok(s),
         serde_json::Value::Number(n) => Ok(n.to_string()),
-        other => Err(serde::de::Error::custom(format!("expected a string or number, got {other}"))),
+        other => Err(serde::de::Error::custom(format!(
+            "expected a string or number, got {other}"
+        ))),
     }
 }
 
@@ -138,7 +155,9 @@ impl std::str::FromStr for Split {
             "train" => Ok(Split::Train),
             "val" => Ok(Split::Val),
             "test" => Ok(Split::Test),
-            _ => Err(DataError::Invalid(format!("unknown split '{s}' (expected train, val or test)"))),
+            _ => Err(DataError::Invalid(format!(
+                "unknown split '{s}' (expected train, val or test)"
+            ))),
         }
     }
 }
@@ -147,14 +166,21 @@ impl std::str::FromStr for Split {
 pub fn category_file_name(category: &str) -> String {
     let mut c = category.chars();
     match c.next() {
-        Some(first) => first.to_uppercase().chain(c.flat_map(|ch| ch.to_lowercase())).collect(),
+        Some(first) => first
+            .to_uppercase()
+            .chain(c.flat_map(|ch| ch.to_lowercase()))
+            .collect(),
         None => String::new(),
     }
 }
 
 /// Path of a split file.
 pub fn split_file(split_dir: &Path, category: &str, split: Split) -> PathBuf {
-    split_dir.join(format!("{}.{}.json", category_file_name(category), split.name()))
+    split_dir.join(format!(
+        "{}.{}.json",
+        category_file_name(category),
+        split.name()
+    ))
 }
 
 #[derive(Deserialize)]
@@ -177,7 +203,13 @@ pub fn read_splits(split_dir: &Path, category: &str) -> Result<Option<[Vec<Strin
     }
     if present < 3 {
         let missing = files.iter().find(|f| !f.is_file()).expect("one is missing");
-        return Err(DataError::io(missing, std::io::Error::new(std::io::ErrorKind::NotFound, "split file missing (the other splits exist)")));
+        return Err(DataError::io(
+            missing,
+            std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "split file missing (the other splits exist)",
+            ),
+        ));
     }
     let mut out: [Vec<String>; 3] = Default::default();
     for (i, f) in files.iter().enumerate() {
@@ -225,7 +257,8 @@ mod tests {
 
     #[test]
     fn meta_accepts_numeric_ids_and_splits_round_trip() {
-        let m: Meta = serde_json::from_str(r#"{"model_cat":"Chair","anno_id":39057,"extra":1}"#).unwrap();
+        let m: Meta =
+            serde_json::from_str(r#"{"model_cat":"Chair","anno_id":39057,"extra":1}"#).unwrap();
         assert_eq!(m.anno_id, "39057");
         let dir = tempfile::tempdir().unwrap();
         assert!(read_splits(dir.path(), "chair").unwrap().is_none());
@@ -245,6 +278,9 @@ mod tests {
         assert!(err.contains("result_after_merging.json"), "{err}");
         std::fs::write(dir.path().join("result.json"), "[{\"name\": 3}]").unwrap();
         let err = read_hierarchy(dir.path()).unwrap_err().to_string();
-        assert!(err.contains("result.json") && err.contains("invalid JSON"), "{err}");
+        assert!(
+            err.contains("result.json") && err.contains("invalid JSON"),
+            "{err}"
+        );
     }
 }

@@ -20,7 +20,9 @@ use crate::error::MeshProblem;
 use crate::mesh::TriMesh;
 use crate::partnet::{self, Leaf, Split};
 use crate::prepared::{Manifest, ManifestShape, PrepareSettings, PreparedShape, SkippedShape};
-use crate::relations::{SYMMETRY_SAMPLE, contact_points, equivalence_classes, fps_prefix_sample, symmetry_plane};
+use crate::relations::{
+    SYMMETRY_SAMPLE, contact_points, equivalence_classes, fps_prefix_sample, symmetry_plane,
+};
 use crate::{DataError, Result};
 
 /// Why a shape was left out.
@@ -84,7 +86,10 @@ pub struct Skip {
 
 impl Skip {
     fn new(reason: SkipReason, detail: impl std::fmt::Display) -> Skip {
-        Skip { reason, detail: detail.to_string() }
+        Skip {
+            reason,
+            detail: detail.to_string(),
+        }
     }
 }
 
@@ -129,7 +134,10 @@ impl PrepareSettings {
             )));
         }
         if self.min_parts_exclusive >= self.max_parts {
-            return Err(DataError::Invalid(format!("part-count bounds ({}, {}] are empty", self.min_parts_exclusive, self.max_parts)));
+            return Err(DataError::Invalid(format!(
+                "part-count bounds ({}, {}] are empty",
+                self.min_parts_exclusive, self.max_parts
+            )));
         }
         Ok(())
     }
@@ -177,23 +185,47 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
         .into_par_iter()
         .map(|(id, dir, split)| {
             let leaves = if !dir.is_dir() {
-                Err(Skip::new(SkipReason::MissingShape, format!("{}: shape folder does not exist", dir.display())))
+                Err(Skip::new(
+                    SkipReason::MissingShape,
+                    format!("{}: shape folder does not exist", dir.display()),
+                ))
             } else {
                 match partnet::read_hierarchy(&dir) {
                     Err(e) => Err(Skip::new(SkipReason::UnreadableJson, e)),
                     Ok(roots) => {
                         let leaves = partnet::leaves(&roots);
                         if leaves.len() <= s.min_parts_exclusive {
-                            Err(Skip::new(SkipReason::TooFewParts, format!("{}: {} parts, need more than {}", dir.display(), leaves.len(), s.min_parts_exclusive)))
+                            Err(Skip::new(
+                                SkipReason::TooFewParts,
+                                format!(
+                                    "{}: {} parts, need more than {}",
+                                    dir.display(),
+                                    leaves.len(),
+                                    s.min_parts_exclusive
+                                ),
+                            ))
                         } else if leaves.len() > s.max_parts {
-                            Err(Skip::new(SkipReason::TooManyParts, format!("{}: {} parts, at most {} allowed", dir.display(), leaves.len(), s.max_parts)))
+                            Err(Skip::new(
+                                SkipReason::TooManyParts,
+                                format!(
+                                    "{}: {} parts, at most {} allowed",
+                                    dir.display(),
+                                    leaves.len(),
+                                    s.max_parts
+                                ),
+                            ))
                         } else {
                             Ok(leaves)
                         }
                     }
                 }
             };
-            Candidate { id, dir, split, leaves }
+            Candidate {
+                id,
+                dir,
+                split,
+                leaves,
+            }
         })
         .collect();
     let vocabulary: Vec<String> = candidates
@@ -205,7 +237,11 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
         .into_iter()
         .collect();
     report.classes = vocabulary.len();
-    let class_of: HashMap<&str, i64> = vocabulary.iter().enumerate().map(|(i, l)| (l.as_str(), i as i64)).collect();
+    let class_of: HashMap<&str, i64> = vocabulary
+        .iter()
+        .enumerate()
+        .map(|(i, l)| (l.as_str(), i as i64))
+        .collect();
 
     // Earlier manifests whose settings and vocabulary match allow reuse.
     let reusable: HashMap<String, ManifestShape> = if opts.force {
@@ -220,7 +256,11 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
     };
 
     let todo = candidates.iter().filter(|c| c.leaves.is_ok()).count();
-    let bar = crate::cli::progress_bar(todo as u64, opts.progress, "prepare [{bar:40}] {pos}/{len} shapes ({per_sec}, eta {eta})");
+    let bar = crate::cli::progress_bar(
+        todo as u64,
+        opts.progress,
+        "prepare [{bar:40}] {pos}/{len} shapes ({per_sec}, eta {eta})",
+    );
     type Outcome = std::result::Result<(ManifestShape, bool), Skip>;
     // A skip is about the input shape; a failure to write the output stops the run.
     let outcomes: Vec<Outcome> = candidates
@@ -231,14 +271,26 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
             };
             let out_dir = opts.out.join(c.split.name());
             let file = format!("{}.npz", c.id);
-            let outcome = if let Some(prev) = reusable.get(&c.id).filter(|_| out_dir.join(&file).is_file()) {
+            let outcome = if let Some(prev) = reusable
+                .get(&c.id)
+                .filter(|_| out_dir.join(&file).is_file())
+            {
                 Ok((prev.clone(), true))
             } else {
                 match prepare_shape(&c.id, &c.dir, leaves, s, &class_of) {
                     Ok((shape, residual)) => {
                         shape.write_npz(&out_dir.join(&file))?;
                         let labels = leaves.iter().map(|l| l.label.clone()).collect();
-                        Ok((ManifestShape { id: c.id.clone(), file, num_parts: leaves.len(), labels, sym_residual: residual }, false))
+                        Ok((
+                            ManifestShape {
+                                id: c.id.clone(),
+                                file,
+                                num_parts: leaves.len(),
+                                labels,
+                                sym_residual: residual,
+                            },
+                            false,
+                        ))
                     }
                     Err(skip) => Err(skip),
                 }
@@ -255,22 +307,39 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
             category: category.clone(),
             split,
             classes: vocabulary.clone(),
-            normalisation: "bbox centre at the origin, bbox diagonal 1 (p' = (p - c) / s, see `normalisation`)".into(),
+            normalisation:
+                "bbox centre at the origin, bbox diagonal 1 (p' = (p - c) / s, see `normalisation`)"
+                    .into(),
             settings: s.clone(),
             shapes: Vec::new(),
             skip_counts: BTreeMap::new(),
             skipped: Vec::new(),
         };
         let mut rep = SplitReport::default();
-        for (c, o) in candidates.iter().zip(&outcomes).filter(|(c, _)| c.split == split) {
+        for (c, o) in candidates
+            .iter()
+            .zip(&outcomes)
+            .filter(|(c, _)| c.split == split)
+        {
             match o {
                 Ok((shape, reused)) => {
-                    if *reused { rep.reused += 1 } else { rep.prepared += 1 }
+                    if *reused {
+                        rep.reused += 1
+                    } else {
+                        rep.prepared += 1
+                    }
                     manifest.shapes.push(shape.clone());
                 }
                 Err(skip) => {
-                    *manifest.skip_counts.entry(skip.reason.key().to_string()).or_default() += 1;
-                    manifest.skipped.push(SkippedShape { id: c.id.clone(), reason: skip.reason.key().into(), detail: skip.detail.clone() });
+                    *manifest
+                        .skip_counts
+                        .entry(skip.reason.key().to_string())
+                        .or_default() += 1;
+                    manifest.skipped.push(SkippedShape {
+                        id: c.id.clone(),
+                        reason: skip.reason.key().into(),
+                        detail: skip.detail.clone(),
+                    });
                 }
             }
         }
@@ -283,8 +352,15 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
 
 /// The shapes of the category with their split: from the split files when present, else a
 /// seeded 70/20/10 split of the category's folders (sorted by id, shuffled with `seed`).
-fn discover(opts: &PrepareOptions, category: &str, report: &mut PrepareReport) -> Result<Vec<(String, PathBuf, Split)>> {
-    let split_dir = opts.split_dir.clone().unwrap_or_else(|| opts.partnet.join("train_val_test_split"));
+fn discover(
+    opts: &PrepareOptions,
+    category: &str,
+    report: &mut PrepareReport,
+) -> Result<Vec<(String, PathBuf, Split)>> {
+    let split_dir = opts
+        .split_dir
+        .clone()
+        .unwrap_or_else(|| opts.partnet.join("train_val_test_split"));
     if let Some(ids) = partnet::read_splits(&split_dir, category)? {
         return Ok(Split::ALL
             .iter()
@@ -302,7 +378,9 @@ fn discover(opts: &PrepareOptions, category: &str, report: &mut PrepareReport) -
             continue;
         }
         match partnet::read_meta(&dir) {
-            Ok(meta) if meta.model_cat.to_lowercase() == category => ids.push(entry.file_name().to_string_lossy().into_owned()),
+            Ok(meta) if meta.model_cat.to_lowercase() == category => {
+                ids.push(entry.file_name().to_string_lossy().into_owned())
+            }
             Ok(_) => {}
             Err(e) => report.unreadable_meta.push(e.to_string()),
         }
@@ -316,7 +394,13 @@ fn discover(opts: &PrepareOptions, category: &str, report: &mut PrepareReport) -
         .into_iter()
         .enumerate()
         .map(|(i, id)| {
-            let split = if i < n_train { Split::Train } else if i < n_train + n_val { Split::Val } else { Split::Test };
+            let split = if i < n_train {
+                Split::Train
+            } else if i < n_train + n_val {
+                Split::Val
+            } else {
+                Split::Test
+            };
             (id.clone(), opts.partnet.join(&id), split)
         })
         .collect())
@@ -339,26 +423,47 @@ pub fn stable_hash(parts: &[&[u8]]) -> u64 {
 /// Loads one leaf's meshes (merged) and validates them.
 pub fn load_leaf(dir: &Path, leaf: &Leaf) -> std::result::Result<TriMesh, Skip> {
     if leaf.objs.is_empty() {
-        return Err(Skip::new(SkipReason::EmptyMesh, format!("{}: part '{}' (node {}) lists no objs", dir.display(), leaf.label, leaf.node_id)));
+        return Err(Skip::new(
+            SkipReason::EmptyMesh,
+            format!(
+                "{}: part '{}' (node {}) lists no objs",
+                dir.display(),
+                leaf.label,
+                leaf.node_id
+            ),
+        ));
     }
     let mut mesh = TriMesh::default();
     for obj in &leaf.objs {
         let path = dir.join("objs").join(format!("{obj}.obj"));
         let m = crate::mesh::load_obj(&path).map_err(|e| match &e {
-            DataError::Mesh { problem, .. } => Skip::new(SkipReason::of_mesh(problem), e.to_string()),
+            DataError::Mesh { problem, .. } => {
+                Skip::new(SkipReason::of_mesh(problem), e.to_string())
+            }
             _ => Skip::new(SkipReason::UnreadableMesh, e.to_string()),
         })?;
         // An empty or NaN file is a problem of that file, even when other objs of the part are fine.
         match m.validate() {
             Err(p @ (MeshProblem::Empty | MeshProblem::NonFinite | MeshProblem::BadIndex(_))) => {
-                return Err(Skip::new(SkipReason::of_mesh(&p), format!("{}: part '{}': {p}", path.display(), leaf.label)));
+                return Err(Skip::new(
+                    SkipReason::of_mesh(&p),
+                    format!("{}: part '{}': {p}", path.display(), leaf.label),
+                ));
             }
             _ => mesh.append(&m),
         }
     }
     mesh.validate().map_err(|p| {
         let files: Vec<String> = leaf.objs.iter().map(|o| format!("objs/{o}.obj")).collect();
-        Skip::new(SkipReason::of_mesh(&p), format!("{}/{}: part '{}': {p}", dir.display(), files.join("+"), leaf.label))
+        Skip::new(
+            SkipReason::of_mesh(&p),
+            format!(
+                "{}/{}: part '{}': {p}",
+                dir.display(),
+                files.join("+"),
+                leaf.label
+            ),
+        )
     })?;
     Ok(mesh)
 }
@@ -371,30 +476,56 @@ pub fn prepare_shape(
     s: &PrepareSettings,
     class_of: &HashMap<&str, i64>,
 ) -> std::result::Result<(PreparedShape, f64), Skip> {
-    let meshes = leaves.iter().map(|l| load_leaf(dir, l)).collect::<std::result::Result<Vec<_>, _>>()?;
+    let meshes = leaves
+        .iter()
+        .map(|l| load_leaf(dir, l))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
     let labels: Vec<&str> = leaves.iter().map(|l| l.label.as_str()).collect();
-    let part_ids = labels.iter().map(|l| class_of.get(l).copied().unwrap_or(-1)).collect();
+    let part_ids = labels
+        .iter()
+        .map(|l| class_of.get(l).copied().unwrap_or(-1))
+        .collect();
     let (shape, residual) = prepare_meshes(id, &meshes, &labels, s);
     Ok((PreparedShape { part_ids, ..shape }, residual))
 }
 
 /// The geometric core of preparation, shared with user inputs: meshes of one shape (in any
 /// frame and units) → prepared parts. `part_ids` are left at -1 for the caller to fill.
-pub fn prepare_meshes<K: PartialEq>(id: &str, meshes: &[TriMesh], keys: &[K], s: &PrepareSettings) -> (PreparedShape, f64) {
+pub fn prepare_meshes<K: PartialEq>(
+    id: &str,
+    meshes: &[TriMesh],
+    keys: &[K],
+    s: &PrepareSettings,
+) -> (PreparedShape, f64) {
     prepare_meshes_with(id, meshes, keys, s, &Normalisation::of_meshes(meshes))
 }
 
 /// [`prepare_meshes`] under a given normalisation (`fit-complete` prepares a user's loose
 /// candidates at the scale of their assembly).
-pub fn prepare_meshes_with<K: PartialEq>(id: &str, meshes: &[TriMesh], keys: &[K], s: &PrepareSettings, norm: &Normalisation) -> (PreparedShape, f64) {
+pub fn prepare_meshes_with<K: PartialEq>(
+    id: &str,
+    meshes: &[TriMesh],
+    keys: &[K],
+    s: &PrepareSettings,
+    norm: &Normalisation,
+) -> (PreparedShape, f64) {
     let norm = *norm;
     let (fps, dense): (Vec<Vec<crate::Point>>, Vec<Vec<crate::Point>>) = meshes
         .iter()
         .enumerate()
         .map(|(i, m)| {
             let m = m.map_vertices(|p| norm.apply(p));
-            let seed = stable_hash(&[&s.seed.to_le_bytes(), id.as_bytes(), &(i as u64).to_le_bytes()]);
-            crate::sampling::sample_part(&m, s.points_per_part, s.dense_points, &mut ChaCha8Rng::seed_from_u64(seed))
+            let seed = stable_hash(&[
+                &s.seed.to_le_bytes(),
+                id.as_bytes(),
+                &(i as u64).to_le_bytes(),
+            ]);
+            crate::sampling::sample_part(
+                &m,
+                s.points_per_part,
+                s.dense_points,
+                &mut ChaCha8Rng::seed_from_u64(seed),
+            )
         })
         .unzip();
     let canon: Vec<_> = fps.iter().map(|f| canonicalise(f)).collect();

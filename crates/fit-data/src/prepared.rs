@@ -70,27 +70,43 @@ impl PreparedShape {
     /// Contact entry `[flag, x, y, z]` of parts (i, j).
     pub fn contact(&self, i: usize, j: usize) -> [f32; 4] {
         let o = (i * self.num_parts() + j) * 4;
-        [self.contact_points[o], self.contact_points[o + 1], self.contact_points[o + 2], self.contact_points[o + 3]]
+        [
+            self.contact_points[o],
+            self.contact_points[o + 1],
+            self.contact_points[o + 2],
+            self.contact_points[o + 3],
+        ]
     }
 
     /// Writes the shape as an `.npz`, atomically.
     pub fn write_npz(&self, path: &Path) -> Result<()> {
         let (p, n) = (self.num_parts(), self.points_per_part());
-        let pcs = Array3::from_shape_vec((p, n, 3), self.part_pcs.iter().flatten().flatten().copied().collect())
+        let pcs = Array3::from_shape_vec(
+            (p, n, 3),
+            self.part_pcs.iter().flatten().flatten().copied().collect(),
+        )
+        .map_err(|e| DataError::prepared(path, e))?;
+        let poses = Array2::from_shape_vec(
+            (p, 7),
+            self.part_poses.iter().flat_map(|q| q.to_array()).collect(),
+        )
+        .map_err(|e| DataError::prepared(path, e))?;
+        let contacts = Array3::from_shape_vec((p, p, 4), self.contact_points.clone())
             .map_err(|e| DataError::prepared(path, e))?;
-        let poses = Array2::from_shape_vec((p, 7), self.part_poses.iter().flat_map(|q| q.to_array()).collect())
-            .map_err(|e| DataError::prepared(path, e))?;
-        let contacts = Array3::from_shape_vec((p, p, 4), self.contact_points.clone()).map_err(|e| DataError::prepared(path, e))?;
         let to_io = |e: ndarray_npy::WriteNpzError| std::io::Error::other(e.to_string());
         crate::io::write_atomic(path, |w| {
             let mut npz = NpzWriter::new(std::io::Cursor::new(Vec::new()));
             npz.add_array("part_pcs", &pcs).map_err(to_io)?;
             npz.add_array("part_poses", &poses).map_err(to_io)?;
-            npz.add_array("part_ids", &Array1::from(self.part_ids.clone())).map_err(to_io)?;
-            npz.add_array("geo_part_ids", &Array1::from(self.geo_part_ids.clone())).map_err(to_io)?;
+            npz.add_array("part_ids", &Array1::from(self.part_ids.clone()))
+                .map_err(to_io)?;
+            npz.add_array("geo_part_ids", &Array1::from(self.geo_part_ids.clone()))
+                .map_err(to_io)?;
             npz.add_array("contact_points", &contacts).map_err(to_io)?;
-            npz.add_array("sym_plane", &Array1::from(self.sym_plane.to_vec())).map_err(to_io)?;
-            npz.add_array("normalisation", &Array1::from(self.normalisation.to_vec())).map_err(to_io)?;
+            npz.add_array("sym_plane", &Array1::from(self.sym_plane.to_vec()))
+                .map_err(to_io)?;
+            npz.add_array("normalisation", &Array1::from(self.normalisation.to_vec()))
+                .map_err(to_io)?;
             let bytes = npz.finish().map_err(to_io)?.into_inner();
             w.write_all(&bytes)
         })
@@ -102,30 +118,75 @@ impl PreparedShape {
         let file = File::open(path).map_err(|e| DataError::io(path, e))?;
         let bad = |m: String| DataError::prepared(path, m);
         let mut npz = NpzReader::new(file).map_err(|e| bad(format!("not an npz archive: {e}")))?;
-        let pcs: Array3<f32> = npz.by_name("part_pcs").map_err(|e| bad(format!("array part_pcs: {e}")))?;
-        let poses: Array2<f32> = npz.by_name("part_poses").map_err(|e| bad(format!("array part_poses: {e}")))?;
-        let part_ids: Array1<i64> = npz.by_name("part_ids").map_err(|e| bad(format!("array part_ids: {e}")))?;
-        let geo: Array1<i64> = npz.by_name("geo_part_ids").map_err(|e| bad(format!("array geo_part_ids: {e}")))?;
-        let contacts: Array3<f32> = npz.by_name("contact_points").map_err(|e| bad(format!("array contact_points: {e}")))?;
-        let sym: Array1<f32> = npz.by_name("sym_plane").map_err(|e| bad(format!("array sym_plane: {e}")))?;
+        let pcs: Array3<f32> = npz
+            .by_name("part_pcs")
+            .map_err(|e| bad(format!("array part_pcs: {e}")))?;
+        let poses: Array2<f32> = npz
+            .by_name("part_poses")
+            .map_err(|e| bad(format!("array part_poses: {e}")))?;
+        let part_ids: Array1<i64> = npz
+            .by_name("part_ids")
+            .map_err(|e| bad(format!("array part_ids: {e}")))?;
+        let geo: Array1<i64> = npz
+            .by_name("geo_part_ids")
+            .map_err(|e| bad(format!("array geo_part_ids: {e}")))?;
+        let contacts: Array3<f32> = npz
+            .by_name("contact_points")
+            .map_err(|e| bad(format!("array contact_points: {e}")))?;
+        let sym: Array1<f32> = npz
+            .by_name("sym_plane")
+            .map_err(|e| bad(format!("array sym_plane: {e}")))?;
         // Optional: the DGL converter has no normalisation to record.
-        let norm: Array1<f32> = npz.by_name("normalisation").unwrap_or_else(|_| Array1::from(vec![0.0, 0.0, 0.0, 1.0]));
+        let norm: Array1<f32> = npz
+            .by_name("normalisation")
+            .unwrap_or_else(|_| Array1::from(vec![0.0, 0.0, 0.0, 1.0]));
         let (p, n, three) = pcs.dim();
         if three != 3 || p == 0 || n == 0 {
-            return Err(bad(format!("part_pcs has shape {:?}, expected (P>0, n>0, 3)", pcs.dim())));
-        }
-        if poses.dim() != (p, 7) || part_ids.len() != p || geo.len() != p || contacts.dim() != (p, p, 4) || sym.len() != 4 || norm.len() != 4 {
             return Err(bad(format!(
-                "inconsistent shapes: part_pcs {:?}, part_poses {:?}, part_ids {}, geo_part_ids {}, contact_points {:?}, sym_plane {}",
-                pcs.dim(), poses.dim(), part_ids.len(), geo.len(), contacts.dim(), sym.len()
+                "part_pcs has shape {:?}, expected (P>0, n>0, 3)",
+                pcs.dim()
             )));
         }
-        if pcs.iter().chain(poses.iter()).chain(contacts.iter()).chain(sym.iter()).any(|x| !x.is_finite()) {
+        if poses.dim() != (p, 7)
+            || part_ids.len() != p
+            || geo.len() != p
+            || contacts.dim() != (p, p, 4)
+            || sym.len() != 4
+            || norm.len() != 4
+        {
+            return Err(bad(format!(
+                "inconsistent shapes: part_pcs {:?}, part_poses {:?}, part_ids {}, geo_part_ids {}, contact_points {:?}, sym_plane {}",
+                pcs.dim(),
+                poses.dim(),
+                part_ids.len(),
+                geo.len(),
+                contacts.dim(),
+                sym.len()
+            )));
+        }
+        if pcs
+            .iter()
+            .chain(poses.iter())
+            .chain(contacts.iter())
+            .chain(sym.iter())
+            .any(|x| !x.is_finite())
+        {
             return Err(bad("contains NaN or infinite values".into()));
         }
-        let part_pcs = (0..p).map(|i| (0..n).map(|j| [pcs[[i, j, 0]], pcs[[i, j, 1]], pcs[[i, j, 2]]]).collect()).collect();
-        let part_poses = (0..p).map(|i| Pose::from_array(poses.row(i).as_slice().expect("standard layout"))).collect();
-        let id = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let part_pcs = (0..p)
+            .map(|i| {
+                (0..n)
+                    .map(|j| [pcs[[i, j, 0]], pcs[[i, j, 1]], pcs[[i, j, 2]]])
+                    .collect()
+            })
+            .collect();
+        let part_poses = (0..p)
+            .map(|i| Pose::from_array(poses.row(i).as_slice().expect("standard layout")))
+            .collect();
+        let id = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         Ok(PreparedShape {
             id,
             part_pcs,
@@ -224,7 +285,11 @@ impl Manifest {
         if m.format_version != crate::FORMAT_VERSION {
             return Err(DataError::prepared(
                 &path,
-                format!("format version {} is not the supported {} (prepare the data again)", m.format_version, crate::FORMAT_VERSION),
+                format!(
+                    "format version {} is not the supported {} (prepare the data again)",
+                    m.format_version,
+                    crate::FORMAT_VERSION
+                ),
             ));
         }
         Ok(m)
@@ -253,12 +318,29 @@ impl Dataset {
                 let path = dir.join(&s.file);
                 let shape = PreparedShape::read_npz(&path)?;
                 if shape.num_parts() != s.num_parts {
-                    return Err(DataError::prepared(&path, format!("has {} parts, the manifest says {}", shape.num_parts(), s.num_parts)));
+                    return Err(DataError::prepared(
+                        &path,
+                        format!(
+                            "has {} parts, the manifest says {}",
+                            shape.num_parts(),
+                            s.num_parts
+                        ),
+                    ));
                 }
                 if shape.points_per_part() != manifest.settings.points_per_part {
-                    return Err(DataError::prepared(&path, format!("has {} points per part, the manifest says {}", shape.points_per_part(), manifest.settings.points_per_part)));
+                    return Err(DataError::prepared(
+                        &path,
+                        format!(
+                            "has {} points per part, the manifest says {}",
+                            shape.points_per_part(),
+                            manifest.settings.points_per_part
+                        ),
+                    ));
                 }
-                Ok(PreparedShape { id: s.id.clone(), ..shape })
+                Ok(PreparedShape {
+                    id: s.id.clone(),
+                    ..shape
+                })
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(Dataset { manifest, shapes })
@@ -272,8 +354,17 @@ mod tests {
     pub(crate) fn tiny_shape() -> PreparedShape {
         PreparedShape {
             id: "s1".into(),
-            part_pcs: vec![vec![[0.0, 0.1, 0.2], [0.3, 0.4, 0.5]], vec![[1.0, 1.1, 1.2], [1.3, 1.4, 1.5]]],
-            part_poses: vec![Pose::IDENTITY, Pose { t: [0.5, 0.0, 0.0], q: [0.0, 1.0, 0.0, 0.0] }],
+            part_pcs: vec![
+                vec![[0.0, 0.1, 0.2], [0.3, 0.4, 0.5]],
+                vec![[1.0, 1.1, 1.2], [1.3, 1.4, 1.5]],
+            ],
+            part_poses: vec![
+                Pose::IDENTITY,
+                Pose {
+                    t: [0.5, 0.0, 0.0],
+                    q: [0.0, 1.0, 0.0, 0.0],
+                },
+            ],
             part_ids: vec![3, 4],
             geo_part_ids: vec![0, 1],
             contact_points: (0..16).map(|i| i as f32).collect(),

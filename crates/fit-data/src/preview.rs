@@ -29,13 +29,25 @@ pub fn render_shape(partnet: &Path, id: &str, size: u32) -> Result<RgbImage> {
     let mut scene = Scene::new();
     for (i, leaf) in leaves(&read_hierarchy(&dir)?).iter().enumerate() {
         let mesh = load_leaf(&dir, leaf).map_err(|s| DataError::Invalid(s.detail))?;
-        scene.push(Item::Mesh { vertices: mesh.vertices, triangles: mesh.faces, colour: PALETTE[i % PALETTE.len()] });
+        scene.push(Item::Mesh {
+            vertices: mesh.vertices,
+            triangles: mesh.faces,
+            colour: PALETTE[i % PALETTE.len()],
+        });
     }
     Ok(scene.render(size, size))
 }
 
 /// A contact sheet of `ids`, captioned with their ids, `columns` per row.
-pub fn contact_sheet(partnet: &Path, ids: &[String], columns: usize, size: u32) -> Result<RgbImage> {
-    let tiles = ids.iter().map(|id| Ok((render_shape(partnet, id, size)?, id.clone()))).collect::<Result<Vec<_>>>()?;
+pub fn contact_sheet(
+    partnet: &Path,
+    ids: &[String],
+    columns: usize,
+    size: u32,
+) -> Result<RgbImage> {
+    let tiles = ids
+        .iter()
+        .map(|id| Ok((render_shape(partnet, id, size)?, id.clone())))
+        .collect::<Result<Vec<_>>>()?;
     Ok(fit_render::sheet::sheet(&tiles, columns))
 }

@@ -25,7 +25,10 @@ pub fn equivalence_classes<K: PartialEq>(keys: &[K], extents: &[[f32; 3]], tol: 
     let mut reps: Vec<usize> = Vec::new();
     let mut class = Vec::with_capacity(keys.len());
     for i in 0..keys.len() {
-        match reps.iter().position(|&r| keys[r] == keys[i] && same_geometry(&extents[r], &extents[i], tol)) {
+        match reps
+            .iter()
+            .position(|&r| keys[r] == keys[i] && same_geometry(&extents[r], &extents[i], tol))
+        {
             Some(c) => class.push(c),
             None => {
                 reps.push(i);
@@ -71,11 +74,20 @@ pub const DEFAULT_CONTACT_THRESHOLD: f32 = 0.01;
 ///
 /// `query[i]` are part i's points in the shape frame (its FPS points), `dense[i]` a denser
 /// sampling of the same surface, used as the search target.
-pub fn contact_points(query: &[Vec<Point>], dense: &[Vec<Point>], poses: &[Pose], threshold: f32) -> Vec<f32> {
+pub fn contact_points(
+    query: &[Vec<Point>],
+    dense: &[Vec<Point>],
+    poses: &[Pose],
+    threshold: f32,
+) -> Vec<f32> {
     let p = query.len();
     let mut out = vec![0.0f32; p * p * 4];
     let boxes: Vec<(Point, Point)> = dense.iter().map(|d| crate::geometry::bbox(d)).collect();
-    let near = |a: usize, b: usize| (0..3).all(|k| boxes[a].0[k] - threshold <= boxes[b].1[k] && boxes[b].0[k] - threshold <= boxes[a].1[k]);
+    let near = |a: usize, b: usize| {
+        (0..3).all(|k| {
+            boxes[a].0[k] - threshold <= boxes[b].1[k] && boxes[b].0[k] - threshold <= boxes[a].1[k]
+        })
+    };
     let indexes: Vec<NearestIndex> = dense.iter().map(|d| NearestIndex::new(d)).collect();
     for i in 0..p {
         for j in i + 1..p {
@@ -86,7 +98,9 @@ pub fn contact_points(query: &[Vec<Point>], dense: &[Vec<Point>], poses: &[Pose]
             for (from, to) in [(i, j), (j, i)] {
                 // Only points inside the other part's box grown by the threshold can be in contact.
                 let (lo, hi) = boxes[to];
-                let inside = |q: &&Point| (0..3).all(|k| q[k] >= lo[k] - threshold && q[k] <= hi[k] + threshold);
+                let inside = |q: &&Point| {
+                    (0..3).all(|k| q[k] >= lo[k] - threshold && q[k] <= hi[k] + threshold)
+                };
                 for q in query[from].iter().filter(inside) {
                     if let Some((k, d)) = indexes[to].nearest(q)
                         && best.is_none_or(|b| d < b.0)
@@ -101,7 +115,11 @@ pub fn contact_points(query: &[Vec<Point>], dense: &[Vec<Point>], poses: &[Pose]
             if d2.sqrt() >= threshold {
                 continue;
             }
-            let mid = [(a[0] + b[0]) * 0.5, (a[1] + b[1]) * 0.5, (a[2] + b[2]) * 0.5];
+            let mid = [
+                (a[0] + b[0]) * 0.5,
+                (a[1] + b[1]) * 0.5,
+                (a[2] + b[2]) * 0.5,
+            ];
             for (row, col) in [(i, j), (j, i)] {
                 let c = poses[row].apply_inverse(&[mid])[0];
                 let o = (row * p + col) * 4;
@@ -148,12 +166,19 @@ pub fn symmetry_plane(points: &[Point]) -> Symmetry {
         })
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .expect("six candidates");
-    let extent = points.iter().map(|p| dist2(p, &crate::geometry::to_point(centroid)).sqrt()).fold(0.0f32, f32::max) as f64;
+    let extent = points
+        .iter()
+        .map(|p| dist2(p, &crate::geometry::to_point(centroid)).sqrt())
+        .fold(0.0f32, f32::max) as f64;
     let (mut angle, mut shift) = (4.0f64.to_radians(), 0.02 * extent.max(1e-6));
     for _level in 0..5 {
         for _iter in 0..8 {
             let n = Vector3::from(best.1.n);
-            let helper = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+            let helper = if n.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
             let u = n.cross(&helper).normalize();
             let v = n.cross(&u);
             let mut moves: Vec<Plane> = Vec::with_capacity(6);
@@ -161,12 +186,25 @@ pub fn symmetry_plane(points: &[Point]) -> Symmetry {
                 for s in [angle, -angle] {
                     let rot = Rotation3::from_axis_angle(&Unit::new_normalize(axis), s);
                     let m = rot * n;
-                    moves.push(Plane { n: [m.x, m.y, m.z], d: best.1.d });
+                    moves.push(Plane {
+                        n: [m.x, m.y, m.z],
+                        d: best.1.d,
+                    });
                 }
             }
-            moves.push(Plane { d: best.1.d + shift, ..best.1 });
-            moves.push(Plane { d: best.1.d - shift, ..best.1 });
-            let step = moves.into_iter().map(|pl| (score(&pl), pl)).min_by(|a, b| a.0.total_cmp(&b.0)).expect("six moves");
+            moves.push(Plane {
+                d: best.1.d + shift,
+                ..best.1
+            });
+            moves.push(Plane {
+                d: best.1.d - shift,
+                ..best.1
+            });
+            let step = moves
+                .into_iter()
+                .map(|pl| (score(&pl), pl))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .expect("six moves");
             if step.0 < best.0 {
                 best = step;
             } else {
@@ -178,11 +216,19 @@ pub fn symmetry_plane(points: &[Point]) -> Symmetry {
     }
     // Canonical orientation of the plane: the normal's largest component positive.
     let mut plane = best.1;
-    let big = (0..3).max_by(|&a, &b| plane.n[a].abs().total_cmp(&plane.n[b].abs())).unwrap_or(0);
+    let big = (0..3)
+        .max_by(|&a, &b| plane.n[a].abs().total_cmp(&plane.n[b].abs()))
+        .unwrap_or(0);
     if plane.n[big] < 0.0 {
-        plane = Plane { n: plane.n.map(|c| -c), d: -plane.d };
+        plane = Plane {
+            n: plane.n.map(|c| -c),
+            d: -plane.d,
+        };
     }
-    Symmetry { plane, residual: best.0 }
+    Symmetry {
+        plane,
+        residual: best.0,
+    }
 }
 
 /// Takes up to `budget` points spread over the parts: the first points of each part's FPS
@@ -192,7 +238,10 @@ pub fn fps_prefix_sample(parts: &[Vec<Point>], budget: usize) -> Vec<Point> {
         return Vec::new();
     }
     let per = budget.div_ceil(parts.len()).max(1);
-    parts.iter().flat_map(|p| p.iter().take(per).copied()).collect()
+    parts
+        .iter()
+        .flat_map(|p| p.iter().take(per).copied())
+        .collect()
 }
 
 #[cfg(test)]
@@ -201,11 +250,19 @@ mod tests {
 
     #[test]
     fn equivalence_respects_labels_and_tolerance() {
-        let ext = [[1.0, 0.1, 0.1], [1.05, 0.1, 0.1], [1.0, 0.1, 0.1], [0.5, 0.1, 0.1]];
+        let ext = [
+            [1.0, 0.1, 0.1],
+            [1.05, 0.1, 0.1],
+            [1.0, 0.1, 0.1],
+            [0.5, 0.1, 0.1],
+        ];
         let labels = ["leg", "leg", "bar", "leg"];
         assert_eq!(equivalence_classes(&labels, &ext, 0.1), vec![0, 0, 1, 2]);
         assert_eq!(equivalence_classes(&[(); 4], &ext, 0.1), vec![0, 0, 0, 1]);
-        assert_eq!(equivalence_classes(&[(); 2], &[[1.0, 0.1, 0.1], [1.2, 0.1, 0.1]], 0.1), vec![0, 1]);
+        assert_eq!(
+            equivalence_classes(&[(); 2], &[[1.0, 0.1, 0.1], [1.2, 0.1, 0.1]], 0.1),
+            vec![0, 1]
+        );
     }
 
     #[test]
@@ -230,8 +287,18 @@ mod tests {
     fn contacts_found_for_touching_parts_and_consistent_at_ground_truth() {
         let a = grid(0.0, 0.5, 20);
         let b = grid(0.505, 1.0, 20);
-        let c: Vec<Point> = grid(0.0, 0.5, 20).iter().map(|p| [p[0], p[1], 0.5]).collect();
-        let poses = [Pose::IDENTITY, Pose { t: [0.2, 0.0, 0.0], ..Pose::IDENTITY }, Pose::IDENTITY];
+        let c: Vec<Point> = grid(0.0, 0.5, 20)
+            .iter()
+            .map(|p| [p[0], p[1], 0.5])
+            .collect();
+        let poses = [
+            Pose::IDENTITY,
+            Pose {
+                t: [0.2, 0.0, 0.0],
+                ..Pose::IDENTITY
+            },
+            Pose::IDENTITY,
+        ];
         // Canonical clouds would be poses⁻¹(shape points); contacts only need the shape frame.
         let parts = vec![a, b, c];
         let cp = contact_points(&parts, &parts, &poses, 0.02);
@@ -243,16 +310,25 @@ mod tests {
         let p0 = poses[0].apply(&[[at(0, 1)[1], at(0, 1)[2], at(0, 1)[3]]])[0];
         let p1 = poses[1].apply(&[[at(1, 0)[1], at(1, 0)[2], at(1, 0)[3]]])[0];
         assert!(dist2(&p0, &p1) < 1e-10);
-        assert!((p0[0] - 0.5025).abs() < 1e-4, "midpoint of the closest pair, got {p0:?}");
+        assert!(
+            (p0[0] - 0.5025).abs() < 1e-4,
+            "midpoint of the closest pair, got {p0:?}"
+        );
     }
 
     #[test]
     fn symmetry_of_a_mirrored_cloud_is_found() {
         // An asymmetric half cloud plus its mirror across the plane x = 0.3.
-        let half: Vec<Point> = (0..400).map(|i| {
-            let t = i as f32 / 400.0;
-            [0.35 + 0.4 * t * t, (t * 13.0).sin() * 0.2, (t * 7.0).cos() * 0.1 + t * 0.3]
-        }).collect();
+        let half: Vec<Point> = (0..400)
+            .map(|i| {
+                let t = i as f32 / 400.0;
+                [
+                    0.35 + 0.4 * t * t,
+                    (t * 13.0).sin() * 0.2,
+                    (t * 7.0).cos() * 0.1 + t * 0.3,
+                ]
+            })
+            .collect();
         let mut pts = half.clone();
         pts.extend(half.iter().map(|p| [0.6 - p[0], p[1], p[2]]));
         let s = symmetry_plane(&pts);

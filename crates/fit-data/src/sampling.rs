@@ -22,7 +22,8 @@ pub fn sample_surface(mesh: &TriMesh, n: usize, rng: &mut impl Rng) -> Vec<Point
             let r = rng.random::<f64>() * total;
             // First triangle whose cumulative area exceeds r (skips zero-area faces).
             let f = cumulative.partition_point(|&c| c <= r).min(areas.len() - 1);
-            let [a, b, c] = mesh.faces[f].map(|i| crate::geometry::to_vec(&mesh.vertices[i as usize]));
+            let [a, b, c] =
+                mesh.faces[f].map(|i| crate::geometry::to_vec(&mesh.vertices[i as usize]));
             let (u, v) = (rng.random::<f64>(), rng.random::<f64>());
             // sqrt trick: uniform over the triangle.
             let su = u.sqrt();
@@ -54,7 +55,13 @@ pub fn farthest_point_sampling(points: &[Point], m: usize) -> Vec<usize> {
     let mut current = 0usize;
     for _ in 0..m {
         picked.push(current);
-        current = update_and_argmax(&xs, &ys, &zs, &mut min_d, [xs[current], ys[current], zs[current]]);
+        current = update_and_argmax(
+            &xs,
+            &ys,
+            &zs,
+            &mut min_d,
+            [xs[current], ys[current], zs[current]],
+        );
     }
     picked
 }
@@ -65,7 +72,8 @@ pub fn farthest_point_sampling(points: &[Point], m: usize) -> Vec<usize> {
 fn update_and_argmax(xs: &[f32], ys: &[f32], zs: &[f32], min_d: &mut [f32], c: [f32; 3]) -> usize {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
             // SAFETY: the CPU supports the features the function is compiled for.
             return unsafe { update_and_argmax_avx2(xs, ys, zs, min_d, c) };
         }
@@ -75,12 +83,24 @@ fn update_and_argmax(xs: &[f32], ys: &[f32], zs: &[f32], min_d: &mut [f32], c: [
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn update_and_argmax_avx2(xs: &[f32], ys: &[f32], zs: &[f32], min_d: &mut [f32], c: [f32; 3]) -> usize {
+fn update_and_argmax_avx2(
+    xs: &[f32],
+    ys: &[f32],
+    zs: &[f32],
+    min_d: &mut [f32],
+    c: [f32; 3],
+) -> usize {
     update_and_argmax_portable(xs, ys, zs, min_d, c)
 }
 
 #[inline(always)]
-fn update_and_argmax_portable(xs: &[f32], ys: &[f32], zs: &[f32], min_d: &mut [f32], c: [f32; 3]) -> usize {
+fn update_and_argmax_portable(
+    xs: &[f32],
+    ys: &[f32],
+    zs: &[f32],
+    min_d: &mut [f32],
+    c: [f32; 3],
+) -> usize {
     const L: usize = 16;
     let [cx, cy, cz] = c;
     let mut lane_max = [f32::NEG_INFINITY; L];
@@ -103,7 +123,9 @@ fn update_and_argmax_portable(xs: &[f32], ys: &[f32], zs: &[f32], min_d: &mut [f
         best = best.max(*m);
     }
     // First chunk holding the maximum (branch-free test per chunk), then the index inside it.
-    let chunk = mc.iter().position(|m| m.iter().fold(false, |any, &d| any | (d == best)));
+    let chunk = mc
+        .iter()
+        .position(|m| m.iter().fold(false, |any, &d| any | (d == best)));
     match chunk {
         Some(k) => k * L + mc[k].iter().position(|&d| d == best).unwrap_or(0),
         None => mc.len() * L + mr.iter().position(|&d| d == best).unwrap_or(0),
@@ -111,7 +133,12 @@ fn update_and_argmax_portable(xs: &[f32], ys: &[f32], zs: &[f32], min_d: &mut [f
 }
 
 /// Samples a part: `dense` surface points, then FPS down to `m`. Returns `(fps_points, dense)`.
-pub fn sample_part(mesh: &TriMesh, m: usize, dense: usize, rng: &mut impl Rng) -> (Vec<Point>, Vec<Point>) {
+pub fn sample_part(
+    mesh: &TriMesh,
+    m: usize,
+    dense: usize,
+    rng: &mut impl Rng,
+) -> (Vec<Point>, Vec<Point>) {
     let dense_pts = sample_surface(mesh, dense.max(m), rng);
     let idx = farthest_point_sampling(&dense_pts, m);
     (idx.iter().map(|&i| dense_pts[i]).collect(), dense_pts)
@@ -130,7 +157,10 @@ mod tests {
         while picked.len() < m {
             let mut best = (f32::NEG_INFINITY, 0usize);
             for (i, p) in points.iter().enumerate() {
-                let d = picked.iter().map(|&j| dist2(p, &points[j])).fold(f32::INFINITY, f32::min);
+                let d = picked
+                    .iter()
+                    .map(|&j| dist2(p, &points[j]))
+                    .fold(f32::INFINITY, f32::min);
                 if d > best.0 {
                     best = (d, i);
                 }
@@ -142,14 +172,20 @@ mod tests {
 
     fn random_points(n: usize, seed: u64) -> Vec<Point> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        (0..n).map(|_| [rng.random(), rng.random(), rng.random()]).collect()
+        (0..n)
+            .map(|_| [rng.random(), rng.random(), rng.random()])
+            .collect()
     }
 
     #[test]
     fn fps_matches_naive_implementation() {
         for (n, m, seed) in [(37, 10, 1), (500, 64, 2), (1003, 100, 3)] {
             let pts = random_points(n, seed);
-            assert_eq!(farthest_point_sampling(&pts, m), naive_fps(&pts, m), "n={n} m={m}");
+            assert_eq!(
+                farthest_point_sampling(&pts, m),
+                naive_fps(&pts, m),
+                "n={n} m={m}"
+            );
         }
     }
 
@@ -167,13 +203,23 @@ mod tests {
     fn surface_samples_lie_on_the_mesh_and_follow_area() {
         // Two triangles in the z=0 plane, one 3x the area of the other.
         let mesh = TriMesh {
-            vertices: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [2.0, 0.0, 0.0], [5.0, 0.0, 0.0], [2.0, 2.0, 0.0]],
+            vertices: vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [2.0, 0.0, 0.0],
+                [5.0, 0.0, 0.0],
+                [2.0, 2.0, 0.0],
+            ],
             faces: vec![[0, 1, 2], [3, 4, 5]],
         };
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let pts = sample_surface(&mesh, 20_000, &mut rng);
         assert!(pts.iter().all(|p| p[2] == 0.0));
-        let in_first = pts.iter().filter(|p| p[0] <= 1.0 && p[0] + p[1] <= 1.0 + 1e-6).count() as f64;
+        let in_first = pts
+            .iter()
+            .filter(|p| p[0] <= 1.0 && p[0] + p[1] <= 1.0 + 1e-6)
+            .count() as f64;
         let share = in_first / pts.len() as f64; // expected 0.5 / (0.5 + 3.0)
         assert!((share - 0.5 / 3.5).abs() < 0.01, "share {share}");
     }

@@ -37,7 +37,11 @@ pub fn split_stats(data: &Dataset) -> SplitStats {
     for s in &data.shapes {
         *parts_histogram.entry(s.num_parts()).or_default() += 1;
         for &c in &s.part_ids {
-            let label = usize::try_from(c).ok().and_then(|c| m.classes.get(c)).cloned().unwrap_or_else(|| format!("#{c}"));
+            let label = usize::try_from(c)
+                .ok()
+                .and_then(|c| m.classes.get(c))
+                .cloned()
+                .unwrap_or_else(|| format!("#{c}"));
             *class_counts.entry(label).or_default() += 1;
         }
         let mut geo = s.geo_part_ids.clone();
@@ -46,7 +50,10 @@ pub fn split_stats(data: &Dataset) -> SplitStats {
             with_identical += 1;
         }
         let p = s.num_parts();
-        contact_pairs += (0..p).flat_map(|i| (i + 1..p).map(move |j| (i, j))).filter(|&(i, j)| s.contact(i, j)[0] > 0.5).count();
+        contact_pairs += (0..p)
+            .flat_map(|i| (i + 1..p).map(move |j| (i, j)))
+            .filter(|&(i, j)| s.contact(i, j)[0] > 0.5)
+            .count();
     }
     let mut res: Vec<f64> = m.shapes.iter().map(|s| s.sym_residual).collect();
     res.sort_by(f64::total_cmp);
@@ -58,7 +65,11 @@ pub fn split_stats(data: &Dataset) -> SplitStats {
         class_counts,
         share_with_identical_parts: with_identical as f64 / n,
         mean_contact_pairs: contact_pairs as f64 / n,
-        sym_residual: if res.is_empty() { [f64::NAN; 3] } else { [res[0], res[res.len() / 2], res[res.len() - 1]] },
+        sym_residual: if res.is_empty() {
+            [f64::NAN; 3]
+        } else {
+            [res[0], res[res.len() / 2], res[res.len() - 1]]
+        },
         skip_counts: m.skip_counts.clone(),
     }
 }
@@ -68,22 +79,47 @@ pub fn render(stats: &SplitStats) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "== {} : {} shapes", stats.split.name(), stats.shapes);
     let _ = writeln!(s, "parts per shape:");
-    let top = stats.parts_histogram.values().copied().max().unwrap_or(1).max(1);
+    let top = stats
+        .parts_histogram
+        .values()
+        .copied()
+        .max()
+        .unwrap_or(1)
+        .max(1);
     for (p, c) in &stats.parts_histogram {
-        let _ = writeln!(s, "  {p:>3} parts {c:>6}  {}", "#".repeat((c * 40).div_ceil(top)));
+        let _ = writeln!(
+            s,
+            "  {p:>3} parts {c:>6}  {}",
+            "#".repeat((c * 40).div_ceil(top))
+        );
     }
     let _ = writeln!(s, "parts per class:");
     for (label, c) in &stats.class_counts {
         let _ = writeln!(s, "  {c:>7}  {label}");
     }
-    let _ = writeln!(s, "shapes with geometrically identical parts: {:.1}%", 100.0 * stats.share_with_identical_parts);
-    let _ = writeln!(s, "contact pairs per shape (mean): {:.2}", stats.mean_contact_pairs);
+    let _ = writeln!(
+        s,
+        "shapes with geometrically identical parts: {:.1}%",
+        100.0 * stats.share_with_identical_parts
+    );
+    let _ = writeln!(
+        s,
+        "contact pairs per shape (mean): {:.2}",
+        stats.mean_contact_pairs
+    );
     let [lo, med, hi] = stats.sym_residual;
-    let _ = writeln!(s, "symmetry residual (Chamfer): min {lo:.2e}  median {med:.2e}  max {hi:.2e}");
+    let _ = writeln!(
+        s,
+        "symmetry residual (Chamfer): min {lo:.2e}  median {med:.2e}  max {hi:.2e}"
+    );
     if stats.skip_counts.is_empty() {
         let _ = writeln!(s, "skipped: none");
     } else {
-        let list: Vec<String> = stats.skip_counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        let list: Vec<String> = stats
+            .skip_counts
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
         let _ = writeln!(s, "skipped: {}", list.join(", "));
     }
     s

@@ -62,7 +62,9 @@ pub struct Sample {
 impl Sample {
     /// Indices of the given (not missing) parts.
     pub fn given(&self, num_parts: usize) -> Vec<usize> {
-        (0..num_parts).filter(|i| !self.missing.contains(i)).collect()
+        (0..num_parts)
+            .filter(|i| !self.missing.contains(i))
+            .collect()
     }
 }
 
@@ -91,7 +93,9 @@ impl std::str::FromStr for ToolkitKind {
         match s {
             "original" => Ok(ToolkitKind::Original),
             "blended" => Ok(ToolkitKind::Blended),
-            _ => Err(crate::DataError::Invalid(format!("unknown toolkit '{s}' (expected original or blended)"))),
+            _ => Err(crate::DataError::Invalid(format!(
+                "unknown toolkit '{s}' (expected original or blended)"
+            ))),
         }
     }
 }
@@ -102,7 +106,9 @@ pub fn binomial(n: usize, k: usize) -> u128 {
         return 0;
     }
     let k = k.min(n - k);
-    (0..k).fold(1u128, |acc, i| acc.saturating_mul((n - i) as u128) / (i as u128 + 1))
+    (0..k).fold(1u128, |acc, i| {
+        acc.saturating_mul((n - i) as u128) / (i as u128 + 1)
+    })
 }
 
 /// The combinations of `k` missing parts of an `n`-part assembly: all of them when `k ≤ 2` or
@@ -119,7 +125,9 @@ pub fn missing_combinations(n: usize, k: usize, cap: usize, rng: &mut impl Rng) 
         loop {
             out.push(c.clone());
             // Next combination in lexicographic order.
-            let Some(i) = (0..k).rev().find(|&i| c[i] < n - k + i) else { break };
+            let Some(i) = (0..k).rev().find(|&i| c[i] < n - k + i) else {
+                break;
+            };
             c[i] += 1;
             for j in i + 1..k {
                 c[j] = c[j - 1] + 1;
@@ -141,7 +149,11 @@ pub fn missing_combinations(n: usize, k: usize, cap: usize, rng: &mut impl Rng) 
 }
 
 /// Class-balanced draw of `count` items (see the module documentation).
-pub fn balanced_sample<K: Ord + Clone, T: Copy>(pool: &[(K, T)], count: usize, rng: &mut impl Rng) -> Vec<T> {
+pub fn balanced_sample<K: Ord + Clone, T: Copy>(
+    pool: &[(K, T)],
+    count: usize,
+    rng: &mut impl Rng,
+) -> Vec<T> {
     if pool.is_empty() {
         return Vec::new();
     }
@@ -157,7 +169,9 @@ pub fn balanced_sample<K: Ord + Clone, T: Copy>(pool: &[(K, T)], count: usize, r
         let mut next = vec![0usize; groups.len()];
         let mut remaining: usize = groups.iter().map(Vec::len).sum();
         while remaining > 0 && out.len() < count {
-            let mut order: Vec<usize> = (0..groups.len()).filter(|&g| next[g] < groups[g].len()).collect();
+            let mut order: Vec<usize> = (0..groups.len())
+                .filter(|&g| next[g] < groups[g].len())
+                .collect();
             order.shuffle(rng);
             for g in order {
                 if out.len() == count {
@@ -185,15 +199,45 @@ pub fn build_toolkit(
 ) -> Vec<Candidate> {
     let s = &shapes[shape];
     let missing_classes: Vec<i64> = missing.iter().map(|&i| s.geo_part_ids[i]).collect();
-    let correct = |src: usize, part: usize| src == shape && missing_classes.contains(&shapes[src].geo_part_ids[part]);
-    let mut out: Vec<Candidate> = missing.iter().map(|&p| Candidate { shape, part: p, correct: true }).collect();
-    let own: Vec<(i64, usize)> = (0..s.num_parts()).filter(|i| !missing.contains(i)).map(|i| (s.geo_part_ids[i], i)).collect();
-    out.extend(balanced_sample(&own, m1, rng).into_iter().map(|p| Candidate { shape, part: p, correct: correct(shape, p) }));
+    let correct = |src: usize, part: usize| {
+        src == shape && missing_classes.contains(&shapes[src].geo_part_ids[part])
+    };
+    let mut out: Vec<Candidate> = missing
+        .iter()
+        .map(|&p| Candidate {
+            shape,
+            part: p,
+            correct: true,
+        })
+        .collect();
+    let own: Vec<(i64, usize)> = (0..s.num_parts())
+        .filter(|i| !missing.contains(i))
+        .map(|i| (s.geo_part_ids[i], i))
+        .collect();
+    out.extend(
+        balanced_sample(&own, m1, rng)
+            .into_iter()
+            .map(|p| Candidate {
+                shape,
+                part: p,
+                correct: correct(shape, p),
+            }),
+    );
     let pool: Vec<((usize, i64), (usize, usize))> = others
         .iter()
-        .flat_map(|&o| (0..shapes[o].num_parts()).map(move |p| ((o, shapes[o].geo_part_ids[p]), (o, p))))
+        .flat_map(|&o| {
+            (0..shapes[o].num_parts()).map(move |p| ((o, shapes[o].geo_part_ids[p]), (o, p)))
+        })
         .collect();
-    out.extend(balanced_sample(&pool, m2, rng).into_iter().map(|(o, p)| Candidate { shape: o, part: p, correct: correct(o, p) }));
+    out.extend(
+        balanced_sample(&pool, m2, rng)
+            .into_iter()
+            .map(|(o, p)| Candidate {
+                shape: o,
+                part: p,
+                correct: correct(o, p),
+            }),
+    );
     out.shuffle(rng);
     out
 }
@@ -206,19 +250,49 @@ pub fn negative_of(shape: usize, count: usize) -> usize {
 /// Every evaluation sample of a split for `k` missing parts and a toolkit kind: each shape with
 /// more than `k` parts, each of its missing-part combinations (≤ 500 when k > 2), each with a
 /// toolkit drawn from a generator seeded by `(seed, shape, combination)`.
-pub fn eval_samples(shapes: &[PreparedShape], k: usize, kind: ToolkitKind, seed: u64) -> Vec<Sample> {
+pub fn eval_samples(
+    shapes: &[PreparedShape],
+    k: usize,
+    kind: ToolkitKind,
+    seed: u64,
+) -> Vec<Sample> {
     let mut out = Vec::new();
     for (si, s) in shapes.iter().enumerate() {
-        let h = |tag: &[u8], c: usize| crate::prepare::stable_hash(&[tag, &seed.to_le_bytes(), &(si as u64).to_le_bytes(), &(k as u64).to_le_bytes(), &(c as u64).to_le_bytes()]);
-        let combos = missing_combinations(s.num_parts(), k, MAX_COMBINATIONS, &mut ChaCha8Rng::seed_from_u64(h(b"combos", 0)));
+        let h = |tag: &[u8], c: usize| {
+            crate::prepare::stable_hash(&[
+                tag,
+                &seed.to_le_bytes(),
+                &(si as u64).to_le_bytes(),
+                &(k as u64).to_le_bytes(),
+                &(c as u64).to_le_bytes(),
+            ])
+        };
+        let combos = missing_combinations(
+            s.num_parts(),
+            k,
+            MAX_COMBINATIONS,
+            &mut ChaCha8Rng::seed_from_u64(h(b"combos", 0)),
+        );
         for (ci, missing) in combos.into_iter().enumerate() {
             let mut rng = ChaCha8Rng::seed_from_u64(h(kind.name().as_bytes(), ci));
             let m1 = ORIGINAL_SIZE.saturating_sub(k);
             let toolkit = match kind {
                 ToolkitKind::Original => build_toolkit(shapes, si, &missing, m1, &[], 0, &mut rng),
-                ToolkitKind::Blended => build_toolkit(shapes, si, &missing, m1, &[negative_of(si, shapes.len())], NEGATIVES, &mut rng),
+                ToolkitKind::Blended => build_toolkit(
+                    shapes,
+                    si,
+                    &missing,
+                    m1,
+                    &[negative_of(si, shapes.len())],
+                    NEGATIVES,
+                    &mut rng,
+                ),
             };
-            out.push(Sample { shape: si, missing, toolkit });
+            out.push(Sample {
+                shape: si,
+                missing,
+                toolkit,
+            });
         }
     }
     out
@@ -228,7 +302,13 @@ pub fn eval_samples(shapes: &[PreparedShape], k: usize, kind: ToolkitKind, seed:
 /// `1..=k_max` (and below its part count), a random k-subset missing, and a training toolkit
 /// (`m1 = 10 − k` own parts, `m2 = negatives` from the other shapes of the batch; the paper
 /// uses [`NEGATIVES`] = 20).
-pub fn training_samples(shapes: &[PreparedShape], batch: &[usize], k_max: usize, negatives: usize, rng: &mut impl Rng) -> Vec<Sample> {
+pub fn training_samples(
+    shapes: &[PreparedShape],
+    batch: &[usize],
+    k_max: usize,
+    negatives: usize,
+    rng: &mut impl Rng,
+) -> Vec<Sample> {
     batch
         .iter()
         .map(|&si| {
@@ -239,8 +319,20 @@ pub fn training_samples(shapes: &[PreparedShape], batch: &[usize], k_max: usize,
             let mut missing = idx[..k.min(n)].to_vec();
             missing.sort_unstable();
             let others: Vec<usize> = batch.iter().copied().filter(|&o| o != si).collect();
-            let toolkit = build_toolkit(shapes, si, &missing, ORIGINAL_SIZE.saturating_sub(k), &others, negatives, rng);
-            Sample { shape: si, missing, toolkit }
+            let toolkit = build_toolkit(
+                shapes,
+                si,
+                &missing,
+                ORIGINAL_SIZE.saturating_sub(k),
+                &others,
+                negatives,
+                rng,
+            );
+            Sample {
+                shape: si,
+                missing,
+                toolkit,
+            }
         })
         .collect()
 }

@@ -29,26 +29,65 @@ for split in ("train", "val", "test"):
 "#;
 
 fn python_with_numpy() -> bool {
-    Command::new("python3").args(["-c", "import numpy"]).status().is_ok_and(|s| s.success())
+    Command::new("python3")
+        .args(["-c", "import numpy"])
+        .status()
+        .is_ok_and(|s| s.success())
 }
 
 #[test]
 fn dgl_files_convert_to_the_same_parts() {
-    assert!(python_with_numpy(), "this test needs python3 with numpy: run `pip install numpy` (scripts/test.sh does)");
+    assert!(
+        python_with_numpy(),
+        "this test needs python3 with numpy: run `pip install numpy` (scripts/test.sh does)"
+    );
     let tmp = tempfile::tempdir().unwrap();
-    let (pn, prep, dgl, back) = (tmp.path().join("pn"), tmp.path().join("prep"), tmp.path().join("dgl"), tmp.path().join("back"));
+    let (pn, prep, dgl, back) = (
+        tmp.path().join("pn"),
+        tmp.path().join("prep"),
+        tmp.path().join("dgl"),
+        tmp.path().join("back"),
+    );
     fit_data::synth::generate("chair", 4, 8, &pn).unwrap();
-    let settings = PrepareSettings { points_per_part: 128, dense_points: 1024, ..PrepareSettings::defaults() };
-    prepare(&PrepareOptions { partnet: pn, category: "chair".into(), out: prep.clone(), split_dir: None, settings, force: false, progress: false }).unwrap();
+    let settings = PrepareSettings {
+        points_per_part: 128,
+        dense_points: 1024,
+        ..PrepareSettings::defaults()
+    };
+    prepare(&PrepareOptions {
+        partnet: pn,
+        category: "chair".into(),
+        out: prep.clone(),
+        split_dir: None,
+        settings,
+        force: false,
+        progress: false,
+    })
+    .unwrap();
     let run = |args: &[&Path]| {
         let out = Command::new("python3").args(args).output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     };
     run(&[Path::new("-c"), Path::new(TO_DGL), &prep, &dgl]);
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/dgl_to_fit.py");
-    run(&[&script, Path::new("--dgl"), &dgl, Path::new("--category"), Path::new("chair"), Path::new("--out"), &back]);
+    run(&[
+        &script,
+        Path::new("--dgl"),
+        &dgl,
+        Path::new("--category"),
+        Path::new("chair"),
+        Path::new("--out"),
+        &back,
+    ]);
     for split in Split::ALL {
-        let (a, b) = (Dataset::load(&prep, split).unwrap(), Dataset::load(&back, split).unwrap());
+        let (a, b) = (
+            Dataset::load(&prep, split).unwrap(),
+            Dataset::load(&back, split).unwrap(),
+        );
         assert_eq!(a.shapes.len(), b.shapes.len());
         for (x, y) in a.shapes.iter().zip(&b.shapes) {
             assert_eq!(x.id, y.id);
@@ -58,7 +97,12 @@ fn dgl_files_convert_to_the_same_parts() {
             assert_eq!(x.contact_points, y.contact_points);
             // Same search, f64 in both: the planes agree closely.
             let dot: f32 = (0..3).map(|i| x.sym_plane[i] * y.sym_plane[i]).sum();
-            assert!(dot > 0.999 && (x.sym_plane[3] - y.sym_plane[3]).abs() < 0.01, "{:?} vs {:?}", x.sym_plane, y.sym_plane);
+            assert!(
+                dot > 0.999 && (x.sym_plane[3] - y.sym_plane[3]).abs() < 0.01,
+                "{:?} vs {:?}",
+                x.sym_plane,
+                y.sym_plane
+            );
         }
     }
 }

@@ -9,11 +9,23 @@ use fit_data::prepared::{Dataset, Manifest, PrepareSettings};
 
 fn settings() -> PrepareSettings {
     // Fewer points than the default keep the test fast; the code paths are the same.
-    PrepareSettings { points_per_part: 256, dense_points: 2048, ..PrepareSettings::defaults() }
+    PrepareSettings {
+        points_per_part: 256,
+        dense_points: 2048,
+        ..PrepareSettings::defaults()
+    }
 }
 
 fn options(partnet: &Path, out: &Path) -> PrepareOptions {
-    PrepareOptions { partnet: partnet.into(), category: "chair".into(), out: out.into(), split_dir: None, settings: settings(), force: false, progress: false }
+    PrepareOptions {
+        partnet: partnet.into(),
+        category: "chair".into(),
+        out: out.into(),
+        split_dir: None,
+        settings: settings(),
+        force: false,
+        progress: false,
+    }
 }
 
 #[test]
@@ -31,13 +43,18 @@ fn synth_prepare_load_round_trip() {
         for (shape, entry) in data.shapes.iter().zip(&data.manifest.shapes) {
             let leaves = partnet::leaves(&partnet::read_hierarchy(&pn.join(&shape.id)).unwrap());
             assert_eq!(shape.num_parts(), leaves.len());
-            assert_eq!(entry.labels, leaves.iter().map(|l| l.label.clone()).collect::<Vec<_>>());
+            assert_eq!(
+                entry.labels,
+                leaves.iter().map(|l| l.label.clone()).collect::<Vec<_>>()
+            );
             assert!(shape.part_pcs.iter().all(|p| p.len() == 256));
             for (i, label) in entry.labels.iter().enumerate() {
                 assert_eq!(data.manifest.classes[shape.part_ids[i] as usize], *label);
             }
             // Shape normalisation: the posed parts fill a box of diagonal ≈ 1 centred at 0.
-            let all: Vec<_> = (0..shape.num_parts()).flat_map(|i| shape.posed_part(i)).collect();
+            let all: Vec<_> = (0..shape.num_parts())
+                .flat_map(|i| shape.posed_part(i))
+                .collect();
             let (lo, hi) = fit_data::geometry::bbox(&all);
             let diag = dist2(&lo, &hi).sqrt();
             assert!(diag > 0.9 && diag <= 1.0 + 1e-4, "diag {diag}");
@@ -47,10 +64,18 @@ fn synth_prepare_load_round_trip() {
                 assert!(c.iter().all(|x| x.abs() < 1e-4), "{c:?}");
             }
             // The chairs are mirror-symmetric about x = 0.
-            assert!(shape.sym_plane[0].abs() > 0.99 && shape.sym_plane[3].abs() < 0.02, "{:?}", shape.sym_plane);
+            assert!(
+                shape.sym_plane[0].abs() > 0.99 && shape.sym_plane[3].abs() < 0.02,
+                "{:?}",
+                shape.sym_plane
+            );
             assert!(entry.sym_residual < 2e-3, "residual {}", entry.sym_residual);
             // Every seat touches something, and contacts are symmetric.
-            let seat = entry.labels.iter().position(|l| l.ends_with("seat_surface")).unwrap();
+            let seat = entry
+                .labels
+                .iter()
+                .position(|l| l.ends_with("seat_surface"))
+                .unwrap();
             assert!((0..shape.num_parts()).any(|j| shape.contact(seat, j)[0] == 1.0));
             for i in 0..shape.num_parts() {
                 for j in 0..shape.num_parts() {
@@ -69,9 +94,24 @@ fn synth_prepare_load_round_trip() {
                 }
             }
             // Legs of one chair are geometrically identical.
-            let legs: Vec<i64> = entry.labels.iter().enumerate().filter(|(_, l)| l.ends_with("regular_leg_base/leg")).map(|(i, _)| shape.geo_part_ids[i]).collect();
-            let ext: Vec<_> = entry.labels.iter().enumerate().filter(|(_, l)| l.ends_with("regular_leg_base/leg")).map(|(i, _)| fit_data::canonical::extents(&shape.part_pcs[i])).collect();
-            assert!(legs.windows(2).all(|w| w[0] == w[1]), "legs in classes {legs:?} {ext:?}");
+            let legs: Vec<i64> = entry
+                .labels
+                .iter()
+                .enumerate()
+                .filter(|(_, l)| l.ends_with("regular_leg_base/leg"))
+                .map(|(i, _)| shape.geo_part_ids[i])
+                .collect();
+            let ext: Vec<_> = entry
+                .labels
+                .iter()
+                .enumerate()
+                .filter(|(_, l)| l.ends_with("regular_leg_base/leg"))
+                .map(|(i, _)| fit_data::canonical::extents(&shape.part_pcs[i]))
+                .collect();
+            assert!(
+                legs.windows(2).all(|w| w[0] == w[1]),
+                "legs in classes {legs:?} {ext:?}"
+            );
         }
     }
 }
@@ -96,11 +136,27 @@ fn preparation_is_deterministic_idempotent_and_forceable() {
     assert_eq!(again.splits.values().map(|r| r.reused).sum::<usize>(), 5);
     let mut forced = options(&pn, &a).with_category("lamp");
     forced.force = true;
-    assert_eq!(prepare(&forced).unwrap().splits.values().map(|r| r.prepared).sum::<usize>(), 5);
+    assert_eq!(
+        prepare(&forced)
+            .unwrap()
+            .splits
+            .values()
+            .map(|r| r.prepared)
+            .sum::<usize>(),
+        5
+    );
     // Other settings make earlier files stale: they are prepared again.
     let mut other = options(&pn, &a).with_category("lamp");
     other.settings.seed = 9;
-    assert_eq!(prepare(&other).unwrap().splits.values().map(|r| r.prepared).sum::<usize>(), 5);
+    assert_eq!(
+        prepare(&other)
+            .unwrap()
+            .splits
+            .values()
+            .map(|r| r.prepared)
+            .sum::<usize>(),
+        5
+    );
 }
 
 trait WithCategory {
@@ -123,6 +179,12 @@ fn seeded_split_is_used_without_split_files() {
     let mut o = options(&pn, &prep).with_category("table");
     o.settings.min_parts_exclusive = 1;
     prepare(&o).unwrap();
-    let sizes: Vec<usize> = Split::ALL.iter().map(|s| Manifest::read(&prep, *s).unwrap().shapes.len() + Manifest::read(&prep, *s).unwrap().skipped.len()).collect();
+    let sizes: Vec<usize> = Split::ALL
+        .iter()
+        .map(|s| {
+            Manifest::read(&prep, *s).unwrap().shapes.len()
+                + Manifest::read(&prep, *s).unwrap().skipped.len()
+        })
+        .collect();
     assert_eq!(sizes, vec![7, 2, 1]);
 }

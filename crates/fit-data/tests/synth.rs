@@ -19,7 +19,11 @@ fn generated_shapes_have_the_promised_properties() {
             assert_eq!(meta.model_cat.to_lowercase(), category);
             assert_eq!(&meta.anno_id, id);
             let leaves = partnet::leaves(&partnet::read_hierarchy(&dir).unwrap());
-            assert!((3..=20).contains(&leaves.len()), "{category} {id}: {} parts", leaves.len());
+            assert!(
+                (3..=20).contains(&leaves.len()),
+                "{category} {id}: {} parts",
+                leaves.len()
+            );
             part_counts.insert(leaves.len());
             let mut labels: Vec<&str> = leaves.iter().map(|l| l.label.as_str()).collect();
             labels.sort();
@@ -32,12 +36,24 @@ fn generated_shapes_have_the_promised_properties() {
             let (lo, hi) = fit_data::geometry::bbox(&all);
             heights.push([hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]);
         }
-        assert!(part_counts.len() >= 5, "{category}: part counts {part_counts:?}");
-        assert!(structures.len() >= 4, "{category}: only {} structures", structures.len());
+        assert!(
+            part_counts.len() >= 5,
+            "{category}: part counts {part_counts:?}"
+        );
+        assert!(
+            structures.len() >= 4,
+            "{category}: only {} structures",
+            structures.len()
+        );
         // Dimensions vary between shapes: on every axis the largest is 15% above the smallest.
         for axis in 0..3 {
-            let (lo, hi) = heights.iter().fold((f32::MAX, f32::MIN), |(l, h), e| (l.min(e[axis]), h.max(e[axis])));
-            assert!(hi > 1.15 * lo, "{category}: axis {axis} extents barely vary ({lo}..{hi})");
+            let (lo, hi) = heights.iter().fold((f32::MAX, f32::MIN), |(l, h), e| {
+                (l.min(e[axis]), h.max(e[axis]))
+            });
+            assert!(
+                hi > 1.15 * lo,
+                "{category}: axis {axis} extents barely vary ({lo}..{hi})"
+            );
         }
     }
 }
@@ -51,7 +67,14 @@ fn generation_is_deterministic_for_a_seed() {
         while let Some(d) = stack.pop() {
             for e in std::fs::read_dir(&d).unwrap() {
                 let p = e.unwrap().path();
-                if p.is_dir() { stack.push(p) } else { files.push((p.strip_prefix(dir).unwrap().to_path_buf(), std::fs::read(&p).unwrap())) }
+                if p.is_dir() {
+                    stack.push(p)
+                } else {
+                    files.push((
+                        p.strip_prefix(dir).unwrap().to_path_buf(),
+                        std::fs::read(&p).unwrap(),
+                    ))
+                }
             }
         }
         files.sort();
@@ -62,7 +85,12 @@ fn generation_is_deterministic_for_a_seed() {
     }
     assert!(read_all(&tmp.path().join("a")) == read_all(&tmp.path().join("b")));
     assert!(read_all(&tmp.path().join("a")) != read_all(&tmp.path().join("c")));
-    assert!(fit_data::synth::generate("sofa", 1, 0, tmp.path()).unwrap_err().to_string().contains("sofa"));
+    assert!(
+        fit_data::synth::generate("sofa", 1, 0, tmp.path())
+            .unwrap_err()
+            .to_string()
+            .contains("sofa")
+    );
 }
 
 #[test]
@@ -76,11 +104,18 @@ fn synth_preview_draws_a_contact_sheet() {
         .arg(&png)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let img = image::open(&png).unwrap().to_rgb8();
     // 6 tiles in rows of 4: two rows of 240-pixel tiles plus captions.
     assert_eq!(img.width(), 4 * 240);
     assert!(img.height() > 2 * 240);
     let inked = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
-    assert!(inked > 6 * 2000, "the sheet is nearly blank ({inked} pixels drawn)");
+    assert!(
+        inked > 6 * 2000,
+        "the sheet is nearly blank ({inked} pixels drawn)"
+    );
 }

@@ -14,8 +14,20 @@ fn shape(id: usize, classes: &[i64]) -> PreparedShape {
     let p = classes.len();
     PreparedShape {
         id: format!("s{id}"),
-        part_pcs: (0..p).map(|i| vec![[id as f32, i as f32, 0.0], [id as f32, i as f32, 1.0 + classes[i] as f32]]).collect(),
-        part_poses: (0..p).map(|i| Pose { t: [i as f32, 0.0, 0.0], ..Pose::IDENTITY }).collect(),
+        part_pcs: (0..p)
+            .map(|i| {
+                vec![
+                    [id as f32, i as f32, 0.0],
+                    [id as f32, i as f32, 1.0 + classes[i] as f32],
+                ]
+            })
+            .collect(),
+        part_poses: (0..p)
+            .map(|i| Pose {
+                t: [i as f32, 0.0, 0.0],
+                ..Pose::IDENTITY
+            })
+            .collect(),
         part_ids: classes.to_vec(),
         geo_part_ids: classes.to_vec(),
         contact_points: vec![0.0; p * p * 4],
@@ -26,7 +38,9 @@ fn shape(id: usize, classes: &[i64]) -> PreparedShape {
 
 /// A chair-like shape: 4 legs (class 0), seat (1), back (2), 2 arms (3), 2 bars (4).
 fn chairs(n: usize) -> Vec<PreparedShape> {
-    (0..n).map(|i| shape(i, &[0, 0, 0, 0, 1, 2, 3, 3, 4, 4])).collect()
+    (0..n)
+        .map(|i| shape(i, &[0, 0, 0, 0, 1, 2, 3, 3, 4, 4]))
+        .collect()
 }
 
 #[test]
@@ -35,16 +49,36 @@ fn combination_counts() {
     assert_eq!(missing_combinations(10, 1, 500, &mut rng).len(), 10);
     assert_eq!(missing_combinations(20, 2, 500, &mut rng).len(), 190);
     assert_eq!(missing_combinations(6, 3, 500, &mut rng).len(), 20);
-    assert_eq!(missing_combinations(12, 5, 500, &mut rng).len(), 500, "C(12,5) = 792 is capped");
+    assert_eq!(
+        missing_combinations(12, 5, 500, &mut rng).len(),
+        500,
+        "C(12,5) = 792 is capped"
+    );
     assert_eq!(missing_combinations(20, 3, 500, &mut rng).len(), 500);
-    assert!(missing_combinations(3, 3, 500, &mut rng).is_empty(), "no given part left");
+    assert!(
+        missing_combinations(3, 3, 500, &mut rng).is_empty(),
+        "no given part left"
+    );
     assert_eq!(binomial(20, 5), 15504);
     let all = missing_combinations(12, 5, 500, &mut rng);
     let distinct: HashSet<_> = all.iter().cloned().collect();
     assert_eq!(distinct.len(), 500);
-    assert!(all.iter().all(|c| c.len() == 5 && c.windows(2).all(|w| w[0] < w[1]) && c[4] < 12));
+    assert!(
+        all.iter()
+            .all(|c| c.len() == 5 && c.windows(2).all(|w| w[0] < w[1]) && c[4] < 12)
+    );
     // Enumeration is complete and lexicographic.
-    assert_eq!(missing_combinations(4, 2, 500, &mut rng), vec![vec![0, 1], vec![0, 2], vec![0, 3], vec![1, 2], vec![1, 3], vec![2, 3]]);
+    assert_eq!(
+        missing_combinations(4, 2, 500, &mut rng),
+        vec![
+            vec![0, 1],
+            vec![0, 2],
+            vec![0, 3],
+            vec![1, 2],
+            vec![1, 3],
+            vec![2, 3]
+        ]
+    );
     // Seeded: the same generator state gives the same capped subset.
     let a = missing_combinations(15, 4, 500, &mut ChaCha8Rng::seed_from_u64(3));
     let b = missing_combinations(15, 4, 500, &mut ChaCha8Rng::seed_from_u64(3));
@@ -59,26 +93,53 @@ fn original_and_blended_toolkits_hold_the_missing_parts_and_have_their_sizes() {
             let samples = eval_samples(&shapes, k, kind, 7);
             assert!(!samples.is_empty());
             for s in &samples {
-                let size = if kind == ToolkitKind::Original { 10 } else { 30 };
+                let size = if kind == ToolkitKind::Original {
+                    10
+                } else {
+                    30
+                };
                 assert_eq!(s.toolkit.len(), size, "{kind:?} k={k}");
                 for &m in &s.missing {
-                    assert!(s.toolkit.iter().any(|c| c.shape == s.shape && c.part == m && c.correct), "missing part {m} absent");
+                    assert!(
+                        s.toolkit
+                            .iter()
+                            .any(|c| c.shape == s.shape && c.part == m && c.correct),
+                        "missing part {m} absent"
+                    );
                 }
                 // The assembly's own candidates are its given parts, and each missing part once.
                 for m in &s.missing {
-                    assert_eq!(s.toolkit.iter().filter(|c| c.shape == s.shape && c.part == *m).count(), 1);
+                    assert_eq!(
+                        s.toolkit
+                            .iter()
+                            .filter(|c| c.shape == s.shape && c.part == *m)
+                            .count(),
+                        1
+                    );
                 }
                 for c in &s.toolkit {
                     let same_class = shapes[c.shape].geo_part_ids[c.part];
-                    let should = c.shape == s.shape && s.missing.iter().any(|&m| shapes[s.shape].geo_part_ids[m] == same_class);
+                    let should = c.shape == s.shape
+                        && s.missing
+                            .iter()
+                            .any(|&m| shapes[s.shape].geo_part_ids[m] == same_class);
                     assert_eq!(c.correct, should);
                 }
                 if kind == ToolkitKind::Blended {
                     let neg = negative_of(s.shape, shapes.len());
                     let from_neg = s.toolkit.iter().filter(|c| c.shape == neg).count();
                     assert_eq!(from_neg, 20, "20 from the previous assembly");
-                    assert!(s.toolkit.iter().all(|c| c.shape == s.shape || c.shape == neg));
-                    assert!(s.toolkit.iter().filter(|c| c.shape == neg).all(|c| !c.correct));
+                    assert!(
+                        s.toolkit
+                            .iter()
+                            .all(|c| c.shape == s.shape || c.shape == neg)
+                    );
+                    assert!(
+                        s.toolkit
+                            .iter()
+                            .filter(|c| c.shape == neg)
+                            .all(|c| !c.correct)
+                    );
                 }
             }
         }
@@ -109,16 +170,39 @@ fn sampling_is_class_balanced_and_falls_back_to_replacement() {
 #[test]
 fn samples_are_seeded_and_deterministic() {
     let shapes = chairs(3);
-    assert_eq!(eval_samples(&shapes, 2, ToolkitKind::Blended, 1), eval_samples(&shapes, 2, ToolkitKind::Blended, 1));
-    assert_ne!(eval_samples(&shapes, 2, ToolkitKind::Blended, 1), eval_samples(&shapes, 2, ToolkitKind::Blended, 2));
-    let a = training_samples(&shapes, &[0, 1, 2], 3, 20, &mut ChaCha8Rng::seed_from_u64(4));
-    let b = training_samples(&shapes, &[0, 1, 2], 3, 20, &mut ChaCha8Rng::seed_from_u64(4));
+    assert_eq!(
+        eval_samples(&shapes, 2, ToolkitKind::Blended, 1),
+        eval_samples(&shapes, 2, ToolkitKind::Blended, 1)
+    );
+    assert_ne!(
+        eval_samples(&shapes, 2, ToolkitKind::Blended, 1),
+        eval_samples(&shapes, 2, ToolkitKind::Blended, 2)
+    );
+    let a = training_samples(
+        &shapes,
+        &[0, 1, 2],
+        3,
+        20,
+        &mut ChaCha8Rng::seed_from_u64(4),
+    );
+    let b = training_samples(
+        &shapes,
+        &[0, 1, 2],
+        3,
+        20,
+        &mut ChaCha8Rng::seed_from_u64(4),
+    );
     assert_eq!(a, b);
     for s in &a {
         assert!((1..=3).contains(&s.missing.len()));
         let k = s.missing.len();
         assert_eq!(s.toolkit.len(), k + (10 - k) + 20);
-        assert!(s.toolkit.iter().filter(|c| c.shape != s.shape).all(|c| !c.correct));
+        assert!(
+            s.toolkit
+                .iter()
+                .filter(|c| c.shape != s.shape)
+                .all(|c| !c.correct)
+        );
     }
     // A batch of one shape has no other shapes to draw from: the toolkit is just M = 10.
     let lone = training_samples(&shapes, &[1], 1, 20, &mut ChaCha8Rng::seed_from_u64(4));
@@ -129,29 +213,67 @@ fn samples_are_seeded_and_deterministic() {
 fn batches_pad_to_the_largest_set_with_masks() {
     let shapes = vec![shape(0, &[0, 0, 1]), shape(1, &[0, 0, 0, 0, 1, 2, 2])];
     let samples = vec![
-        Sample { shape: 0, missing: vec![2], toolkit: vec![Candidate { shape: 0, part: 2, correct: true }] },
+        Sample {
+            shape: 0,
+            missing: vec![2],
+            toolkit: vec![Candidate {
+                shape: 0,
+                part: 2,
+                correct: true,
+            }],
+        },
         Sample {
             shape: 1,
             missing: vec![0, 5],
             toolkit: vec![
-                Candidate { shape: 1, part: 5, correct: true },
-                Candidate { shape: 0, part: 1, correct: false },
-                Candidate { shape: 1, part: 0, correct: true },
+                Candidate {
+                    shape: 1,
+                    part: 5,
+                    correct: true,
+                },
+                Candidate {
+                    shape: 0,
+                    part: 1,
+                    correct: false,
+                },
+                Candidate {
+                    shape: 1,
+                    part: 0,
+                    correct: true,
+                },
             ],
         },
     ];
     let b = Batch::collate(&shapes, &samples);
-    assert_eq!((b.size, b.points, b.max_given, b.max_candidates, b.max_missing), (2, 2, 5, 3, 2));
-    assert_eq!(b.given_mask, vec![1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0]);
+    assert_eq!(
+        (
+            b.size,
+            b.points,
+            b.max_given,
+            b.max_candidates,
+            b.max_missing
+        ),
+        (2, 2, 5, 3, 2)
+    );
+    assert_eq!(
+        b.given_mask,
+        vec![1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+    );
     assert_eq!(b.cand_mask, vec![1.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
     assert_eq!(b.cand_correct, vec![1.0, 0.0, 0.0, 1.0, 0.0, 1.0]);
     assert_eq!(b.missing_mask, vec![1.0, 0.0, 1.0, 1.0]);
     // Given parts are posed: part 1 of shape 0 is translated by x = 1.
     let n = b.points;
     let slot = 1; // sample 0, given index 1 = part 1
-    assert_eq!(&b.given_points[slot * n * 3..slot * n * 3 + 3], &[1.0, 1.0, 0.0]);
+    assert_eq!(
+        &b.given_points[slot * n * 3..slot * n * 3 + 3],
+        &[1.0, 1.0, 0.0]
+    );
     // Padded poses are identities, real ones the ground truth.
-    assert_eq!(&b.given_poses[2 * 7..3 * 7], &[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+    assert_eq!(
+        &b.given_poses[2 * 7..3 * 7],
+        &[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]
+    );
     assert_eq!(&b.missing_poses[2 * 7..2 * 7 + 1], &[0.0]);
     assert_eq!(&b.missing_poses[3 * 7..3 * 7 + 1], &[5.0]);
     // Candidates are canonical: shape 1 part 5 has points (1, 5, *).

@@ -43,18 +43,33 @@ pub fn chamfer_dense(a: Tensor<3>, b: Tensor<3>) -> Tensor<1> {
 
 /// For each valid point of `from[b]`, the flat index `b·M + j` of its nearest valid point in
 /// `to[b]`, and the per-point weights `1 / (valid count)` (0 for invalid points).
-fn nearest_indices(from: &[f32], from_valid: &[bool], to: &[f32], to_valid: &[bool], b: usize, n: usize, m: usize) -> (Vec<i64>, Vec<f32>) {
+fn nearest_indices(
+    from: &[f32],
+    from_valid: &[bool],
+    to: &[f32],
+    to_valid: &[bool],
+    b: usize,
+    n: usize,
+    m: usize,
+) -> (Vec<i64>, Vec<f32>) {
     let rows: Vec<(Vec<i64>, Vec<f32>)> = (0..b)
         .into_par_iter()
         .map(|bi| {
             let keep: Vec<usize> = (0..m).filter(|&j| to_valid[bi * m + j]).collect();
-            let pts: Vec<fit_data::Point> = keep.iter().map(|&j| {
-                let o = (bi * m + j) * 3;
-                [to[o], to[o + 1], to[o + 2]]
-            }).collect();
+            let pts: Vec<fit_data::Point> = keep
+                .iter()
+                .map(|&j| {
+                    let o = (bi * m + j) * 3;
+                    [to[o], to[o + 1], to[o + 2]]
+                })
+                .collect();
             let index = NearestIndex::new(&pts);
             let count = (0..n).filter(|&i| from_valid[bi * n + i]).count();
-            let w = if count > 0 && !keep.is_empty() { 1.0 / count as f32 } else { 0.0 };
+            let w = if count > 0 && !keep.is_empty() {
+                1.0 / count as f32
+            } else {
+                0.0
+            };
             let fallback = (bi * m) as i64;
             (0..n)
                 .map(|i| {
@@ -80,13 +95,25 @@ fn nearest_indices(from: &[f32], from_valid: &[bool], to: &[f32], to_valid: &[bo
 }
 
 fn host(t: &Tensor<3>) -> Vec<f32> {
-    t.clone().detach().into_data().convert::<f32>().try_to_vec::<f32>().expect("float data")
+    t.clone()
+        .detach()
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .expect("float data")
 }
 
 /// One direction: mean over valid `from` points of the squared distance to the nearest valid
 /// `to` point, with the neighbours found on the CPU and the distances in tensor ops.
 /// `from_host` / `to_host` are the clouds' values already on the host.
-fn one_direction(from: Tensor<3>, from_host: &[f32], from_valid: &[bool], to: Tensor<3>, to_host: &[f32], to_valid: &[bool]) -> Tensor<1> {
+fn one_direction(
+    from: Tensor<3>,
+    from_host: &[f32],
+    from_valid: &[bool],
+    to: Tensor<3>,
+    to_host: &[f32],
+    to_valid: &[bool],
+) -> Tensor<1> {
     let [b, n, _] = from.dims();
     let [_, m, _] = to.dims();
     let device = from.device();
@@ -107,7 +134,8 @@ fn one_direction(from: Tensor<3>, from_host: &[f32], from_valid: &[bool], to: Te
 pub fn chamfer_nn(x: Tensor<3>, x_valid: &[bool], y: Tensor<3>, y_valid: &[bool]) -> Tensor<1> {
     // Each cloud is read back from the device once and serves both directions.
     let (xh, yh) = (host(&x), host(&y));
-    one_direction(x.clone(), &xh, x_valid, y.clone(), &yh, y_valid) + one_direction(y, &yh, y_valid, x, &xh, x_valid)
+    one_direction(x.clone(), &xh, x_valid, y.clone(), &yh, y_valid)
+        + one_direction(y, &yh, y_valid, x, &xh, x_valid)
 }
 
 #[cfg(test)]
@@ -118,11 +146,17 @@ mod tests {
 
     fn cloud(n: usize, seed: u64) -> Vec<fit_data::Point> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        (0..n).map(|_| [rng.random(), rng.random(), rng.random()]).collect()
+        (0..n)
+            .map(|_| [rng.random(), rng.random(), rng.random()])
+            .collect()
     }
 
     fn tensor(pts: &[fit_data::Point], device: &Device) -> Tensor<3> {
-        crate::input::float(&pts.iter().flatten().copied().collect::<Vec<_>>(), [1, pts.len(), 3], device)
+        crate::input::float(
+            &pts.iter().flatten().copied().collect::<Vec<_>>(),
+            [1, pts.len(), 3],
+            device,
+        )
     }
 
     fn scalar(t: Tensor<1>) -> f64 {
@@ -135,7 +169,12 @@ mod tests {
         let (a, b) = (cloud(120, 1), cloud(90, 2));
         let reference = fit_data::chamfer::chamfer_dense(&a, &b);
         let dense = scalar(chamfer_dense(tensor(&a, &device), tensor(&b, &device)));
-        let nn = scalar(chamfer_nn(tensor(&a, &device), &[true; 120], tensor(&b, &device), &[true; 90]));
+        let nn = scalar(chamfer_nn(
+            tensor(&a, &device),
+            &[true; 120],
+            tensor(&b, &device),
+            &[true; 90],
+        ));
         assert!((dense - reference).abs() < 1e-5, "{dense} vs {reference}");
         assert!((nn - reference).abs() < 1e-6, "{nn} vs {reference}");
         assert!(scalar(chamfer_dense(tensor(&a, &device), tensor(&a, &device))) < 1e-6);
@@ -143,7 +182,10 @@ mod tests {
         assert!((swapped - dense).abs() < 1e-6);
         let mut rev = a.clone();
         rev.reverse();
-        assert!((scalar(chamfer_dense(tensor(&rev, &device), tensor(&b, &device))) - dense).abs() < 1e-6);
+        assert!(
+            (scalar(chamfer_dense(tensor(&rev, &device), tensor(&b, &device))) - dense).abs()
+                < 1e-6
+        );
     }
 
     #[test]
@@ -155,7 +197,12 @@ mod tests {
         va[30..].iter_mut().for_each(|v| *v = false);
         let mut vb = vec![true; 40];
         vb[25..].iter_mut().for_each(|v| *v = false);
-        let nn = scalar(chamfer_nn(tensor(&a, &device), &va, tensor(&b, &device), &vb));
+        let nn = scalar(chamfer_nn(
+            tensor(&a, &device),
+            &va,
+            tensor(&b, &device),
+            &vb,
+        ));
         assert!((nn - reference).abs() < 1e-6, "{nn} vs {reference}");
     }
 
@@ -166,7 +213,11 @@ mod tests {
         let grads_of = |nn: bool| {
             let x = tensor(&a, &device).require_grad();
             let y = tensor(&b, &device).require_grad();
-            let loss = if nn { chamfer_nn(x.clone(), &[true; 60], y.clone(), &[true; 45]) } else { chamfer_dense(x.clone(), y.clone()) };
+            let loss = if nn {
+                chamfer_nn(x.clone(), &[true; 60], y.clone(), &[true; 45])
+            } else {
+                chamfer_dense(x.clone(), y.clone())
+            };
             let g = loss.sum().backward();
             let gx: Vec<f32> = x.grad(&g).unwrap().into_data().try_to_vec().unwrap();
             let gy: Vec<f32> = y.grad(&g).unwrap().into_data().try_to_vec().unwrap();

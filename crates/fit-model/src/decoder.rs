@@ -36,15 +36,26 @@ impl DecoderLayer {
 
     /// # Shapes
     /// - q: `[B, C, d]`, q_pad: `[B, C]`, memory: `[B, G, d]`, memory_pad: `[B, G]` → `[B, C, d]`
-    pub fn forward(&self, q: Tensor<3>, q_pad: Tensor<2, Bool>, memory: Tensor<3>, memory_pad: Tensor<2, Bool>) -> Tensor<3> {
+    pub fn forward(
+        &self,
+        q: Tensor<3>,
+        q_pad: Tensor<2, Bool>,
+        memory: Tensor<3>,
+        memory_pad: Tensor<2, Bool>,
+    ) -> Tensor<3> {
         let q = match (&self.self_attention, &self.norm_self) {
             (Some(attn), Some(norm)) => {
-                let a = attn.forward(MhaInput::self_attn(q.clone()).mask_pad(q_pad)).context;
+                let a = attn
+                    .forward(MhaInput::self_attn(q.clone()).mask_pad(q_pad))
+                    .context;
                 norm.forward(q + self.dropout.forward(a))
             }
             _ => q,
         };
-        let a = self.cross_attention.forward(MhaInput::new(q.clone(), memory.clone(), memory).mask_pad(memory_pad)).context;
+        let a = self
+            .cross_attention
+            .forward(MhaInput::new(q.clone(), memory.clone(), memory).mask_pad(memory_pad))
+            .context;
         let q = self.norm_cross.forward(q + self.dropout.forward(a));
         let f = self.ffn.forward(q.clone());
         self.norm_ffn.forward(q + self.dropout.forward(f))
@@ -59,13 +70,28 @@ pub struct Decoder {
 
 impl Decoder {
     /// Builds `layers` layers.
-    pub fn new(shape: &LayerShape, layers: usize, self_attention: bool, device: &Device) -> Decoder {
-        Decoder { layers: (0..layers).map(|_| DecoderLayer::new(shape, self_attention, device)).collect() }
+    pub fn new(
+        shape: &LayerShape,
+        layers: usize,
+        self_attention: bool,
+        device: &Device,
+    ) -> Decoder {
+        Decoder {
+            layers: (0..layers)
+                .map(|_| DecoderLayer::new(shape, self_attention, device))
+                .collect(),
+        }
     }
 
     /// # Shapes
     /// - q: `[B, C, d]`, q_pad: `[B, C]`, memory: `[B, G, d]`, memory_pad: `[B, G]` → `[B, C, d]`
-    pub fn forward(&self, q: Tensor<3>, q_pad: Tensor<2, Bool>, memory: Tensor<3>, memory_pad: Tensor<2, Bool>) -> Tensor<3> {
+    pub fn forward(
+        &self,
+        q: Tensor<3>,
+        q_pad: Tensor<2, Bool>,
+        memory: Tensor<3>,
+        memory_pad: Tensor<2, Bool>,
+    ) -> Tensor<3> {
         let mut q = q;
         for layer in &self.layers {
             q = layer.forward(q, q_pad.clone(), memory.clone(), memory_pad.clone());

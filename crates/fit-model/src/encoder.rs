@@ -22,13 +22,17 @@ pub struct LayerShape {
 
 impl LayerShape {
     pub(crate) fn attention(&self, device: &Device) -> MultiHeadAttention {
-        MultiHeadAttentionConfig::new(self.d_model, self.heads).with_dropout(self.dropout).init(device)
+        MultiHeadAttentionConfig::new(self.d_model, self.heads)
+            .with_dropout(self.dropout)
+            .init(device)
     }
     pub(crate) fn norm(&self, device: &Device) -> LayerNorm {
         LayerNormConfig::new(self.d_model).init(device)
     }
     pub(crate) fn ffn(&self, device: &Device) -> PositionWiseFeedForward {
-        PositionWiseFeedForwardConfig::new(self.d_model, self.d_ff).with_dropout(self.dropout).init(device)
+        PositionWiseFeedForwardConfig::new(self.d_model, self.d_ff)
+            .with_dropout(self.dropout)
+            .init(device)
     }
     pub(crate) fn dropout(&self) -> Dropout {
         DropoutConfig::new(self.dropout).init()
@@ -77,7 +81,10 @@ impl EncoderLayer {
             Some(proj) => with_pose(proj, x, pose),
             None => x,
         };
-        let a = self.attention.forward(MhaInput::self_attn(x.clone()).mask_pad(pad)).context;
+        let a = self
+            .attention
+            .forward(MhaInput::self_attn(x.clone()).mask_pad(pad))
+            .context;
         let x = self.norm_attention.forward(x + self.dropout.forward(a));
         let f = self.ffn.forward(x.clone());
         self.norm_ffn.forward(x + self.dropout.forward(f))
@@ -93,9 +100,17 @@ pub struct Encoder {
 
 impl Encoder {
     /// Builds `layers` layers.
-    pub fn new(shape: &LayerShape, layers: usize, pose_in_layers: bool, pose_in_memory: bool, device: &Device) -> Encoder {
+    pub fn new(
+        shape: &LayerShape,
+        layers: usize,
+        pose_in_layers: bool,
+        pose_in_memory: bool,
+        device: &Device,
+    ) -> Encoder {
         Encoder {
-            layers: (0..layers).map(|_| EncoderLayer::new(shape, pose_in_layers, device)).collect(),
+            layers: (0..layers)
+                .map(|_| EncoderLayer::new(shape, pose_in_layers, device))
+                .collect(),
             memory_pose: pose_in_memory.then(|| shape.pose_projection(device)),
         }
     }

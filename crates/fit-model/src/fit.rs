@@ -4,11 +4,11 @@
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::baselines::{Complement, DglStyle, GlobalFeature};
 use crate::decoder::Decoder;
 use crate::encoder::{Encoder, LayerShape};
 use crate::heads::{Mlp3, pose_from_raw};
 use crate::input::FitInput;
-use crate::baselines::{Complement, DglStyle, GlobalFeature};
 use crate::pointnet::{PointNet, PointNetConfig, per_slot};
 use crate::position::PartPositionEncoding;
 
@@ -103,13 +103,23 @@ impl FitConfig {
     /// Checks the configuration; the message names the offending field.
     pub fn validate(&self) -> Result<(), String> {
         if self.pointnet.is_empty() || self.pointnet.contains(&0) {
-            return Err(format!("model.pointnet must be non-empty positive widths, got {:?}", self.pointnet));
+            return Err(format!(
+                "model.pointnet must be non-empty positive widths, got {:?}",
+                self.pointnet
+            ));
         }
         if self.heads == 0 || !self.d_model().is_multiple_of(self.heads) {
-            return Err(format!("model.heads = {} must divide the model width {} (pointnet[-1] + 2·position_dim)", self.heads, self.d_model()));
+            return Err(format!(
+                "model.heads = {} must divide the model width {} (pointnet[-1] + 2·position_dim)",
+                self.heads,
+                self.d_model()
+            ));
         }
         if !(0.0..1.0).contains(&self.dropout) {
-            return Err(format!("model.dropout must be in [0, 1), got {}", self.dropout));
+            return Err(format!(
+                "model.dropout must be in [0, 1), got {}",
+                self.dropout
+            ));
         }
         if self.ff_dim == 0 || self.head_hidden == 0 {
             return Err("model.ff_dim and model.head_hidden must be positive".into());
@@ -198,7 +208,12 @@ impl FitOutput {
 impl Fit {
     /// Builds FiT from a config (whatever its `kind`).
     pub fn new(cfg: &FitConfig, device: &Device) -> Fit {
-        let shape = LayerShape { d_model: cfg.d_model(), heads: cfg.heads, d_ff: cfg.ff_dim, dropout: cfg.dropout };
+        let shape = LayerShape {
+            d_model: cfg.d_model(),
+            heads: cfg.heads,
+            d_ff: cfg.ff_dim,
+            dropout: cfg.dropout,
+        };
         let (pose_layers, pose_memory) = match cfg.pose_concat {
             PoseConcat::None => (false, false),
             PoseConcat::Encoder => (true, false),
@@ -206,17 +221,32 @@ impl Fit {
             PoseConcat::Both => (true, true),
         };
         Fit {
-            pointnet: PointNetConfig { widths: cfg.pointnet.clone() }.init(device),
+            pointnet: PointNetConfig {
+                widths: cfg.pointnet.clone(),
+            }
+            .init(device),
             encoder: Encoder::new(&shape, cfg.encoder_layers, pose_layers, pose_memory, device),
-            decoder: Decoder::new(&shape, cfg.decoder_layers, cfg.decoder_self_attention, device),
+            decoder: Decoder::new(
+                &shape,
+                cfg.decoder_layers,
+                cfg.decoder_self_attention,
+                device,
+            ),
             score_head: Mlp3::new(shape.d_model, cfg.head_hidden, 1, device),
             pose_head: Mlp3::new(shape.d_model, cfg.head_hidden, 7, device),
-            position: (cfg.position_dim > 0).then(|| PartPositionEncoding::new(cfg.position_dim, device)),
+            position: (cfg.position_dim > 0)
+                .then(|| PartPositionEncoding::new(cfg.position_dim, device)),
         }
     }
 
     /// Per-slot features: the slot's cloud's PointNet feature, then its positions.
-    fn features(&self, cloud_features: &Tensor<2>, index: Tensor<1, Int>, inter: Tensor<2, Int>, intra: Tensor<2, Int>) -> Tensor<3> {
+    fn features(
+        &self,
+        cloud_features: &Tensor<2>,
+        index: Tensor<1, Int>,
+        inter: Tensor<2, Int>,
+        intra: Tensor<2, Int>,
+    ) -> Tensor<3> {
         let [b, s] = inter.dims();
         let f = per_slot(cloud_features, index, b, s);
         match &self.position {
@@ -233,13 +263,34 @@ impl Fit {
     pub fn forward(&self, input: &FitInput) -> FitOutput {
         // PointNet once per distinct cloud of the batch (see `FitInput`).
         let clouds = self.pointnet.forward_clouds(input.clouds.clone());
-        let given = self.features(&clouds, input.given_cloud.clone(), input.given_inter.clone(), input.given_intra.clone());
-        let memory = self.encoder.forward(given, input.given_poses.clone(), input.given_pad.clone());
-        let cands = self.features(&clouds, input.cand_cloud.clone(), input.cand_inter.clone(), input.cand_intra.clone());
-        let q = self.decoder.forward(cands, input.cand_pad.clone(), memory.clone(), input.given_pad.clone());
+        let given = self.features(
+            &clouds,
+            input.given_cloud.clone(),
+            input.given_inter.clone(),
+            input.given_intra.clone(),
+        );
+        let memory =
+            self.encoder
+                .forward(given, input.given_poses.clone(), input.given_pad.clone());
+        let cands = self.features(
+            &clouds,
+            input.cand_cloud.clone(),
+            input.cand_inter.clone(),
+            input.cand_intra.clone(),
+        );
+        let q = self.decoder.forward(
+            cands,
+            input.cand_pad.clone(),
+            memory.clone(),
+            input.given_pad.clone(),
+        );
         let [b, c, _] = q.dims();
         let logits = self.score_head.forward(q.clone()).reshape([b, c]);
         let poses = pose_from_raw(self.pose_head.forward(q));
-        FitOutput { logits, poses, memory }
+        FitOutput {
+            logits,
+            poses,
+            memory,
+        }
     }
 }

@@ -79,16 +79,28 @@ mod tests {
     #[test]
     fn quaternion_matrix_matches_nalgebra() {
         let device = Device::default();
-        let qs = [[0.9f32, 0.1, -0.3, 0.2], [0.1, 0.7, 0.7, -0.1], [1.0, 0.0, 0.0, 0.0]];
+        let qs = [
+            [0.9f32, 0.1, -0.3, 0.2],
+            [0.1, 0.7, 0.7, -0.1],
+            [1.0, 0.0, 0.0, 0.0],
+        ];
         let flat: Vec<f32> = qs.iter().flatten().copied().collect();
         let q = crate::input::float(&flat, [3, 4], &device);
         let m = to_vec(quaternion_to_matrix(normalize_quaternion(q)));
         for (k, qv) in qs.iter().enumerate() {
-            let uq = UnitQuaternion::from_quaternion(Quaternion::new(qv[0] as f64, qv[1] as f64, qv[2] as f64, qv[3] as f64));
+            let uq = UnitQuaternion::from_quaternion(Quaternion::new(
+                qv[0] as f64,
+                qv[1] as f64,
+                qv[2] as f64,
+                qv[3] as f64,
+            ));
             let r = uq.to_rotation_matrix();
             for i in 0..3 {
                 for j in 0..3 {
-                    assert!((m[k * 9 + i * 3 + j] as f64 - r[(i, j)]).abs() < 1e-5, "q{k} R[{i}][{j}]");
+                    assert!(
+                        (m[k * 9 + i * 3 + j] as f64 - r[(i, j)]).abs() < 1e-5,
+                        "q{k} R[{i}][{j}]"
+                    );
                 }
             }
         }
@@ -97,12 +109,19 @@ mod tests {
     #[test]
     fn apply_pose_matches_fit_data_pose() {
         let device = Device::default();
-        let pose = fit_data::Pose { t: [0.1, -0.2, 0.3], q: [0.8, 0.2, -0.4, 0.4] };
+        let pose = fit_data::Pose {
+            t: [0.1, -0.2, 0.3],
+            q: [0.8, 0.2, -0.4, 0.4],
+        };
         let pose = fit_data::Pose::from_array(&pose.to_array());
         let pts = vec![[0.5f32, 0.1, -0.3], [1.0, 2.0, 3.0]];
         let want = pose.apply(&pts);
         let got = to_vec(apply_pose(
-            crate::input::float(&pts.iter().flatten().copied().collect::<Vec<_>>(), [1, 2, 3], &device),
+            crate::input::float(
+                &pts.iter().flatten().copied().collect::<Vec<_>>(),
+                [1, 2, 3],
+                &device,
+            ),
             crate::input::float(&pose.to_array(), [1, 7], &device),
         ));
         for (a, b) in want.iter().flatten().zip(&got) {

@@ -72,7 +72,12 @@ pub fn distinct_clouds(buffers: &[&[f32]], len: usize) -> (Vec<f32>, Vec<Vec<i64
                     let mut h = std::collections::hash_map::DefaultHasher::new();
                     cloud.iter().take(96).for_each(|x| x.to_bits().hash(&mut h));
                     let bucket = buckets.entry(h.finish()).or_default();
-                    let same = |&u: &usize| unique[u * len..(u + 1) * len].iter().zip(cloud).all(|(a, b)| a.to_bits() == b.to_bits());
+                    let same = |&u: &usize| {
+                        unique[u * len..(u + 1) * len]
+                            .iter()
+                            .zip(cloud)
+                            .all(|(a, b)| a.to_bits() == b.to_bits())
+                    };
                     let u = match bucket.iter().copied().find(same) {
                         Some(u) => u,
                         None => {
@@ -128,7 +133,10 @@ mod tests {
         // Brute force: every slot's cloud equals the unique cloud it points to.
         for (buf, ix) in [&first, &second].iter().zip(&idx) {
             for (s, &u) in ix.iter().enumerate() {
-                assert_eq!(&buf[s * 2..s * 2 + 2], &unique[u as usize * 2..u as usize * 2 + 2]);
+                assert_eq!(
+                    &buf[s * 2..s * 2 + 2],
+                    &unique[u as usize * 2..u as usize * 2 + 2]
+                );
             }
         }
     }

@@ -63,7 +63,15 @@ impl Default for LossConfig {
     fn default() -> Self {
         // The paper does not give its λ; these balance the terms' magnitudes on normalised
         // shapes (BCE ~0.1–0.7, squared translations and Chamfer distances ~1e-3–1e-2).
-        LossConfig { classification: 1.0, translation: 10.0, rotation: 10.0, shape: 10.0, symmetry: 1.0, labels: Labels::Bipartite, match_points: 256 }
+        LossConfig {
+            classification: 1.0,
+            translation: 10.0,
+            rotation: 10.0,
+            shape: 10.0,
+            symmetry: 1.0,
+            labels: Labels::Bipartite,
+            match_points: 256,
+        }
     }
 }
 
@@ -94,7 +102,11 @@ pub struct FitLoss {
 }
 
 fn scalar(t: &Tensor<1>) -> f64 {
-    t.clone().into_data().convert::<f32>().try_to_vec::<f32>().map_or(f64::NAN, |v| v[0] as f64)
+    t.clone()
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .map_or(f64::NAN, |v| v[0] as f64)
 }
 
 /// Numerically stable BCE with logits: `max(z, 0) − z·y + log(1 + e^−|z|)`.
@@ -102,7 +114,8 @@ fn scalar(t: &Tensor<1>) -> f64 {
 /// # Shapes
 /// - logits, labels, weights: `[B, C]` → `[1]` (weighted mean)
 pub fn bce_with_logits(logits: Tensor<2>, labels: Tensor<2>, weights: Tensor<2>) -> Tensor<1> {
-    let per = logits.clone().clamp_min(0.0) - logits.clone() * labels + logits.abs().neg().exp().add_scalar(1.0).log();
+    let per = logits.clone().clamp_min(0.0) - logits.clone() * labels
+        + logits.abs().neg().exp().add_scalar(1.0).log();
     let total = weights.clone().sum().clamp_min(1e-12);
     (per * weights).sum() / total
 }
@@ -112,14 +125,22 @@ impl LossConfig {
     /// `i`-th real missing part of sample `b` (from [`crate::matcher::match_batch`]).
     pub fn forward(&self, out: &FitOutput, batch: &Batch, matches: &[Vec<usize>]) -> FitLoss {
         let device = out.logits.device();
-        let (b, g, c, k, n) = (batch.size, batch.max_given, batch.max_candidates, batch.max_missing, batch.points);
+        let (b, g, c, k, n) = (
+            batch.size,
+            batch.max_given,
+            batch.max_candidates,
+            batch.max_missing,
+            batch.points,
+        );
 
         // Labels and the gather index of each missing slot's matched candidate.
         let mut labels = vec![0.0f32; b * c];
         let mut index = vec![0i64; b * k];
         let mut w_missing = vec![0.0f32; b * k];
         for (bi, m) in matches.iter().enumerate() {
-            let real: Vec<usize> = (0..k).filter(|&i| batch.missing_mask[bi * k + i] > 0.5).collect();
+            let real: Vec<usize> = (0..k)
+                .filter(|&i| batch.missing_mask[bi * k + i] > 0.5)
+                .collect();
             for (slot, &cand) in real.iter().zip(m) {
                 labels[bi * c + cand] = 1.0;
                 index[bi * k + slot] = (bi * c + cand) as i64;
@@ -140,34 +161,57 @@ impl LossConfig {
         let mut terms = LossTerms::default();
 
         if self.classification > 0.0 {
-            let l = bce_with_logits(out.logits.clone(), float(&labels, [b, c], &device), float(&batch.cand_mask, [b, c], &device));
+            let l = bce_with_logits(
+                out.logits.clone(),
+                float(&labels, [b, c], &device),
+                float(&batch.cand_mask, [b, c], &device),
+            );
             terms.classification = scalar(&l);
             total = total + l.mul_scalar(self.classification);
         }
 
-        let need_pose = self.translation > 0.0 || self.rotation > 0.0 || self.shape > 0.0 || self.symmetry > 0.0;
+        let need_pose = self.translation > 0.0
+            || self.rotation > 0.0
+            || self.shape > 0.0
+            || self.symmetry > 0.0;
         if need_pose {
             let idx = Tensor::<1, Int>::from_data(TensorData::new(index.clone(), [b * k]), &device);
             let pred = out.poses.clone().reshape([b * c, 7]).select(0, idx); // [B·K, 7]
             let gt = float(&batch.missing_poses, [b * k, 7], &device);
             let w = float(&w_missing, [b * k], &device);
             // The matched candidates' clouds, gathered on the host: only B·K clouds go to the device.
-            let matched: Vec<f32> = index.iter().flat_map(|&i| &batch.cand_points[i as usize * n * 3..(i as usize + 1) * n * 3]).copied().collect();
+            let matched: Vec<f32> = index
+                .iter()
+                .flat_map(|&i| &batch.cand_points[i as usize * n * 3..(i as usize + 1) * n * 3])
+                .copied()
+                .collect();
             let cand_pts = float(&matched, [b * k, n, 3], &device);
 
             if self.translation > 0.0 {
-                let dt = (pred.clone().slice([0..b * k, 0..3]) - gt.clone().slice([0..b * k, 0..3])).square().sum_dim(1).reshape([b * k]);
+                let dt = (pred.clone().slice([0..b * k, 0..3])
+                    - gt.clone().slice([0..b * k, 0..3]))
+                .square()
+                .sum_dim(1)
+                .reshape([b * k]);
                 let l = (dt * w.clone()).sum().div_scalar(n_missing);
                 terms.translation = scalar(&l);
                 total = total + l.mul_scalar(self.translation);
             }
             if self.rotation > 0.0 {
-                let r_pred = quaternion_to_matrix(normalize_quaternion(pred.clone().slice([0..b * k, 3..7])));
-                let r_gt = quaternion_to_matrix(normalize_quaternion(gt.clone().slice([0..b * k, 3..7])));
+                let r_pred = quaternion_to_matrix(normalize_quaternion(
+                    pred.clone().slice([0..b * k, 3..7]),
+                ));
+                let r_gt =
+                    quaternion_to_matrix(normalize_quaternion(gt.clone().slice([0..b * k, 3..7])));
                 // Nearest neighbours by k-d tree here too: the dense [B·K, n, n] matrix and its
                 // backward were ~7 % of a paper-sized step.
                 let all = vec![true; b * k * n];
-                let cd = chamfer_nn(rotate(cand_pts.clone(), r_pred), &all, rotate(cand_pts.clone(), r_gt), &all);
+                let cd = chamfer_nn(
+                    rotate(cand_pts.clone(), r_pred),
+                    &all,
+                    rotate(cand_pts.clone(), r_gt),
+                    &all,
+                );
                 let l = (cd * w).sum().div_scalar(n_missing);
                 terms.rotation = scalar(&l);
                 total = total + l.mul_scalar(self.rotation);
@@ -178,22 +222,33 @@ impl LossConfig {
                 let completed = Tensor::cat(vec![given.clone(), placed], 1);
                 let valid: Vec<bool> = (0..b)
                     .flat_map(|bi| {
-                        let gv = (0..g).flat_map(move |i| std::iter::repeat_n(batch.given_mask[bi * g + i] > 0.5, n));
-                        let mv = (0..k).flat_map(move |i| std::iter::repeat_n(batch.missing_mask[bi * k + i] > 0.5, n));
+                        let gv = (0..g).flat_map(move |i| {
+                            std::iter::repeat_n(batch.given_mask[bi * g + i] > 0.5, n)
+                        });
+                        let mv = (0..k).flat_map(move |i| {
+                            std::iter::repeat_n(batch.missing_mask[bi * k + i] > 0.5, n)
+                        });
                         gv.chain(mv).collect::<Vec<_>>()
                     })
                     .collect();
                 let bs = b as f64;
                 if self.shape > 0.0 {
-                    let truth = apply_pose(float(&batch.missing_points, [b * k, n, 3], &device), gt).reshape([b, k * n, 3]);
+                    let truth =
+                        apply_pose(float(&batch.missing_points, [b * k, n, 3], &device), gt)
+                            .reshape([b, k * n, 3]);
                     let truth = Tensor::cat(vec![given, truth], 1);
-                    let l = chamfer_nn(completed.clone(), &valid, truth, &valid).sum().div_scalar(bs);
+                    let l = chamfer_nn(completed.clone(), &valid, truth, &valid)
+                        .sum()
+                        .div_scalar(bs);
                     terms.shape = scalar(&l);
                     total = total + l.mul_scalar(self.shape);
                 }
                 if self.symmetry > 0.0 {
-                    let mirrored = mirror(completed.clone(), float(&batch.sym_plane, [b, 4], &device));
-                    let l = chamfer_nn(completed, &valid, mirrored, &valid).sum().div_scalar(bs);
+                    let mirrored =
+                        mirror(completed.clone(), float(&batch.sym_plane, [b, 4], &device));
+                    let l = chamfer_nn(completed, &valid, mirrored, &valid)
+                        .sum()
+                        .div_scalar(bs);
                     terms.symmetry = scalar(&l);
                     total = total + l.mul_scalar(self.symmetry);
                 }

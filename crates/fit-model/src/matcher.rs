@@ -29,14 +29,30 @@ pub fn hungarian_min(cost: &[Vec<f64>]) -> Vec<usize> {
         return Vec::new();
     }
     let cols = cost[0].len();
-    assert!(cost.len() <= cols, "more rows ({}) than columns ({cols})", cost.len());
-    let m = Matrix::from_rows(cost.iter().map(|r| r.iter().map(|c| (c * COST_SCALE).round() as i64).collect::<Vec<_>>())).expect("rectangular cost matrix");
+    assert!(
+        cost.len() <= cols,
+        "more rows ({}) than columns ({cols})",
+        cost.len()
+    );
+    let m = Matrix::from_rows(cost.iter().map(|r| {
+        r.iter()
+            .map(|c| (c * COST_SCALE).round() as i64)
+            .collect::<Vec<_>>()
+    }))
+    .expect("rectangular cost matrix");
     kuhn_munkres_min(&m).1
 }
 
 /// [`match_batch`] with the poses of a model output.
 pub fn match_output(batch: &Batch, out: &crate::FitOutput, points: usize) -> Vec<Vec<usize>> {
-    let poses: Vec<f32> = out.poses.clone().detach().into_data().convert::<f32>().try_to_vec().expect("float poses");
+    let poses: Vec<f32> = out
+        .poses
+        .clone()
+        .detach()
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec()
+        .expect("float poses");
     match_batch(batch, &poses, points)
 }
 
@@ -49,33 +65,56 @@ const INELIGIBLE: f64 = 1e3;
 pub fn match_batch(batch: &Batch, poses: &[f32], points: usize) -> Vec<Vec<usize>> {
     let (n, c, k) = (batch.points, batch.max_candidates, batch.max_missing);
     let p = points.clamp(1, n.max(1));
-    let cloud = |buf: &[f32], slot: usize| -> Vec<fit_data::Point> { (0..p).map(|j| { let o = (slot * n + j) * 3; [buf[o], buf[o + 1], buf[o + 2]] }).collect() };
+    let cloud = |buf: &[f32], slot: usize| -> Vec<fit_data::Point> {
+        (0..p)
+            .map(|j| {
+                let o = (slot * n + j) * 3;
+                [buf[o], buf[o + 1], buf[o + 2]]
+            })
+            .collect()
+    };
     let pose = |buf: &[f32], slot: usize| Pose::from_array(&buf[slot * 7..slot * 7 + 7]);
     (0..batch.size)
         .into_par_iter()
         .map(|b| {
-            let missing: Vec<usize> = (0..k).filter(|&i| batch.missing_mask[b * k + i] > 0.5).collect();
-            let cands: Vec<usize> = (0..c).filter(|&j| batch.cand_mask[b * c + j] > 0.5).collect();
+            let missing: Vec<usize> = (0..k)
+                .filter(|&i| batch.missing_mask[b * k + i] > 0.5)
+                .collect();
+            let cands: Vec<usize> = (0..c)
+                .filter(|&j| batch.cand_mask[b * c + j] > 0.5)
+                .collect();
             if missing.is_empty() || cands.len() < missing.len() {
                 return Vec::new();
             }
-            let placed: Vec<Vec<fit_data::Point>> = cands.iter().map(|&j| pose(poses, b * c + j).apply(&cloud(&batch.cand_points, b * c + j))).collect();
+            let placed: Vec<Vec<fit_data::Point>> = cands
+                .iter()
+                .map(|&j| pose(poses, b * c + j).apply(&cloud(&batch.cand_points, b * c + j)))
+                .collect();
             let cost: Vec<Vec<f64>> = missing
                 .iter()
                 .map(|&i| {
-                    let truth = pose(&batch.missing_poses, b * k + i).apply(&cloud(&batch.missing_points, b * k + i));
+                    let truth = pose(&batch.missing_poses, b * k + i)
+                        .apply(&cloud(&batch.missing_points, b * k + i));
                     let class = batch.missing_class[b * k + i];
                     cands
                         .iter()
                         .zip(&placed)
                         .map(|(&j, pl)| {
-                            let eligible = batch.cand_correct[b * c + j] > 0.5 && batch.cand_class[b * c + j] == class;
-                            if eligible { chamfer_dense(&truth, pl) } else { INELIGIBLE }
+                            let eligible = batch.cand_correct[b * c + j] > 0.5
+                                && batch.cand_class[b * c + j] == class;
+                            if eligible {
+                                chamfer_dense(&truth, pl)
+                            } else {
+                                INELIGIBLE
+                            }
                         })
                         .collect()
                 })
                 .collect();
-            hungarian_min(&cost).into_iter().map(|col| cands[col]).collect()
+            hungarian_min(&cost)
+                .into_iter()
+                .map(|col| cands[col])
+                .collect()
         })
         .collect()
 }
@@ -110,7 +149,9 @@ mod tests {
         for trial in 0..200 {
             let rows = rng.random_range(1..=5);
             let cols = rng.random_range(rows..=7);
-            let cost: Vec<Vec<f64>> = (0..rows).map(|_| (0..cols).map(|_| rng.random::<f64>()).collect()).collect();
+            let cost: Vec<Vec<f64>> = (0..rows)
+                .map(|_| (0..cols).map(|_| rng.random::<f64>()).collect())
+                .collect();
             let a = hungarian_min(&cost);
             let mut distinct = a.clone();
             distinct.sort();

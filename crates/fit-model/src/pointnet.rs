@@ -25,7 +25,10 @@ impl PointNetConfig {
                 l
             })
             .collect();
-        PointNet { layers, activation: Relu::new() }
+        PointNet {
+            layers,
+            activation: Relu::new(),
+        }
     }
 }
 
@@ -69,7 +72,8 @@ impl PointNet {
     /// - clouds: `[U, n, 3]` → `[U, out_dim]`
     pub fn forward_clouds(&self, clouds: Tensor<3>) -> Tensor<2> {
         let [u, _, _] = clouds.dims();
-        self.forward(clouds.unsqueeze_dim::<4>(0)).reshape([u, self.out_dim()])
+        self.forward(clouds.unsqueeze_dim::<4>(0))
+            .reshape([u, self.out_dim()])
     }
 }
 

@@ -26,8 +26,18 @@ pub struct PartPositionEncoding {
 impl PartPositionEncoding {
     /// Tables of `dim` channels each.
     pub fn new(dim: usize, device: &Device) -> PartPositionEncoding {
-        let table = || EmbeddingConfig::new(MAX_INDEX, dim).with_initializer(burn::nn::Initializer::Normal { mean: 0.0, std: 0.5 }).init(device);
-        PartPositionEncoding { inter: table(), intra: table() }
+        let table = || {
+            EmbeddingConfig::new(MAX_INDEX, dim)
+                .with_initializer(burn::nn::Initializer::Normal {
+                    mean: 0.0,
+                    std: 0.5,
+                })
+                .init(device)
+        };
+        PartPositionEncoding {
+            inter: table(),
+            intra: table(),
+        }
     }
 
     /// `[inter ; intra]` encodings.
@@ -36,6 +46,12 @@ impl PartPositionEncoding {
     /// - inter, intra: `[B, S]` → `[B, S, 2·dim]`
     pub fn forward(&self, inter: Tensor<2, Int>, intra: Tensor<2, Int>) -> Tensor<3> {
         let cap = (MAX_INDEX - 1) as i64;
-        Tensor::cat(vec![self.inter.forward(inter.clamp(0, cap)), self.intra.forward(intra.clamp(0, cap))], 2)
+        Tensor::cat(
+            vec![
+                self.inter.forward(inter.clamp(0, cap)),
+                self.intra.forward(intra.clamp(0, cap)),
+            ],
+            2,
+        )
     }
 }

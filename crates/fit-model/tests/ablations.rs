@@ -12,7 +12,10 @@ mod common;
 use common::{N, host, samples, shapes, small_config};
 
 fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
 }
 
 /// Table 4: perturbing only the given parts' pose inputs (not their clouds) changes the memory
@@ -22,11 +25,25 @@ fn pose_concatenation_is_the_only_path_of_the_pose_input() {
     let shapes = shapes();
     let batch = Batch::collate(&shapes, &samples(&shapes, 1));
     let mut moved = batch.clone();
-    moved.given_poses.iter_mut().enumerate().for_each(|(i, x)| *x += 0.3 + 0.01 * (i % 7) as f32);
-    for mode in [PoseConcat::None, PoseConcat::Encoder, PoseConcat::Memory, PoseConcat::Both] {
+    moved
+        .given_poses
+        .iter_mut()
+        .enumerate()
+        .for_each(|(i, x)| *x += 0.3 + 0.01 * (i % 7) as f32);
+    for mode in [
+        PoseConcat::None,
+        PoseConcat::Encoder,
+        PoseConcat::Memory,
+        PoseConcat::Both,
+    ] {
         let device = Device::default();
         device.seed(0);
-        let model = FitConfig { pose_concat: mode, dropout: 0.0, ..small_config() }.init(&device);
+        let model = FitConfig {
+            pose_concat: mode,
+            dropout: 0.0,
+            ..small_config()
+        }
+        .init(&device);
         let a = host(model.forward(&FitInput::from_batch(&batch, &device)).memory);
         let b = host(model.forward(&FitInput::from_batch(&moved, &device)).memory);
         let d = max_abs_diff(&a, &b);
@@ -46,11 +63,18 @@ fn decoder_self_attention_switch_decides_whether_candidates_see_each_other() {
     let batch = Batch::collate(&shapes, &samples(&shapes, 2));
     // Replace candidate slot 1 of sample 0 by a different cloud; watch candidate 0 of sample 0.
     let mut other = batch.clone();
-    other.cand_points[N * 3..2 * N * 3].iter_mut().for_each(|x| *x = *x * 1.7 + 0.2);
+    other.cand_points[N * 3..2 * N * 3]
+        .iter_mut()
+        .for_each(|x| *x = *x * 1.7 + 0.2);
     for self_attention in [false, true] {
         let device = Device::default();
         device.seed(0);
-        let model = FitConfig { decoder_self_attention: self_attention, dropout: 0.0, ..small_config() }.init(&device);
+        let model = FitConfig {
+            decoder_self_attention: self_attention,
+            dropout: 0.0,
+            ..small_config()
+        }
+        .init(&device);
         let run = |b: &Batch| {
             let o = model.forward(&FitInput::from_batch(b, &device));
             let mut v = host(o.logits)[..1].to_vec();
@@ -59,9 +83,15 @@ fn decoder_self_attention_switch_decides_whether_candidates_see_each_other() {
         };
         let d = max_abs_diff(&run(&batch), &run(&other));
         if self_attention {
-            assert!(d > 1e-4, "with self-attention, candidate 0 ignores candidate 1 ({d})");
+            assert!(
+                d > 1e-4,
+                "with self-attention, candidate 0 ignores candidate 1 ({d})"
+            );
         } else {
-            assert!(d < 1e-6, "without self-attention, candidate 0 depends on candidate 1 ({d})");
+            assert!(
+                d < 1e-6,
+                "without self-attention, candidate 0 depends on candidate 1 ({d})"
+            );
         }
     }
 }
@@ -70,12 +100,28 @@ fn decoder_self_attention_switch_decides_whether_candidates_see_each_other() {
 #[test]
 fn layer_counts_set_the_depths() {
     let device = Device::default();
-    let count = |e: usize, d: usize| FitConfig { encoder_layers: e, decoder_layers: d, ..small_config() }.init(&device).num_params();
+    let count = |e: usize, d: usize| {
+        FitConfig {
+            encoder_layers: e,
+            decoder_layers: d,
+            ..small_config()
+        }
+        .init(&device)
+        .num_params()
+    };
     let (base, enc, dec) = (count(1, 1), count(2, 1), count(1, 2));
     assert!(enc > base && dec > base);
     for n in 1..=6 {
-        assert_eq!(count(n, 1), base + (n - 1) * (enc - base), "encoder layers {n}");
-        assert_eq!(count(1, n), base + (n - 1) * (dec - base), "decoder layers {n}");
+        assert_eq!(
+            count(n, 1),
+            base + (n - 1) * (enc - base),
+            "encoder layers {n}"
+        );
+        assert_eq!(
+            count(1, n),
+            base + (n - 1) * (dec - base),
+            "decoder layers {n}"
+        );
     }
 }
 
@@ -87,24 +133,66 @@ fn loss_weights_switch_terms() {
     device.seed(0);
     let shapes = shapes();
     let batch = Batch::collate(&shapes, &samples(&shapes, 3));
-    let model = FitConfig { dropout: 0.0, ..small_config() }.init(&device);
+    let model = FitConfig {
+        dropout: 0.0,
+        ..small_config()
+    }
+    .init(&device);
     let out = model.forward(&FitInput::from_batch(&batch, &device));
     let matches = fit_model::matcher::match_output(&batch, &out, N);
     let full = LossConfig::default();
     let t = full.forward(&out, &batch, &matches).terms;
-    let weighted = full.classification * t.classification + full.translation * t.translation + full.rotation * t.rotation + full.shape * t.shape + full.symmetry * t.symmetry;
-    assert!((t.total - weighted).abs() < 1e-5 * weighted.max(1.0), "{t:?}");
-    assert!([t.classification, t.translation, t.rotation, t.shape, t.symmetry].iter().all(|&x| x > 0.0), "{t:?}");
+    let weighted = full.classification * t.classification
+        + full.translation * t.translation
+        + full.rotation * t.rotation
+        + full.shape * t.shape
+        + full.symmetry * t.symmetry;
+    assert!(
+        (t.total - weighted).abs() < 1e-5 * weighted.max(1.0),
+        "{t:?}"
+    );
+    assert!(
+        [
+            t.classification,
+            t.translation,
+            t.rotation,
+            t.shape,
+            t.symmetry
+        ]
+        .iter()
+        .all(|&x| x > 0.0),
+        "{t:?}"
+    );
     let off = |cfg: LossConfig| cfg.forward(&out, &batch, &matches).terms;
-    let no_t = off(LossConfig { translation: 0.0, ..full.clone() });
+    let no_t = off(LossConfig {
+        translation: 0.0,
+        ..full.clone()
+    });
     assert_eq!(no_t.translation, 0.0);
     assert!((no_t.total - (t.total - full.translation * t.translation)).abs() < 1e-5);
-    let no_sym = off(LossConfig { symmetry: 0.0, ..full.clone() });
+    let no_sym = off(LossConfig {
+        symmetry: 0.0,
+        ..full.clone()
+    });
     assert_eq!(no_sym.symmetry, 0.0);
     assert!((no_sym.shape - t.shape).abs() < 1e-9);
     // "Part match" only (Table 6): no pose term at all.
-    let part_match = off(LossConfig { translation: 0.0, rotation: 0.0, shape: 0.0, symmetry: 0.0, ..full.clone() });
-    assert_eq!((part_match.translation, part_match.rotation, part_match.shape, part_match.symmetry), (0.0, 0.0, 0.0, 0.0));
+    let part_match = off(LossConfig {
+        translation: 0.0,
+        rotation: 0.0,
+        shape: 0.0,
+        symmetry: 0.0,
+        ..full.clone()
+    });
+    assert_eq!(
+        (
+            part_match.translation,
+            part_match.rotation,
+            part_match.shape,
+            part_match.symmetry
+        ),
+        (0.0, 0.0, 0.0, 0.0)
+    );
     assert!((part_match.total - t.classification).abs() < 1e-6);
 }
 
@@ -119,7 +207,10 @@ fn label_switch_changes_which_candidates_are_positive() {
     let (b, c) = (batch.size, batch.max_candidates);
     let correct: f32 = batch.cand_correct.iter().sum();
     let missing: f32 = batch.missing_mask.iter().sum();
-    assert!(correct > missing, "the test batch needs interchangeable parts");
+    assert!(
+        correct > missing,
+        "the test batch needs interchangeable parts"
+    );
     let model = small_config().init(&device);
     let out = model.forward(&FitInput::from_batch(&batch, &device));
     let matches = fit_model::matcher::match_output(&batch, &out, N);
@@ -128,12 +219,30 @@ fn label_switch_changes_which_candidates_are_positive() {
         m.iter().for_each(|&j| bipartite[bi * c + j] = 1.0);
     }
     let bce = |labels: &[f32]| {
-        let t = |v: &[f32]| Tensor::<2>::from_data(burn::tensor::TensorData::new(v.to_vec(), [b, c]), &device);
-        host(bce_with_logits(out.logits.clone(), t(labels), t(&batch.cand_mask)))[0] as f64
+        let t = |v: &[f32]| {
+            Tensor::<2>::from_data(burn::tensor::TensorData::new(v.to_vec(), [b, c]), &device)
+        };
+        host(bce_with_logits(
+            out.logits.clone(),
+            t(labels),
+            t(&batch.cand_mask),
+        ))[0] as f64
     };
-    let only_c = LossConfig { translation: 0.0, rotation: 0.0, shape: 0.0, symmetry: 0.0, ..LossConfig::default() };
+    let only_c = LossConfig {
+        translation: 0.0,
+        rotation: 0.0,
+        shape: 0.0,
+        symmetry: 0.0,
+        ..LossConfig::default()
+    };
     let l_bip = only_c.forward(&out, &batch, &matches).terms.classification;
-    let l_all = LossConfig { labels: Labels::AllCorrect, ..only_c }.forward(&out, &batch, &matches).terms.classification;
+    let l_all = LossConfig {
+        labels: Labels::AllCorrect,
+        ..only_c
+    }
+    .forward(&out, &batch, &matches)
+    .terms
+    .classification;
     assert!((l_bip - bce(&bipartite)).abs() < 1e-6, "{l_bip}");
     assert!((l_all - bce(&batch.cand_correct)).abs() < 1e-6, "{l_all}");
     assert!((l_bip - l_all).abs() > 1e-6);

@@ -17,7 +17,12 @@ mod common;
 use common::{N, host, samples, shape, shapes, small_config};
 
 /// Every model kind: FiT and the baselines.
-const KINDS: [ModelKind; 4] = [ModelKind::Fit, ModelKind::GlobalFeature, ModelKind::Complement, ModelKind::Dgl];
+const KINDS: [ModelKind; 4] = [
+    ModelKind::Fit,
+    ModelKind::GlobalFeature,
+    ModelKind::Complement,
+    ModelKind::Dgl,
+];
 
 #[test]
 fn padded_slots_never_change_real_outputs() {
@@ -29,7 +34,11 @@ fn padded_slots_never_change_real_outputs() {
 fn padded_slots_never_change_real_outputs_of(kind: ModelKind) {
     let device = Device::default();
     device.seed(0);
-    let model = FitConfig { kind, ..small_config() }.init(&device);
+    let model = FitConfig {
+        kind,
+        ..small_config()
+    }
+    .init(&device);
     let shapes = shapes();
     let all = samples(&shapes, 3);
     // Sample 2 (3 parts) alone, and in a batch with larger samples, then with garbage padding.
@@ -47,27 +56,46 @@ fn padded_slots_never_change_real_outputs_of(kind: ModelKind) {
     for (i, m) in mixed.given_mask.iter().enumerate() {
         if *m == 0.0 {
             let o = i * N * 3;
-            mixed.given_points[o..o + N * 3].iter_mut().for_each(|x| *x = rng.random::<f32>() * 10.0);
+            mixed.given_points[o..o + N * 3]
+                .iter_mut()
+                .for_each(|x| *x = rng.random::<f32>() * 10.0);
         }
     }
     for (i, m) in mixed.cand_mask.iter().enumerate() {
         if *m == 0.0 {
             let o = i * N * 3;
-            mixed.cand_points[o..o + N * 3].iter_mut().for_each(|x| *x = rng.random::<f32>() * 10.0);
+            mixed.cand_points[o..o + N * 3]
+                .iter_mut()
+                .for_each(|x| *x = rng.random::<f32>() * 10.0);
         }
     }
     let out_garbage = run(&mixed);
     let c_alone = alone.max_candidates;
     let c_mixed = mixed.max_candidates;
     let real = all[2].toolkit.len();
-    let (la, lm, lg) = (host(out_alone.logits), host(out_mixed.logits), host(out_garbage.logits));
-    let (pa, pm, pg) = (host(out_alone.poses), host(out_mixed.poses), host(out_garbage.poses));
+    let (la, lm, lg) = (
+        host(out_alone.logits),
+        host(out_mixed.logits),
+        host(out_garbage.logits),
+    );
+    let (pa, pm, pg) = (
+        host(out_alone.poses),
+        host(out_mixed.poses),
+        host(out_garbage.poses),
+    );
     for j in 0..real {
         let (a, m, gb) = (la[j], lm[2 * c_mixed + j], lg[2 * c_mixed + j]);
-        assert!((a - m).abs() < 1e-4 && (a - gb).abs() < 1e-4, "{kind:?} logit {j}: {a} {m} {gb}");
+        assert!(
+            (a - m).abs() < 1e-4 && (a - gb).abs() < 1e-4,
+            "{kind:?} logit {j}: {a} {m} {gb}"
+        );
         for d in 0..7 {
             let a = pa[j * 7 + d];
-            assert!((a - pm[(2 * c_mixed + j) * 7 + d]).abs() < 1e-4 && (a - pg[(2 * c_mixed + j) * 7 + d]).abs() < 1e-4, "{kind:?} pose {j}");
+            assert!(
+                (a - pm[(2 * c_mixed + j) * 7 + d]).abs() < 1e-4
+                    && (a - pg[(2 * c_mixed + j) * 7 + d]).abs() < 1e-4,
+                "{kind:?} pose {j}"
+            );
         }
     }
     assert_eq!(c_alone, real);
@@ -106,22 +134,41 @@ fn one_optimiser_step_changes_every_parameter() {
     device.seed(1);
     let shapes = shapes();
     let batch = Batch::collate(&shapes, &samples(&shapes, 2));
-    let variants = [(ModelKind::Fit, PoseConcat::Both), (ModelKind::Fit, PoseConcat::None), (ModelKind::GlobalFeature, PoseConcat::Both), (ModelKind::Complement, PoseConcat::Both), (ModelKind::Dgl, PoseConcat::Both)];
+    let variants = [
+        (ModelKind::Fit, PoseConcat::Both),
+        (ModelKind::Fit, PoseConcat::None),
+        (ModelKind::GlobalFeature, PoseConcat::Both),
+        (ModelKind::Complement, PoseConcat::Both),
+        (ModelKind::Dgl, PoseConcat::Both),
+    ];
     for (kind, pose_concat) in variants {
-        let model = FitConfig { kind, pose_concat, ..small_config() }.init(&device);
+        let model = FitConfig {
+            kind,
+            pose_concat,
+            ..small_config()
+        }
+        .init(&device);
         let before = params(&model);
         let loss = LossConfig::default();
         let out = model.forward(&FitInput::from_batch(&batch, &device));
         let matches = fit_model::matcher::match_output(&batch, &out, 16);
         let l = loss.forward(&out, &batch, &matches);
-        assert!(l.terms.total.is_finite() && l.terms.classification > 0.0 && l.terms.shape > 0.0, "{:?}", l.terms);
+        assert!(
+            l.terms.total.is_finite() && l.terms.classification > 0.0 && l.terms.shape > 0.0,
+            "{:?}",
+            l.terms
+        );
         let grads = GradientsParams::from_grads(l.total.backward(), &model);
         let mut optim = AdamWConfig::new().init();
         let model = optim.step(1e-3, model, grads);
         let after = params(&model);
         assert_eq!(before.len(), after.len());
         for (i, (a, b)) in before.iter().zip(&after).enumerate() {
-            assert!(a.iter().zip(b).any(|(x, y)| x != y), "parameter {i} (of {}) of {kind:?} did not change with {pose_concat:?}", before.len());
+            assert!(
+                a.iter().zip(b).any(|(x, y)| x != y),
+                "parameter {i} (of {}) of {kind:?} did not change with {pose_concat:?}",
+                before.len()
+            );
         }
     }
 }
@@ -138,7 +185,8 @@ fn perfect_output(batch: &Batch, matches: &[Vec<usize>], device: &Device) -> Fit
     let mut logits = vec![-20.0f32; b * c];
     for (bi, m) in matches.iter().enumerate() {
         for (i, &cand) in m.iter().enumerate() {
-            poses[(bi * c + cand) * 7..(bi * c + cand) * 7 + 7].copy_from_slice(&batch.missing_poses[(bi * k + i) * 7..(bi * k + i) * 7 + 7]);
+            poses[(bi * c + cand) * 7..(bi * c + cand) * 7 + 7]
+                .copy_from_slice(&batch.missing_poses[(bi * k + i) * 7..(bi * k + i) * 7 + 7]);
             logits[bi * c + cand] = 20.0;
         }
     }
@@ -149,7 +197,11 @@ fn perfect_output(batch: &Batch, matches: &[Vec<usize>], device: &Device) -> Fit
     }
     let logits = Tensor::<2>::from_data(burn::tensor::TensorData::new(logits, [b, c]), device);
     let poses = Tensor::<3>::from_data(burn::tensor::TensorData::new(poses, [b, c, 7]), device);
-    FitOutput { logits, poses, memory: Tensor::zeros([b, 1, 1], device) }
+    FitOutput {
+        logits,
+        poses,
+        memory: Tensor::zeros([b, 1, 1], device),
+    }
 }
 
 #[test]
@@ -159,8 +211,16 @@ fn perfect_prediction_has_zero_pose_losses() {
     let batch = Batch::collate(&shapes, &samples(&shapes, 4));
     let matches = fit_model::matcher::match_batch(&batch, &identity_poses(&batch), N);
     let out = perfect_output(&batch, &matches, &device);
-    let l = LossConfig { symmetry: 0.0, ..LossConfig::default() }.forward(&out, &batch, &matches);
-    assert!(l.terms.translation < 1e-10 && l.terms.rotation < 1e-8 && l.terms.shape < 1e-8, "{:?}", l.terms);
+    let l = LossConfig {
+        symmetry: 0.0,
+        ..LossConfig::default()
+    }
+    .forward(&out, &batch, &matches);
+    assert!(
+        l.terms.translation < 1e-10 && l.terms.rotation < 1e-8 && l.terms.shape < 1e-8,
+        "{:?}",
+        l.terms
+    );
     assert!(l.terms.classification < 1e-6, "{:?}", l.terms);
     // The matcher picks, for each missing part, a distinct candidate of zero cost: the part's
     // own copy or an identical part of the same shape (these test shapes share clouds exactly).
@@ -169,7 +229,10 @@ fn perfect_prediction_has_zero_pose_losses() {
         for (i, &cand) in m.iter().enumerate() {
             let c = s.toolkit[cand];
             assert_eq!(c.shape, s.shape);
-            assert_eq!(shapes[c.shape].geo_part_ids[c.part], shapes[s.shape].geo_part_ids[s.missing[i]]);
+            assert_eq!(
+                shapes[c.shape].geo_part_ids[c.part],
+                shapes[s.shape].geo_part_ids[s.missing[i]]
+            );
         }
     }
 }
@@ -180,10 +243,16 @@ fn symmetric_assembly_has_zero_symmetry_loss() {
     // Parts 0/1 and 2/3 mirror each other across x = 0; part 4 sits on the plane symmetrically.
     let mut s = shape(7, &[0, 0, 1, 1, 2]);
     let mut rng = ChaCha8Rng::seed_from_u64(8);
-    let sym_cloud: Vec<[f32; 3]> = (0..N / 2).flat_map(|_| {
-        let p = [rng.random::<f32>() * 0.1, rng.random::<f32>(), rng.random::<f32>()];
-        [p, [-p[0], p[1], p[2]]]
-    }).collect();
+    let sym_cloud: Vec<[f32; 3]> = (0..N / 2)
+        .flat_map(|_| {
+            let p = [
+                rng.random::<f32>() * 0.1,
+                rng.random::<f32>(),
+                rng.random::<f32>(),
+            ];
+            [p, [-p[0], p[1], p[2]]]
+        })
+        .collect();
     for pair in [(0, 1), (2, 3)] {
         let pose = s.part_poses[pair.0];
         let posed = pose.apply(&s.part_pcs[pair.0]);
@@ -194,15 +263,39 @@ fn symmetric_assembly_has_zero_symmetry_loss() {
     s.part_pcs[4] = sym_cloud;
     s.part_poses[4] = Pose::IDENTITY;
     let shapes = vec![s];
-    let sample = Sample { shape: 0, missing: vec![1], toolkit: vec![Candidate { shape: 0, part: 1, correct: true }, Candidate { shape: 0, part: 4, correct: false }] };
+    let sample = Sample {
+        shape: 0,
+        missing: vec![1],
+        toolkit: vec![
+            Candidate {
+                shape: 0,
+                part: 1,
+                correct: true,
+            },
+            Candidate {
+                shape: 0,
+                part: 4,
+                correct: false,
+            },
+        ],
+    };
     let batch = Batch::collate(&shapes, &[sample]);
     let matches = fit_model::matcher::match_batch(&batch, &identity_poses(&batch), N);
     let out = perfect_output(&batch, &matches, &device);
     let l = LossConfig::default().forward(&out, &batch, &matches);
     assert!(l.terms.symmetry < 1e-8, "{:?}", l.terms);
     // Moving the placed part breaks the symmetry.
-    let moved = FitOutput { poses: out.poses.clone().add_scalar(0.05), ..out };
-    assert!(LossConfig::default().forward(&moved, &batch, &matches).terms.symmetry > 1e-4);
+    let moved = FitOutput {
+        poses: out.poses.clone().add_scalar(0.05),
+        ..out
+    };
+    assert!(
+        LossConfig::default()
+            .forward(&moved, &batch, &matches)
+            .terms
+            .symmetry
+            > 1e-4
+    );
 }
 
 #[test]
@@ -212,7 +305,11 @@ fn overfits_one_small_batch() {
     let shapes = shapes();
     let batch = Batch::collate(&shapes, &samples(&shapes, 5));
     let matches = fit_model::matcher::match_batch(&batch, &identity_poses(&batch), N);
-    let mut model = FitConfig { dropout: 0.0, ..small_config() }.init(&device);
+    let mut model = FitConfig {
+        dropout: 0.0,
+        ..small_config()
+    }
+    .init(&device);
     let mut optim = AdamWConfig::new().init();
     let loss = LossConfig::default();
     let input = FitInput::from_batch(&batch, &device);
@@ -235,17 +332,42 @@ fn matching_follows_predicted_poses_among_eligible_candidates() {
     // toolkit holds leg 0 itself, leg 1 (identical) and the seat.
     let shapes = vec![shape(11, &[0, 0, 1])];
     let toolkit = vec![
-        Candidate { shape: 0, part: 2, correct: false },
-        Candidate { shape: 0, part: 1, correct: true },
-        Candidate { shape: 0, part: 0, correct: true },
+        Candidate {
+            shape: 0,
+            part: 2,
+            correct: false,
+        },
+        Candidate {
+            shape: 0,
+            part: 1,
+            correct: true,
+        },
+        Candidate {
+            shape: 0,
+            part: 0,
+            correct: true,
+        },
     ];
-    let batch = Batch::collate(&shapes, &[Sample { shape: 0, missing: vec![0], toolkit }]);
+    let batch = Batch::collate(
+        &shapes,
+        &[Sample {
+            shape: 0,
+            missing: vec![0],
+            toolkit,
+        }],
+    );
     let gt = shapes[0].part_poses[0].to_array();
     let far = [5.0f32, 5.0, 5.0, 1.0, 0.0, 0.0, 0.0];
     // The seat placed exactly at the missing leg's pose is still ineligible; of the two legs,
     // the one placed at the missing leg's pose is matched, whichever it is.
     let poses = [gt, gt, far].concat();
-    assert_eq!(fit_model::matcher::match_batch(&batch, &poses, N), vec![vec![1]]);
+    assert_eq!(
+        fit_model::matcher::match_batch(&batch, &poses, N),
+        vec![vec![1]]
+    );
     let poses = [gt, far, gt].concat();
-    assert_eq!(fit_model::matcher::match_batch(&batch, &poses, N), vec![vec![2]]);
+    assert_eq!(
+        fit_model::matcher::match_batch(&batch, &poses, N),
+        vec![vec![2]]
+    );
 }

@@ -66,7 +66,12 @@ mod tests {
     fn lines_and_text_draw_inside_and_clip_outside() {
         let mut img = RgbImage::from_pixel(20, 10, Rgb([255, 255, 255]));
         line(&mut img, (-5, 0), (25, 0), Rgb([0, 0, 0]));
-        assert_eq!((0..20).filter(|&x| img.get_pixel(x, 0).0 == [0, 0, 0]).count(), 20);
+        assert_eq!(
+            (0..20)
+                .filter(|&x| img.get_pixel(x, 0).0 == [0, 0, 0])
+                .count(),
+            20
+        );
         text(&mut img, 0, 2, "A", Rgb([1, 2, 3]));
         assert!(img.pixels().any(|p| p.0 == [1, 2, 3]));
     }

@@ -53,7 +53,11 @@ fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 }
 
 fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 impl Scene {
@@ -69,10 +73,14 @@ impl Scene {
     }
 
     fn view_points(&self) -> impl Iterator<Item = [f32; 3]> + '_ {
-        self.items.iter().flat_map(|it| match it {
-            Item::Mesh { vertices, .. } => vertices.iter(),
-            Item::Points { points, .. } => points.iter(),
-        }).filter(|p| p.iter().all(|v| v.is_finite())).map(|&p| view(p))
+        self.items
+            .iter()
+            .flat_map(|it| match it {
+                Item::Mesh { vertices, .. } => vertices.iter(),
+                Item::Points { points, .. } => points.iter(),
+            })
+            .filter(|p| p.iter().all(|v| v.is_finite()))
+            .map(|&p| view(p))
     }
 
     /// Renders the scene at `width × height` on a white background.
@@ -102,16 +110,27 @@ impl Scene {
         let zspan = (hi[2] - lo[2]).max(1e-6);
         for item in &self.items {
             match item {
-                Item::Mesh { vertices, triangles, colour } => {
+                Item::Mesh {
+                    vertices,
+                    triangles,
+                    colour,
+                } => {
                     let vs: Vec<[f32; 3]> = vertices.iter().map(|&v| view(v)).collect();
                     for t in triangles {
-                        let Some(tri) = t.iter().map(|&i| vs.get(i as usize).copied()).collect::<Option<Vec<_>>>() else { continue };
+                        let Some(tri) = t
+                            .iter()
+                            .map(|&i| vs.get(i as usize).copied())
+                            .collect::<Option<Vec<_>>>()
+                        else {
+                            continue;
+                        };
                         let n = cross(sub(tri[1], tri[0]), sub(tri[2], tri[0]));
                         let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
                         if !(len > 0.0) {
                             continue;
                         }
-                        let lambert = ((n[0] * light[0] + n[1] * light[1] + n[2] * light[2]) / len).abs();
+                        let lambert =
+                            ((n[0] * light[0] + n[1] * light[1] + n[2] * light[2]) / len).abs();
                         let c = shade(*colour, 0.35 + 0.65 * lambert);
                         let s = [screen(tri[0]), screen(tri[1]), screen(tri[2])];
                         fill_triangle(&mut img, &mut depth, s, c);
@@ -150,22 +169,55 @@ fn plot(img: &mut RgbImage, depth: &mut [f32], x: i64, y: i64, z: f32, c: Rgb<u8
 }
 
 fn fill_triangle(img: &mut RgbImage, depth: &mut [f32], s: [[f32; 3]; 3], c: Rgb<u8>) {
-    let edge = |a: [f32; 3], b: [f32; 3], x: f32, y: f32| (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0]);
+    let edge = |a: [f32; 3], b: [f32; 3], x: f32, y: f32| {
+        (b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0])
+    };
     let area = edge(s[0], s[1], s[2][0], s[2][1]);
     if area.abs() < 1e-9 {
         return;
     }
     let (w, h) = (img.width() as f32, img.height() as f32);
-    let x0 = s.iter().map(|p| p[0]).fold(f32::INFINITY, f32::min).floor().max(0.0) as i64;
-    let x1 = s.iter().map(|p| p[0]).fold(f32::NEG_INFINITY, f32::max).ceil().min(w - 1.0) as i64;
-    let y0 = s.iter().map(|p| p[1]).fold(f32::INFINITY, f32::min).floor().max(0.0) as i64;
-    let y1 = s.iter().map(|p| p[1]).fold(f32::NEG_INFINITY, f32::max).ceil().min(h - 1.0) as i64;
+    let x0 = s
+        .iter()
+        .map(|p| p[0])
+        .fold(f32::INFINITY, f32::min)
+        .floor()
+        .max(0.0) as i64;
+    let x1 = s
+        .iter()
+        .map(|p| p[0])
+        .fold(f32::NEG_INFINITY, f32::max)
+        .ceil()
+        .min(w - 1.0) as i64;
+    let y0 = s
+        .iter()
+        .map(|p| p[1])
+        .fold(f32::INFINITY, f32::min)
+        .floor()
+        .max(0.0) as i64;
+    let y1 = s
+        .iter()
+        .map(|p| p[1])
+        .fold(f32::NEG_INFINITY, f32::max)
+        .ceil()
+        .min(h - 1.0) as i64;
     for y in y0..=y1 {
         for x in x0..=x1 {
             let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
-            let (b0, b1, b2) = (edge(s[1], s[2], px, py) / area, edge(s[2], s[0], px, py) / area, edge(s[0], s[1], px, py) / area);
+            let (b0, b1, b2) = (
+                edge(s[1], s[2], px, py) / area,
+                edge(s[2], s[0], px, py) / area,
+                edge(s[0], s[1], px, py) / area,
+            );
             if b0 >= 0.0 && b1 >= 0.0 && b2 >= 0.0 {
-                plot(img, depth, x, y, b0 * s[0][2] + b1 * s[1][2] + b2 * s[2][2], c);
+                plot(
+                    img,
+                    depth,
+                    x,
+                    y,
+                    b0 * s[0][2] + b1 * s[1][2] + b2 * s[2][2],
+                    c,
+                );
             }
         }
     }
@@ -184,8 +236,19 @@ mod tests {
             let (y1, z1) = (ce * y + se * z, -se * y + ce * z);
             [ca * x - sa * z1, y1, sa * x + ca * z1]
         };
-        let vertices = [[-1.0, -1.0, z], [1.0, -1.0, z], [1.0, 1.0, z], [-1.0, 1.0, z]].map(world).to_vec();
-        Item::Mesh { vertices, triangles: vec![[0, 1, 2], [0, 2, 3]], colour }
+        let vertices = [
+            [-1.0, -1.0, z],
+            [1.0, -1.0, z],
+            [1.0, 1.0, z],
+            [-1.0, 1.0, z],
+        ]
+        .map(world)
+        .to_vec();
+        Item::Mesh {
+            vertices,
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            colour,
+        }
     }
 
     #[test]
@@ -215,10 +278,16 @@ mod tests {
     #[test]
     fn empty_and_non_finite_input_leave_a_white_picture() {
         let mut s = Scene::new();
-        s.push(Item::Points { points: vec![[f32::NAN, 0.0, 0.0]], colour: Rgb([0, 0, 0]) });
+        s.push(Item::Points {
+            points: vec![[f32::NAN, 0.0, 0.0]],
+            colour: Rgb([0, 0, 0]),
+        });
         assert!(s.render(16, 16).pixels().all(|p| *p == BACKGROUND));
         let mut s = Scene::new();
-        s.push(Item::Points { points: vec![[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]], colour: Rgb([0, 0, 0]) });
+        s.push(Item::Points {
+            points: vec![[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]],
+            colour: Rgb([0, 0, 0]),
+        });
         assert!(s.render(16, 16).pixels().any(|p| *p != BACKGROUND));
     }
 }

@@ -9,19 +9,38 @@ pub const CAPTION: u32 = 14;
 
 /// Lays `tiles` (all the size of the first) out in rows of `columns`, captions beneath.
 pub fn sheet(tiles: &[(RgbImage, String)], columns: usize) -> RgbImage {
-    let Some((first, _)) = tiles.first() else { return RgbImage::from_pixel(1, 1, Rgb([255, 255, 255])) };
+    let Some((first, _)) = tiles.first() else {
+        return RgbImage::from_pixel(1, 1, Rgb([255, 255, 255]));
+    };
     let (tw, th) = first.dimensions();
     let cols = columns.clamp(1, tiles.len());
     let rows = tiles.len().div_ceil(cols);
-    let mut out = RgbImage::from_pixel(tw * cols as u32, (th + CAPTION) * rows as u32, Rgb([255, 255, 255]));
+    let mut out = RgbImage::from_pixel(
+        tw * cols as u32,
+        (th + CAPTION) * rows as u32,
+        Rgb([255, 255, 255]),
+    );
     for (i, (tile, caption)) in tiles.iter().enumerate() {
         let (x, y) = ((i % cols) as u32 * tw, (i / cols) as u32 * (th + CAPTION));
         image::imageops::overlay(&mut out, tile, x as i64, y as i64);
         let max_chars = (tw / 8).saturating_sub(1) as usize;
         let caption: String = caption.chars().take(max_chars).collect();
-        text(&mut out, x as i64 + 4, (y + th + 3) as i64, &caption, Rgb([40, 40, 40]));
+        text(
+            &mut out,
+            x as i64 + 4,
+            (y + th + 3) as i64,
+            &caption,
+            Rgb([40, 40, 40]),
+        );
         // A thin frame between tiles.
-        rect(&mut out, (x + tw - 1) as i64, y as i64, 1, (th + CAPTION) as i64, Rgb([220, 220, 220]));
+        rect(
+            &mut out,
+            (x + tw - 1) as i64,
+            y as i64,
+            1,
+            (th + CAPTION) as i64,
+            Rgb([220, 220, 220]),
+        );
     }
     out
 }

@@ -36,7 +36,9 @@ fn chamfer(c: &mut Criterion) {
     group.sample_size(10);
     // Part level (L_r): the matched candidate under two rotations, 8 pairs of 1000 points.
     let (a, b) = (clouds(8, 1000, 1, &dev), clouds(8, 1000, 2, &dev));
-    group.bench_function("part dense 8x1000 forward", |bn| bn.iter(|| chamfer_dense(a.clone(), b.clone()).into_data()));
+    group.bench_function("part dense 8x1000 forward", |bn| {
+        bn.iter(|| chamfer_dense(a.clone(), b.clone()).into_data())
+    });
     let (aa, ba) = (clouds(8, 1000, 1, &ad), clouds(8, 1000, 2, &ad));
     group.bench_function("part dense 8x1000 forward+backward", |bn| {
         bn.iter(|| {
@@ -48,12 +50,16 @@ fn chamfer(c: &mut Criterion) {
     for n in [11_000usize, 20_000] {
         let valid = vec![true; 8 * n];
         let (x, y) = (clouds(8, n, 3, &dev), clouds(8, n, 4, &dev));
-        group.bench_function(format!("shape nn 8x{n} forward"), |bn| bn.iter(|| chamfer_nn(x.clone(), &valid, y.clone(), &valid).into_data()));
+        group.bench_function(format!("shape nn 8x{n} forward"), |bn| {
+            bn.iter(|| chamfer_nn(x.clone(), &valid, y.clone(), &valid).into_data())
+        });
         let (xa, ya) = (clouds(8, n, 3, &ad), clouds(8, n, 4, &ad));
         group.bench_function(format!("shape nn 8x{n} forward+backward"), |bn| {
             bn.iter(|| {
                 let x = xa.clone().require_grad();
-                chamfer_nn(x.clone(), &valid, ya.clone(), &valid).sum().backward();
+                chamfer_nn(x.clone(), &valid, ya.clone(), &valid)
+                    .sum()
+                    .backward();
             })
         });
     }
@@ -62,17 +68,28 @@ fn chamfer(c: &mut Criterion) {
 
 fn pointnet(c: &mut Criterion) {
     let dev = device();
-    let net = PointNetConfig { widths: vec![64, 128, 256] }.init(&dev);
+    let net = PointNetConfig {
+        widths: vec![64, 128, 256],
+    }
+    .init(&dev);
     // One train batch's clouds before deduplication: 8 × (10 given + 30 candidates).
     let x = clouds(320, 1000, 5, &dev).reshape([1, 320, 1000, 3]);
     let mut group = c.benchmark_group("pointnet");
     group.sample_size(10);
-    group.bench_function("forward 320 clouds x 1000 points", |bn| bn.iter(|| net.forward(x.clone()).into_data()));
+    group.bench_function("forward 320 clouds x 1000 points", |bn| {
+        bn.iter(|| net.forward(x.clone()).into_data())
+    });
     group.finish();
 }
 
 fn train_step(c: &mut Criterion) {
-    let mut bench = StepBench::new(&FitConfig::default(), &LossConfig::default(), &device(), 8, 1000);
+    let mut bench = StepBench::new(
+        &FitConfig::default(),
+        &LossConfig::default(),
+        &device(),
+        8,
+        1000,
+    );
     bench.step(0);
     let mut i = 1;
     let mut group = c.benchmark_group("train step");
@@ -95,16 +112,19 @@ fn eval_throughput(c: &mut Criterion) {
     let mut group = c.benchmark_group("evaluation");
     group.sample_size(10);
     group.throughput(Throughput::Elements(samples.len() as u64));
-    group.bench_function(format!("k=1 original, {} assemblies, batch 32", samples.len()), |bn| {
-        bn.iter_batched(
-            || samples.clone(),
-            |s| {
-                let preds = predict(&predictor, &data, &s, 32);
-                score_chunk(&data, &s, &preds, ToolkitKind::Original)
-            },
-            BatchSize::LargeInput,
-        )
-    });
+    group.bench_function(
+        format!("k=1 original, {} assemblies, batch 32", samples.len()),
+        |bn| {
+            bn.iter_batched(
+                || samples.clone(),
+                |s| {
+                    let preds = predict(&predictor, &data, &s, 32);
+                    score_chunk(&data, &s, &preds, ToolkitKind::Original)
+                },
+                BatchSize::LargeInput,
+            )
+        },
+    );
     group.finish();
 }
 

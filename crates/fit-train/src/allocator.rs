@@ -15,7 +15,10 @@ pub fn tune_for_tensors() -> bool {
     {
         const THRESHOLD: libc::c_int = 1 << 30;
         // SAFETY: mallopt only changes malloc's parameters; it is safe to call at any time.
-        unsafe { libc::mallopt(libc::M_MMAP_THRESHOLD, THRESHOLD) == 1 && libc::mallopt(libc::M_TRIM_THRESHOLD, THRESHOLD) == 1 }
+        unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, THRESHOLD) == 1
+                && libc::mallopt(libc::M_TRIM_THRESHOLD, THRESHOLD) == 1
+        }
     }
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
     {

@@ -20,8 +20,15 @@ pub fn random(seed: u64, samples: &[Sample]) -> Vec<(Vec<f32>, Vec<Pose>)> {
         .iter()
         .enumerate()
         .map(|(i, s)| {
-            let mut rng = ChaCha8Rng::seed_from_u64(fit_data::prepare::stable_hash(&[b"random", &seed.to_le_bytes(), &(i as u64).to_le_bytes()]));
-            ((0..s.toolkit.len()).map(|_| rng.random::<f32>()).collect(), vec![Pose::IDENTITY; s.toolkit.len()])
+            let mut rng = ChaCha8Rng::seed_from_u64(fit_data::prepare::stable_hash(&[
+                b"random",
+                &seed.to_le_bytes(),
+                &(i as u64).to_le_bytes(),
+            ]));
+            (
+                (0..s.toolkit.len()).map(|_| rng.random::<f32>()).collect(),
+                vec![Pose::IDENTITY; s.toolkit.len()],
+            )
         })
         .collect()
 }

@@ -16,7 +16,7 @@ use fit_data::geometry::Pose;
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::training_samples;
 use fit_model::matcher::match_output;
-use fit_model::{Model, FitConfig, FitInput, LossConfig};
+use fit_model::{FitConfig, FitInput, LossConfig, Model};
 
 /// What the benchmark prints.
 #[derive(Debug, Clone, Serialize)]
@@ -37,7 +37,11 @@ pub struct StepReport {
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
-    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
 }
 
 /// Peak resident set size in MB from `/proc/self/status`.
@@ -56,8 +60,32 @@ pub fn shapes(count: usize, points: usize, seed: u64) -> Vec<PreparedShape> {
     (0..count)
         .map(|s| PreparedShape {
             id: format!("bench{s}"),
-            part_pcs: (0..11).map(|_| (0..points).map(|_| [rng.random::<f32>() - 0.5, (rng.random::<f32>() - 0.5) * 0.3, (rng.random::<f32>() - 0.5) * 0.1]).collect()).collect(),
-            part_poses: (0..11).map(|_| Pose::from_array(&[rng.random::<f32>() - 0.5, rng.random::<f32>() - 0.5, rng.random::<f32>() - 0.5, rng.random(), rng.random(), rng.random(), rng.random()])).collect(),
+            part_pcs: (0..11)
+                .map(|_| {
+                    (0..points)
+                        .map(|_| {
+                            [
+                                rng.random::<f32>() - 0.5,
+                                (rng.random::<f32>() - 0.5) * 0.3,
+                                (rng.random::<f32>() - 0.5) * 0.1,
+                            ]
+                        })
+                        .collect()
+                })
+                .collect(),
+            part_poses: (0..11)
+                .map(|_| {
+                    Pose::from_array(&[
+                        rng.random::<f32>() - 0.5,
+                        rng.random::<f32>() - 0.5,
+                        rng.random::<f32>() - 0.5,
+                        rng.random(),
+                        rng.random(),
+                        rng.random(),
+                        rng.random(),
+                    ])
+                })
+                .collect(),
             part_ids: classes.to_vec(),
             geo_part_ids: classes.to_vec(),
             contact_points: vec![0.0; 11 * 11 * 4],
@@ -79,17 +107,36 @@ pub struct StepBench {
 
 impl StepBench {
     /// A fresh paper-sized (or `model_cfg`-sized) model on `device` (autodiff is added here).
-    pub fn new(model_cfg: &FitConfig, loss: &LossConfig, device: &Device, batch: usize, points: usize) -> StepBench {
+    pub fn new(
+        model_cfg: &FitConfig,
+        loss: &LossConfig,
+        device: &Device,
+        batch: usize,
+        points: usize,
+    ) -> StepBench {
         let ad = device.clone().autodiff();
         ad.seed(0);
         let batch = batch.max(1);
         let data = shapes(batch.max(2), points, 0);
-        StepBench { model: Some(model_cfg.init(&ad)), device: ad, data, ids: (0..batch).collect(), optim: AdamWConfig::new().init(), loss: loss.clone() }
+        StepBench {
+            model: Some(model_cfg.init(&ad)),
+            device: ad,
+            data,
+            ids: (0..batch).collect(),
+            optim: AdamWConfig::new().init(),
+            loss: loss.clone(),
+        }
     }
 
     /// One whole step with the data of step `i`; returns the time of forward + losses.
     pub fn step(&mut self, i: u64) -> Duration {
-        let samples = training_samples(&self.data, &self.ids, 1, fit_data::toolkit::NEGATIVES, &mut ChaCha8Rng::seed_from_u64(i));
+        let samples = training_samples(
+            &self.data,
+            &self.ids,
+            1,
+            fit_data::toolkit::NEGATIVES,
+            &mut ChaCha8Rng::seed_from_u64(i),
+        );
         let b = Batch::collate(&self.data, &samples);
         let model = self.model.take().expect("a model between steps");
         let t = Instant::now();
@@ -105,7 +152,14 @@ impl StepBench {
 }
 
 /// Runs one warm-up step and `steps` timed steps.
-pub fn bench_step(model_cfg: &FitConfig, loss: &LossConfig, device: &Device, batch: usize, steps: usize, points: usize) -> StepReport {
+pub fn bench_step(
+    model_cfg: &FitConfig,
+    loss: &LossConfig,
+    device: &Device,
+    batch: usize,
+    steps: usize,
+    points: usize,
+) -> StepReport {
     let mut bench = StepBench::new(model_cfg, loss, device, batch, points);
     let (mut step_ms, mut fwd_ms) = (Vec::new(), Vec::new());
     for i in 0..=steps {
@@ -116,5 +170,12 @@ pub fn bench_step(model_cfg: &FitConfig, loss: &LossConfig, device: &Device, bat
             fwd_ms.push(forward.as_secs_f64() * 1e3);
         }
     }
-    StepReport { backend: format!("{device:?}"), batch: batch.max(1), steps, step_ms_median: median(step_ms), forward_ms_median: median(fwd_ms), peak_rss_mb: peak_rss_mb() }
+    StepReport {
+        backend: format!("{device:?}"),
+        batch: batch.max(1),
+        steps,
+        step_ms_median: median(step_ms),
+        forward_ms_median: median(fwd_ms),
+        peak_rss_mb: peak_rss_mb(),
+    }
 }

@@ -39,13 +39,22 @@ pub fn path(run: &Path) -> PathBuf {
 /// searched over the midpoints between consecutive distinct scores (ties to the lowest cut).
 /// Returns `(threshold, share)`.
 pub fn best_threshold(samples: &[(Vec<f32>, usize)]) -> (f64, f64) {
-    let mut cuts: Vec<f64> = samples.iter().flat_map(|(s, _)| s.iter().map(|&v| f64::from(v))).collect();
+    let mut cuts: Vec<f64> = samples
+        .iter()
+        .flat_map(|(s, _)| s.iter().map(|&v| f64::from(v)))
+        .collect();
     cuts.sort_by(f64::total_cmp);
     cuts.dedup();
     let mut candidates: Vec<f64> = cuts.windows(2).map(|w| (w[0] + w[1]) / 2.0).collect();
     candidates.push(0.5);
     candidates.sort_by(f64::total_cmp);
-    let share = |t: f64| samples.iter().filter(|(s, k)| s.iter().filter(|&&v| f64::from(v) > t).count() == *k).count() as f64 / samples.len().max(1) as f64;
+    let share = |t: f64| {
+        samples
+            .iter()
+            .filter(|(s, k)| s.iter().filter(|&&v| f64::from(v) > t).count() == *k)
+            .count() as f64
+            / samples.len().max(1) as f64
+    };
     let mut best = (0.5, share(0.5));
     for t in candidates {
         let a = share(t);
@@ -57,23 +66,55 @@ pub fn best_threshold(samples: &[(Vec<f32>, usize)]) -> (f64, f64) {
 }
 
 /// Calibrates `model` on validation shapes.
-pub fn calibrate(model: &Model, device: &Device, shapes: &[PreparedShape], k_max: usize, seed: u64, limit: usize, batch_size: usize, epoch: usize) -> Calibration {
+pub fn calibrate(
+    model: &Model,
+    device: &Device,
+    shapes: &[PreparedShape],
+    k_max: usize,
+    seed: u64,
+    limit: usize,
+    batch_size: usize,
+    epoch: usize,
+) -> Calibration {
     let ks: Vec<usize> = (1..=k_max.clamp(1, 3)).collect();
     let mut scored = Vec::new();
     for &k in &ks {
-        let eligible: Vec<PreparedShape> = shapes.iter().filter(|s| s.num_parts() > k).cloned().collect();
-        let samples = limited_samples(&eligible, k, ToolkitKind::Original, seed, limit.div_ceil(ks.len()));
-        let preds = predict(&Predictor::Model(model, device), &eligible, &samples, batch_size);
+        let eligible: Vec<PreparedShape> = shapes
+            .iter()
+            .filter(|s| s.num_parts() > k)
+            .cloned()
+            .collect();
+        let samples = limited_samples(
+            &eligible,
+            k,
+            ToolkitKind::Original,
+            seed,
+            limit.div_ceil(ks.len()),
+        );
+        let preds = predict(
+            &Predictor::Model(model, device),
+            &eligible,
+            &samples,
+            batch_size,
+        );
         scored.extend(preds.into_iter().map(|(scores, _)| (scores, k)));
     }
     let (threshold, count_accuracy) = best_threshold(&scored);
-    Calibration { threshold, count_accuracy, samples: scored.len(), ks, epoch }
+    Calibration {
+        threshold,
+        count_accuracy,
+        samples: scored.len(),
+        ks,
+        epoch,
+    }
 }
 
 /// Reads `RUN/calibration.json`.
 pub fn read(run: &Path) -> Result<Calibration> {
     let p = path(run);
-    fit_data::io::read_json(&p).context("no calibrated threshold for --k auto (fit-train writes it when training ends); give --k N")
+    fit_data::io::read_json(&p).context(
+        "no calibrated threshold for --k auto (fit-train writes it when training ends); give --k N",
+    )
 }
 
 #[cfg(test)]
@@ -82,10 +123,23 @@ mod tests {
 
     #[test]
     fn threshold_matches_a_brute_force_grid() {
-        let samples = vec![(vec![0.9, 0.2, 0.1], 1), (vec![0.8, 0.7, 0.05], 2), (vec![0.6, 0.3, 0.2], 1), (vec![0.95, 0.4, 0.35], 1)];
+        let samples = vec![
+            (vec![0.9, 0.2, 0.1], 1),
+            (vec![0.8, 0.7, 0.05], 2),
+            (vec![0.6, 0.3, 0.2], 1),
+            (vec![0.95, 0.4, 0.35], 1),
+        ];
         let (t, a) = best_threshold(&samples);
-        let share = |t: f64| samples.iter().filter(|(s, k)| s.iter().filter(|&&v| f64::from(v) > t).count() == *k).count() as f64 / samples.len() as f64;
-        let grid_best = (0..=1000).map(|i| share(i as f64 / 1000.0)).fold(0.0, f64::max);
+        let share = |t: f64| {
+            samples
+                .iter()
+                .filter(|(s, k)| s.iter().filter(|&&v| f64::from(v) > t).count() == *k)
+                .count() as f64
+                / samples.len() as f64
+        };
+        let grid_best = (0..=1000)
+            .map(|i| share(i as f64 / 1000.0))
+            .fold(0.0, f64::max);
         assert!((a - grid_best).abs() < 1e-12, "{a} vs {grid_best}");
         assert!((share(t) - a).abs() < 1e-12);
         assert_eq!(a, 1.0);

@@ -18,7 +18,7 @@ use burn::prelude::Device;
 use burn::store::ModuleRecord;
 use burn::train::checkpoint::{Checkpoint, Checkpointer, CheckpointerError};
 
-use fit_model::{Model, FitConfig, LossConfig};
+use fit_model::{FitConfig, LossConfig, Model};
 
 use crate::config::Config;
 use crate::trainee::Trainee;
@@ -42,7 +42,10 @@ pub struct AtomicCheckpointer {
 impl AtomicCheckpointer {
     /// Records named `name` in `dir` (created if needed).
     pub fn new(dir: &Path, name: &str) -> Self {
-        AtomicCheckpointer { dir: dir.to_path_buf(), name: name.to_string() }
+        AtomicCheckpointer {
+            dir: dir.to_path_buf(),
+            name: name.to_string(),
+        }
     }
 
     fn path(&self, epoch: usize) -> PathBuf {
@@ -65,7 +68,9 @@ impl<R: Checkpoint> Checkpointer<R> for AtomicCheckpointer {
 
     fn delete(&self, epoch: usize) -> Result<(), CheckpointerError> {
         match std::fs::remove_file(self.path(epoch)) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(CheckpointerError::IOError(e)),
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                Err(CheckpointerError::IOError(e))
+            }
             _ => Ok(()),
         }
     }
@@ -77,7 +82,14 @@ pub fn model_epochs(run: &Path) -> Vec<usize> {
         .into_iter()
         .flatten()
         .flatten()
-        .filter_map(|e| e.file_name().to_str()?.strip_prefix("model-")?.strip_suffix(".bpk")?.parse().ok())
+        .filter_map(|e| {
+            e.file_name()
+                .to_str()?
+                .strip_prefix("model-")?
+                .strip_suffix(".bpk")?
+                .parse()
+                .ok()
+        })
         .collect();
     epochs.sort_unstable();
     epochs
@@ -85,23 +97,40 @@ pub fn model_epochs(run: &Path) -> Vec<usize> {
 
 /// The newest epoch whose model, optimiser and scheduler records all exist (to resume from).
 pub fn latest_complete(run: &Path) -> Option<usize> {
-    model_epochs(run).into_iter().rev().find(|&e| ["optim", "scheduler"].iter().all(|k| file(run, k, e).is_file()))
+    model_epochs(run).into_iter().rev().find(|&e| {
+        ["optim", "scheduler"]
+            .iter()
+            .all(|k| file(run, k, e).is_file())
+    })
 }
 
 /// Removes what a run wrote after `epoch` (all of it for 0): checkpoint records, burn's
 /// per-epoch logs and the calibration, so a fresh or resumed run never mixes with leftovers of
 /// an earlier one (a killed epoch's partial logs, another run's checkpoints).
 pub fn clear_after(run: &Path, epoch: usize) -> std::io::Result<()> {
-    let number = |name: &str, prefix: &str, suffix: &str| name.strip_prefix(prefix)?.strip_suffix(suffix)?.parse::<usize>().ok();
+    let number = |name: &str, prefix: &str, suffix: &str| {
+        name.strip_prefix(prefix)?
+            .strip_suffix(suffix)?
+            .parse::<usize>()
+            .ok()
+    };
     for entry in std::fs::read_dir(dir(run)).into_iter().flatten().flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
-        if ["model-", "optim-", "scheduler-"].iter().any(|p| number(&name, p, ".bpk").is_some_and(|e| e > epoch)) {
+        if ["model-", "optim-", "scheduler-"]
+            .iter()
+            .any(|p| number(&name, p, ".bpk").is_some_and(|e| e > epoch))
+        {
             std::fs::remove_file(entry.path())?;
         }
     }
     for split in ["train", "valid"] {
-        for entry in std::fs::read_dir(run.join(split)).into_iter().flatten().flatten() {
-            if number(&entry.file_name().to_string_lossy(), "epoch-", "").is_some_and(|e| e > epoch) {
+        for entry in std::fs::read_dir(run.join(split))
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            if number(&entry.file_name().to_string_lossy(), "epoch-", "").is_some_and(|e| e > epoch)
+            {
                 std::fs::remove_dir_all(entry.path())?;
             }
         }
@@ -117,7 +146,10 @@ pub fn clear_after(run: &Path, epoch: usize) -> std::io::Result<()> {
 /// ties (burn-train's rule); the newest when the CSV has no usable rows.
 pub fn best(run: &Path) -> Option<usize> {
     let epochs = model_epochs(run);
-    let rows: Vec<_> = crate::run_log::read_rows(&run.join("metrics.csv"), usize::MAX).into_iter().filter(|r| epochs.contains(&r.epoch)).collect();
+    let rows: Vec<_> = crate::run_log::read_rows(&run.join("metrics.csv"), usize::MAX)
+        .into_iter()
+        .filter(|r| epochs.contains(&r.epoch))
+        .collect();
     let by_pa = !rows.iter().any(|r| r.val.ma.is_finite());
     let mut best: Option<(f64, usize)> = None;
     for r in &rows {
@@ -148,44 +180,95 @@ pub struct Resolved {
 /// Resolves a run folder (its best epoch) or a `RUN/checkpoint/model-E.bpk` file.
 pub fn resolve(path: &Path) -> Result<Resolved> {
     let (run, epoch) = if path.is_dir() {
-        let epoch = best(path).ok_or_else(|| anyhow!("{}: no checkpoint in this run folder (expected checkpoint/model-E.bpk)", path.display()))?;
+        let epoch = best(path).ok_or_else(|| {
+            anyhow!(
+                "{}: no checkpoint in this run folder (expected checkpoint/model-E.bpk)",
+                path.display()
+            )
+        })?;
         (path.to_path_buf(), epoch)
     } else if path.is_file() {
         let epoch = path
             .file_name()
             .and_then(|n| n.to_str()?.strip_prefix("model-")?.strip_suffix(".bpk")?.parse().ok())
             .ok_or_else(|| anyhow!("{}: not a model checkpoint (expected RUN/checkpoint/model-E.bpk or a run folder)", path.display()))?;
-        let run = path.parent().and_then(Path::parent).map(Path::to_path_buf).unwrap_or_default();
+        let run = path
+            .parent()
+            .and_then(Path::parent)
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
         (run, epoch)
     } else {
-        bail!("{}: no such checkpoint (give a run folder or RUN/checkpoint/model-E.bpk)", path.display());
+        bail!(
+            "{}: no such checkpoint (give a run folder or RUN/checkpoint/model-E.bpk)",
+            path.display()
+        );
     };
     let config = run.join("config.toml");
-    let cfg = Config::load(&config).with_context(|| format!("{}: the run's config.toml holds the model's settings", path.display()))?;
-    Ok(Resolved { model_file: file(&run, "model", epoch), run, epoch, model: cfg.model, known_parts: cfg.eval.known_parts })
+    let cfg = Config::load(&config).with_context(|| {
+        format!(
+            "{}: the run's config.toml holds the model's settings",
+            path.display()
+        )
+    })?;
+    Ok(Resolved {
+        model_file: file(&run, "model", epoch),
+        run,
+        epoch,
+        model: cfg.model,
+        known_parts: cfg.eval.known_parts,
+    })
 }
 
 /// The trainee as a fresh module (weights initialised on `device`).
-pub fn trainee(model: &FitConfig, loss: &LossConfig, val_batch: usize, known_parts: bool, device: &Device) -> Trainee {
-    Trainee { fit: model.init(device), loss: loss.clone(), val_batch, known_parts }
+pub fn trainee(
+    model: &FitConfig,
+    loss: &LossConfig,
+    val_batch: usize,
+    known_parts: bool,
+    device: &Device,
+) -> Trainee {
+    Trainee {
+        fit: model.init(device),
+        loss: loss.clone(),
+        val_batch,
+        known_parts,
+    }
 }
 
 /// Loads a resolved checkpoint's weights onto `device`.
 pub fn load(resolved: &Resolved, device: &Device) -> Result<Model> {
     let path = &resolved.model_file;
-    let record = ModuleRecord::load(path).map_err(|e| anyhow!("{}: cannot read weights: {e:?}", path.display()))?;
+    let record = ModuleRecord::load(path)
+        .map_err(|e| anyhow!("{}: cannot read weights: {e:?}", path.display()))?;
     let t = trainee(&resolved.model, &LossConfig::default(), 1, false, device);
-    let t = t.try_load_record(record).map_err(|e| anyhow!("{}: the weights do not fit the model in {}: {e:?}", path.display(), resolved.run.join("config.toml").display()))?;
+    let t = t.try_load_record(record).map_err(|e| {
+        anyhow!(
+            "{}: the weights do not fit the model in {}: {e:?}",
+            path.display(),
+            resolved.run.join("config.toml").display()
+        )
+    })?;
     Ok(t.fit)
 }
 
 /// Checks that the records of `epoch` read and fit `model`, so resuming fails with a message
 /// instead of burn-train's panic.
 pub fn check_resumable(run: &Path, epoch: usize, model: &FitConfig, device: &Device) -> Result<()> {
-    load(&Resolved { run: run.to_path_buf(), epoch, model_file: file(run, "model", epoch), model: model.clone(), known_parts: false }, device)?;
+    load(
+        &Resolved {
+            run: run.to_path_buf(),
+            epoch,
+            model_file: file(run, "model", epoch),
+            model: model.clone(),
+            known_parts: false,
+        },
+        device,
+    )?;
     for kind in ["optim", "scheduler"] {
         let path = file(run, kind, epoch);
-        std::fs::metadata(&path).with_context(|| format!("{}: cannot resume without it", path.display()))?;
+        std::fs::metadata(&path)
+            .with_context(|| format!("{}: cannot resume without it", path.display()))?;
     }
     Ok(())
 }

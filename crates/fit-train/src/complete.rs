@@ -14,12 +14,12 @@ use burn::prelude::Device;
 use nalgebra::Vector3;
 use serde::Serialize;
 
+use fit_data::canonical::Normalisation;
 use fit_data::geometry::{Pose, to_point, to_vec};
 use fit_data::mesh::{TriMesh, load_obj_objects};
 use fit_data::prepare::prepare_meshes_with;
 use fit_data::prepared::PrepareSettings;
 use fit_data::toolkit::{Candidate, Sample};
-use fit_data::canonical::Normalisation;
 use fit_model::Model;
 
 use crate::eval::{Predictor, predict};
@@ -83,7 +83,11 @@ fn problem(path: &Path, what: String) -> anyhow::Error {
 fn checked(path: &Path, parts: Vec<(String, TriMesh)>) -> anyhow::Result<Vec<Part>> {
     let mut out = Vec::with_capacity(parts.len());
     for (i, (name, mesh)) in parts.into_iter().enumerate() {
-        let name = if name.trim().is_empty() { format!("part{i}") } else { name };
+        let name = if name.trim().is_empty() {
+            format!("part{i}")
+        } else {
+            name
+        };
         // TriMesh::validate names the problem: no faces, a non-finite coordinate, a bad index,
         // zero area.
         if let Err(e) = mesh.validate() {
@@ -100,13 +104,23 @@ fn read_objects(path: &Path) -> anyhow::Result<Vec<(String, TriMesh)>> {
     }
     // tobj keeps only vertices that faces use, so a part without faces would silently vanish:
     // look for one in the text first.
-    if let Some(name) = std::fs::read(path).ok().and_then(|b| faceless_object(&String::from_utf8_lossy(&b))) {
+    if let Some(name) = std::fs::read(path)
+        .ok()
+        .and_then(|b| faceless_object(&String::from_utf8_lossy(&b)))
+    {
         return Err(problem(path, format!("part '{name}' has no faces")));
     }
     let objects = load_obj_objects(path).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let objects: Vec<_> = objects.into_iter().filter(|(_, m)| !m.vertices.is_empty() || !m.faces.is_empty()).collect();
+    let objects: Vec<_> = objects
+        .into_iter()
+        .filter(|(_, m)| !m.vertices.is_empty() || !m.faces.is_empty())
+        .collect();
     if objects.is_empty() {
-        return Err(problem(path, "no parts: not an OBJ file with faces, or empty (expected one `o` or `g` per part)".into()));
+        return Err(problem(
+            path,
+            "no parts: not an OBJ file with faces, or empty (expected one `o` or `g` per part)"
+                .into(),
+        ));
     }
     Ok(objects)
 }
@@ -114,7 +128,9 @@ fn read_objects(path: &Path) -> anyhow::Result<Vec<(String, TriMesh)>> {
 /// The first object or group that has vertices but no faces.
 fn faceless_object(text: &str) -> Option<String> {
     let (mut name, mut verts, mut faces) = (None::<String>, 0usize, 0usize);
-    let check = |name: &Option<String>, verts: usize, faces: usize| name.clone().filter(|_| verts > 0 && faces == 0);
+    let check = |name: &Option<String>, verts: usize, faces: usize| {
+        name.clone().filter(|_| verts > 0 && faces == 0)
+    };
     for line in text.lines() {
         let line = line.trim_start();
         if let Some(rest) = line.strip_prefix("o ").or_else(|| line.strip_prefix("g ")) {
@@ -135,7 +151,13 @@ fn faceless_object(text: &str) -> Option<String> {
 pub fn read_assembly(path: &Path) -> anyhow::Result<Vec<Part>> {
     let parts = checked(path, read_objects(path)?)?;
     if parts.len() > MAX_PARTS {
-        return Err(problem(path, format!("{} parts; FiT handles assemblies of at most {MAX_PARTS}", parts.len())));
+        return Err(problem(
+            path,
+            format!(
+                "{} parts; FiT handles assemblies of at most {MAX_PARTS}",
+                parts.len()
+            ),
+        ));
     }
     Ok(parts)
 }
@@ -162,18 +184,32 @@ pub fn read_toolkit(path: &Path) -> anyhow::Result<Vec<Part>> {
         for (_, m) in read_objects(&f)? {
             mesh.append(&m);
         }
-        let name = f.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = f
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         parts.extend(checked(&f, vec![(name, mesh)])?);
     }
     Ok(parts)
 }
 
 /// Completes `given` from `toolkit` with the model on `device`.
-pub fn complete(model: &Model, device: &Device, given: &[Part], toolkit: &[Part], k: KChoice, settings: &PrepareSettings, toolkit_path: &Path) -> anyhow::Result<Completion> {
+pub fn complete(
+    model: &Model,
+    device: &Device,
+    given: &[Part],
+    toolkit: &[Part],
+    k: KChoice,
+    settings: &PrepareSettings,
+    toolkit_path: &Path,
+) -> anyhow::Result<Completion> {
     if let KChoice::Fixed(n) = k
         && toolkit.len() < n
     {
-        return Err(problem(toolkit_path, format!("{} candidates, fewer than k = {n}", toolkit.len())));
+        return Err(problem(
+            toolkit_path,
+            format!("{} candidates, fewer than k = {n}", toolkit.len()),
+        ));
     }
     if toolkit.is_empty() {
         return Err(problem(toolkit_path, "no candidates".into()));
@@ -181,12 +217,41 @@ pub fn complete(model: &Model, device: &Device, given: &[Part], toolkit: &[Part]
     let given_meshes: Vec<TriMesh> = given.iter().map(|p| p.mesh.clone()).collect();
     let norm = Normalisation::of_meshes(&given_meshes);
     let unit = |n: usize| vec![(); n];
-    let (assembly, _) = prepare_meshes_with("assembly", &given_meshes, &unit(given.len()), settings, &norm);
+    let (assembly, _) = prepare_meshes_with(
+        "assembly",
+        &given_meshes,
+        &unit(given.len()),
+        settings,
+        &norm,
+    );
     let cand_meshes: Vec<TriMesh> = toolkit.iter().map(|p| p.mesh.clone()).collect();
-    let (cands, _) = prepare_meshes_with("toolkit", &cand_meshes, &unit(toolkit.len()), settings, &norm);
-    let sample = Sample { shape: 0, missing: vec![], toolkit: (0..toolkit.len()).map(|part| Candidate { shape: 1, part, correct: false }).collect() };
+    let (cands, _) = prepare_meshes_with(
+        "toolkit",
+        &cand_meshes,
+        &unit(toolkit.len()),
+        settings,
+        &norm,
+    );
+    let sample = Sample {
+        shape: 0,
+        missing: vec![],
+        toolkit: (0..toolkit.len())
+            .map(|part| Candidate {
+                shape: 1,
+                part,
+                correct: false,
+            })
+            .collect(),
+    };
     let shapes = [assembly, cands];
-    let (scores, poses) = predict(&Predictor::Model(model, device), &shapes, std::slice::from_ref(&sample), 1).pop().expect("one sample in, one out");
+    let (scores, poses) = predict(
+        &Predictor::Model(model, device),
+        &shapes,
+        std::slice::from_ref(&sample),
+        1,
+    )
+    .pop()
+    .expect("one sample in, one out");
     let n = match k {
         KChoice::Fixed(n) => n,
         KChoice::Auto(t) => scores.iter().filter(|&&s| f64::from(s) > t).count().max(1),
@@ -195,10 +260,26 @@ pub fn complete(model: &Model, device: &Device, given: &[Part], toolkit: &[Part]
         .into_iter()
         .map(|j| {
             let motion = user_motion(&norm, &shapes[1].part_poses[j], &poses[j]);
-            Chosen { candidate: j, name: toolkit[j].name.clone(), score: scores[j], pose: motion.to_array(), placed: toolkit[j].mesh.map_vertices(|v| motion.apply(std::slice::from_ref(v))[0]) }
+            Chosen {
+                candidate: j,
+                name: toolkit[j].name.clone(),
+                score: scores[j],
+                pose: motion.to_array(),
+                placed: toolkit[j]
+                    .mesh
+                    .map_vertices(|v| motion.apply(std::slice::from_ref(v))[0]),
+            }
         })
         .collect();
-    Ok(Completion { k: n, threshold: match k { KChoice::Auto(t) => Some(t), KChoice::Fixed(_) => None }, scores, chosen })
+    Ok(Completion {
+        k: n,
+        threshold: match k {
+            KChoice::Auto(t) => Some(t),
+            KChoice::Fixed(_) => None,
+        },
+        scores,
+        chosen,
+    })
 }
 
 /// The rigid motion, in the user's frame, of a candidate whose canonical frame is `canonical`
@@ -222,15 +303,22 @@ mod tests {
 
     #[test]
     fn user_motion_equals_the_pointwise_composition() {
-        let norm = Normalisation { centre: [10.0, -5.0, 2.0], scale: 250.0 };
+        let norm = Normalisation {
+            centre: [10.0, -5.0, 2.0],
+            scale: 250.0,
+        };
         let canonical = Pose::from_array(&[0.1, 0.2, -0.3, 0.9, 0.1, -0.3, 0.2]);
         let predicted = Pose::from_array(&[-0.2, 0.05, 0.4, 0.5, -0.5, 0.5, 0.5]);
         let motion = user_motion(&norm, &canonical, &predicted);
         for v in [[0.0f32, 0.0, 0.0], [100.0, -20.0, 3.0], [-7.0, 55.0, 12.5]] {
-            let direct = norm.invert(&predicted.apply(&canonical.apply_inverse(&[norm.apply(&v)]))[0]);
+            let direct =
+                norm.invert(&predicted.apply(&canonical.apply_inverse(&[norm.apply(&v)]))[0]);
             let composed = motion.apply(&[v])[0];
             for a in 0..3 {
-                assert!((direct[a] - composed[a]).abs() < 1e-2, "{direct:?} vs {composed:?}");
+                assert!(
+                    (direct[a] - composed[a]).abs() < 1e-2,
+                    "{direct:?} vs {composed:?}"
+                );
             }
         }
     }

@@ -112,22 +112,37 @@ pub struct EvalConfig {
 
 impl Default for EvalConfig {
     fn default() -> Self {
-        EvalConfig { ks: vec![1, 2, 3, 5], toolkits: vec!["original".into(), "blended".into()], seed: 0, batch_size: 32, known_parts: false }
+        EvalConfig {
+            ks: vec![1, 2, 3, 5],
+            toolkits: vec!["original".into(), "blended".into()],
+            seed: 0,
+            batch_size: 32,
+            known_parts: false,
+        }
     }
 }
 
 impl EvalConfig {
     /// The toolkit kinds, checked.
     pub fn toolkit_kinds(&self) -> Result<Vec<ToolkitKind>, String> {
-        self.toolkits.iter().map(|t| t.parse::<ToolkitKind>().map_err(|e| format!("eval.toolkits: {e}"))).collect()
+        self.toolkits
+            .iter()
+            .map(|t| {
+                t.parse::<ToolkitKind>()
+                    .map_err(|e| format!("eval.toolkits: {e}"))
+            })
+            .collect()
     }
 }
 
 impl Config {
     /// Parses TOML text; `origin` names the file in errors.
     pub fn parse(text: &str, origin: &Path) -> anyhow::Result<Config> {
-        let config: Config = toml::from_str(text).map_err(|e| anyhow::anyhow!("{}: {}", origin.display(), e.to_string().trim_end()))?;
-        config.validate().map_err(|e| anyhow::anyhow!("{}: {e}", origin.display()))?;
+        let config: Config = toml::from_str(text)
+            .map_err(|e| anyhow::anyhow!("{}: {}", origin.display(), e.to_string().trim_end()))?;
+        config
+            .validate()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", origin.display()))?;
         Ok(config)
     }
 
@@ -135,22 +150,34 @@ impl Config {
     /// the effective configuration as TOML text too (what a run records as its `config.toml`).
     /// A key is a dotted path (`loss.translation`, `model.pose_concat`); a value is TOML
     /// (`0`, `false`, `[1, 2]`, `"x"`), or else taken as a string (`pose_concat=none`).
-    pub fn parse_with_overrides(text: &str, origin: &Path, overrides: &[String]) -> anyhow::Result<(Config, String)> {
+    pub fn parse_with_overrides(
+        text: &str,
+        origin: &Path,
+        overrides: &[String],
+    ) -> anyhow::Result<(Config, String)> {
         if overrides.is_empty() {
             return Ok((Self::parse(text, origin)?, text.to_string()));
         }
-        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| anyhow::anyhow!("{}: {}", origin.display(), e.to_string().trim_end()))?;
+        let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            anyhow::anyhow!("{}: {}", origin.display(), e.to_string().trim_end())
+        })?;
         for o in overrides {
             apply_override(&mut table, o).map_err(|e| anyhow::anyhow!("--set {o}: {e}"))?;
         }
-        let effective = format!("# {} with --set {}\n{}", origin.display(), overrides.join(" --set "), toml::to_string(&table)?);
+        let effective = format!(
+            "# {} with --set {}\n{}",
+            origin.display(),
+            overrides.join(" --set "),
+            toml::to_string(&table)?
+        );
         let what = format!("{} with --set {}", origin.display(), overrides.join(", "));
         Ok((Self::parse(&effective, Path::new(&what))?, effective))
     }
 
     /// Reads and parses a config file.
     pub fn load(path: &Path) -> anyhow::Result<Config> {
-        let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
         Self::parse(&text, path)
     }
 
@@ -162,14 +189,28 @@ impl Config {
             return Err("train.batch_size, train.epochs and train.k_max must be positive".into());
         }
         if t.learning_rate.is_nan() || t.learning_rate <= 0.0 {
-            return Err(format!("train.learning_rate must be positive, got {}", t.learning_rate));
+            return Err(format!(
+                "train.learning_rate must be positive, got {}",
+                t.learning_rate
+            ));
         }
         if self.eval.ks.is_empty() || self.eval.ks.contains(&0) || self.eval.batch_size == 0 {
-            return Err("eval.ks must be non-empty positive numbers and eval.batch_size positive".into());
+            return Err(
+                "eval.ks must be non-empty positive numbers and eval.batch_size positive".into(),
+            );
         }
         self.eval.toolkit_kinds()?;
         let l = &self.loss;
-        if [l.classification, l.translation, l.rotation, l.shape, l.symmetry].iter().any(|w| w.is_nan() || *w < 0.0) {
+        if [
+            l.classification,
+            l.translation,
+            l.rotation,
+            l.shape,
+            l.symmetry,
+        ]
+        .iter()
+        .any(|w| w.is_nan() || *w < 0.0)
+        {
             return Err("loss weights must be non-negative".into());
         }
         Ok(())
@@ -184,11 +225,19 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Strin
         return Err(format!("'{}' is not a dotted key", key.trim()));
     }
     let value = value.trim();
-    let parsed = format!("v = {value}").parse::<toml::Table>().ok().and_then(|mut t| t.remove("v")).unwrap_or_else(|| toml::Value::String(value.to_string()));
+    let parsed = format!("v = {value}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
     let (last, parents) = path.split_last().expect("non-empty path");
     let mut at = table;
     for p in parents {
-        at = at.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new())).as_table_mut().ok_or_else(|| format!("'{p}' is not a table"))?;
+        at = at
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| format!("'{p}' is not a table"))?;
     }
     at.insert(last.to_string(), parsed);
     Ok(())
@@ -201,7 +250,12 @@ mod tests {
     #[test]
     fn overrides_set_dotted_keys_and_are_checked_like_the_file() {
         let base = "[data]\nprep = \"x\"\n[loss]\ntranslation = 10.0\n";
-        let sets = ["loss.translation=0".to_string(), "model.pose_concat=none".into(), "train.out=\"runs/a b\"".into(), "eval.ks=[1, 2]".into()];
+        let sets = [
+            "loss.translation=0".to_string(),
+            "model.pose_concat=none".into(),
+            "train.out=\"runs/a b\"".into(),
+            "eval.ks=[1, 2]".into(),
+        ];
         let (c, text) = Config::parse_with_overrides(base, Path::new("c.toml"), &sets).unwrap();
         assert_eq!(c.loss.translation, 0.0);
         assert_eq!(c.model.pose_concat, fit_model::fit::PoseConcat::None);
@@ -210,19 +264,44 @@ mod tests {
         // The effective text parses to the same configuration (it becomes the run's config.toml).
         assert_eq!(Config::parse(&text, Path::new("run")).unwrap(), c);
         // Unknown keys and bad values are rejected as in a file, naming the override.
-        let err = Config::parse_with_overrides(base, Path::new("c.toml"), &["loss.translaton=0".into()]).unwrap_err().to_string();
+        let err =
+            Config::parse_with_overrides(base, Path::new("c.toml"), &["loss.translaton=0".into()])
+                .unwrap_err()
+                .to_string();
         assert!(err.contains("translaton") && err.contains("--set"), "{err}");
-        let err = Config::parse_with_overrides(base, Path::new("c.toml"), &["loss.translation=-1".into()]).unwrap_err().to_string();
+        let err = Config::parse_with_overrides(
+            base,
+            Path::new("c.toml"),
+            &["loss.translation=-1".into()],
+        )
+        .unwrap_err()
+        .to_string();
         assert!(err.contains("non-negative"), "{err}");
         assert!(Config::parse_with_overrides(base, Path::new("c.toml"), &["loss".into()]).is_err());
-        assert!(Config::parse_with_overrides(base, Path::new("c.toml"), &["data.prep.x=1".into()]).is_err());
+        assert!(
+            Config::parse_with_overrides(base, Path::new("c.toml"), &["data.prep.x=1".into()])
+                .is_err()
+        );
     }
 
     #[test]
     fn unknown_keys_are_rejected_by_name() {
-        let err = Config::parse("[data]\nprep = \"x\"\n[train]\nepochs = 3\nlearnig_rate = 1.0\n", Path::new("c.toml")).unwrap_err().to_string();
-        assert!(err.contains("c.toml") && err.contains("learnig_rate"), "{err}");
-        let err = Config::parse("[data]\nprep = \"x\"\n[model]\nheads = 7\n", Path::new("c.toml")).unwrap_err().to_string();
+        let err = Config::parse(
+            "[data]\nprep = \"x\"\n[train]\nepochs = 3\nlearnig_rate = 1.0\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("c.toml") && err.contains("learnig_rate"),
+            "{err}"
+        );
+        let err = Config::parse(
+            "[data]\nprep = \"x\"\n[model]\nheads = 7\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(err.contains("heads"), "{err}");
     }
 

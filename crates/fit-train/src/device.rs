@@ -12,7 +12,13 @@ pub const HELP: &str = "cpu[:N] (= flex), flex, ndarray, wgpu[:N], vulkan[:N], m
 pub fn parse(name: &str) -> Result<Device, String> {
     let name = name.trim().to_lowercase();
     let (kind, index) = match name.split_once(':') {
-        Some((k, i)) => (k.to_string(), Some(i.parse::<usize>().map_err(|_| format!("device '{name}': '{i}' is not an index"))?)),
+        Some((k, i)) => (
+            k.to_string(),
+            Some(
+                i.parse::<usize>()
+                    .map_err(|_| format!("device '{name}': '{i}' is not an index"))?,
+            ),
+        ),
         None => (name.clone(), None),
     };
     match kind.as_str() {
@@ -30,7 +36,11 @@ pub fn parse(name: &str) -> Result<Device, String> {
 
 /// Parses a comma-separated list of devices.
 pub fn parse_list(names: &str) -> Result<Vec<Device>, String> {
-    let devices = names.split(',').filter(|n| !n.trim().is_empty()).map(parse).collect::<Result<Vec<_>, _>>()?;
+    let devices = names
+        .split(',')
+        .filter(|n| !n.trim().is_empty())
+        .map(parse)
+        .collect::<Result<Vec<_>, _>>()?;
     if devices.is_empty() {
         return Err(format!("no device in '{names}' (expected {HELP})"));
     }
@@ -41,14 +51,26 @@ pub fn parse_list(names: &str) -> Result<Vec<Device>, String> {
 pub fn select(arg: Option<&str>) -> Result<(Device, String), String> {
     let (devices, name) = select_list(arg)?;
     if devices.len() > 1 {
-        return Err(format!("'{name}' names {} devices; this command runs on one", devices.len()));
+        return Err(format!(
+            "'{name}' names {} devices; this command runs on one",
+            devices.len()
+        ));
     }
-    Ok((devices.into_iter().next().expect("parse_list returns at least one"), name))
+    Ok((
+        devices
+            .into_iter()
+            .next()
+            .expect("parse_list returns at least one"),
+        name,
+    ))
 }
 
 /// Like [`select`], for a list of devices.
 pub fn select_list(arg: Option<&str>) -> Result<(Vec<Device>, String), String> {
-    let name = arg.map(str::to_string).or_else(|| std::env::var("BURN_DEVICE").ok()).unwrap_or_else(|| "cpu".into());
+    let name = arg
+        .map(str::to_string)
+        .or_else(|| std::env::var("BURN_DEVICE").ok())
+        .unwrap_or_else(|| "cpu".into());
     parse_list(&name).map(|d| (d, name))
 }
 
@@ -90,7 +112,9 @@ mod gpu {
 
     #[cfg(any(feature = "wgpu", feature = "vulkan", feature = "metal"))]
     fn kind(index: Option<usize>) -> DeviceKind {
-        index.map(DeviceKind::DiscreteGpu).unwrap_or(DeviceKind::DefaultDevice)
+        index
+            .map(DeviceKind::DiscreteGpu)
+            .unwrap_or(DeviceKind::DefaultDevice)
     }
 
     macro_rules! family {
@@ -101,7 +125,14 @@ mod gpu {
             }
             #[cfg(not(feature = $feature))]
             pub fn $name(_index: Option<usize>) -> Result<Device, String> {
-                Err(concat!("the ", $feature, " backend is not compiled in: build with `--features ", $feature, "`").into())
+                Err(concat!(
+                    "the ",
+                    $feature,
+                    " backend is not compiled in: build with `--features ",
+                    $feature,
+                    "`"
+                )
+                .into())
             }
         };
     }

@@ -9,7 +9,7 @@ use fit_data::batch::Batch;
 use fit_data::geometry::Pose;
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::{Sample, ToolkitKind, eval_samples};
-use fit_model::{Model, FitInput};
+use fit_model::{FitInput, Model};
 
 use crate::metrics::{SampleMetrics, score_sample};
 
@@ -24,7 +24,12 @@ pub enum Predictor<'a> {
 }
 
 /// Scores and poses per sample.
-pub fn predict(predictor: &Predictor, shapes: &[PreparedShape], samples: &[Sample], batch_size: usize) -> Vec<(Vec<f32>, Vec<Pose>)> {
+pub fn predict(
+    predictor: &Predictor,
+    shapes: &[PreparedShape],
+    samples: &[Sample],
+    batch_size: usize,
+) -> Vec<(Vec<f32>, Vec<Pose>)> {
     match predictor {
         Predictor::Random(seed) => crate::baselines::random(*seed, samples),
         Predictor::Oracle => crate::baselines::oracle(shapes, samples),
@@ -34,12 +39,24 @@ pub fn predict(predictor: &Predictor, shapes: &[PreparedShape], samples: &[Sampl
                 let batch = Batch::collate(shapes, chunk);
                 let o = model.forward(&FitInput::from_batch(&batch, device));
                 let c = batch.max_candidates;
-                let scores: Vec<f32> = o.scores().into_data().convert::<f32>().try_to_vec().expect("scores");
-                let poses: Vec<f32> = o.poses.into_data().convert::<f32>().try_to_vec().expect("poses");
+                let scores: Vec<f32> = o
+                    .scores()
+                    .into_data()
+                    .convert::<f32>()
+                    .try_to_vec()
+                    .expect("scores");
+                let poses: Vec<f32> = o
+                    .poses
+                    .into_data()
+                    .convert::<f32>()
+                    .try_to_vec()
+                    .expect("poses");
                 for (bi, s) in chunk.iter().enumerate() {
                     let m = s.toolkit.len();
                     let sc = scores[bi * c..bi * c + m].to_vec();
-                    let ps = (0..m).map(|j| Pose::from_array(&poses[(bi * c + j) * 7..(bi * c + j) * 7 + 7])).collect();
+                    let ps = (0..m)
+                        .map(|j| Pose::from_array(&poses[(bi * c + j) * 7..(bi * c + j) * 7 + 7]))
+                        .collect();
                     out.push((sc, ps));
                 }
             }
@@ -98,14 +115,29 @@ pub struct EvalRun {
 /// Table 6's "pose pred" setting, where the ground-truth missing parts are known: the
 /// selection is the oracle's (each missing part's own candidate, else an unused one of its
 /// class) and only the poses are the predictor's.
-pub fn with_known_parts(shapes: &[PreparedShape], samples: &[Sample], preds: Vec<(Vec<f32>, Vec<Pose>)>) -> Vec<(Vec<f32>, Vec<Pose>)> {
+pub fn with_known_parts(
+    shapes: &[PreparedShape],
+    samples: &[Sample],
+    preds: Vec<(Vec<f32>, Vec<Pose>)>,
+) -> Vec<(Vec<f32>, Vec<Pose>)> {
     let oracle = crate::baselines::oracle(shapes, samples);
-    preds.into_iter().zip(oracle).map(|((_, poses), (scores, _))| (scores, poses)).collect()
+    preds
+        .into_iter()
+        .zip(oracle)
+        .map(|((_, poses), (scores, _))| (scores, poses))
+        .collect()
 }
 
 /// Predicts and scores samples. With `known_parts`, the selection is given
 /// ([`with_known_parts`]) and MA, which then measures nothing, is NaN ("n/a" in tables).
-pub fn predict_and_score(predictor: &Predictor, shapes: &[PreparedShape], samples: &[Sample], batch_size: usize, kind: ToolkitKind, known_parts: bool) -> Vec<SampleRecord> {
+pub fn predict_and_score(
+    predictor: &Predictor,
+    shapes: &[PreparedShape],
+    samples: &[Sample],
+    batch_size: usize,
+    kind: ToolkitKind,
+    known_parts: bool,
+) -> Vec<SampleRecord> {
     let mut preds = predict(predictor, shapes, samples, batch_size);
     if known_parts {
         preds = with_known_parts(shapes, samples, preds);
@@ -119,30 +151,62 @@ pub fn predict_and_score(predictor: &Predictor, shapes: &[PreparedShape], sample
 
 /// The evaluation samples of one (k, toolkit) setting, at most `limit` (0 = all), spread
 /// evenly over the split rather than taken from its first shapes.
-pub fn limited_samples(shapes: &[PreparedShape], k: usize, kind: ToolkitKind, seed: u64, limit: usize) -> Vec<Sample> {
+pub fn limited_samples(
+    shapes: &[PreparedShape],
+    k: usize,
+    kind: ToolkitKind,
+    seed: u64,
+    limit: usize,
+) -> Vec<Sample> {
     let samples = eval_samples(shapes, k, kind, seed);
     if limit == 0 || samples.len() <= limit {
         return samples;
     }
     let step = samples.len() as f64 / limit as f64;
-    (0..limit).map(|i| samples[(i as f64 * step) as usize].clone()).collect()
+    (0..limit)
+        .map(|i| samples[(i as f64 * step) as usize].clone())
+        .collect()
 }
 
 /// Evaluates one (k, toolkit) setting on a split.
-pub fn evaluate(predictor: &Predictor, shapes: &[PreparedShape], k: usize, kind: ToolkitKind, run: EvalRun, progress: &indicatif::ProgressBar) -> Vec<SampleRecord> {
-    let EvalRun { seed, batch_size, limit, known_parts } = run;
+pub fn evaluate(
+    predictor: &Predictor,
+    shapes: &[PreparedShape],
+    k: usize,
+    kind: ToolkitKind,
+    run: EvalRun,
+    progress: &indicatif::ProgressBar,
+) -> Vec<SampleRecord> {
+    let EvalRun {
+        seed,
+        batch_size,
+        limit,
+        known_parts,
+    } = run;
     let samples = limited_samples(shapes, k, kind, seed, limit);
     progress.set_length(progress.length().unwrap_or(0) + samples.len() as u64);
     let mut records = Vec::with_capacity(samples.len());
     for chunk in samples.chunks(batch_size.max(1) * 4) {
-        records.extend(predict_and_score(predictor, shapes, chunk, batch_size, kind, known_parts));
+        records.extend(predict_and_score(
+            predictor,
+            shapes,
+            chunk,
+            batch_size,
+            kind,
+            known_parts,
+        ));
         progress.inc(chunk.len() as u64);
     }
     records
 }
 
 /// Scores predicted samples (in parallel) into records.
-pub fn score_chunk(shapes: &[PreparedShape], samples: &[Sample], preds: &[(Vec<f32>, Vec<Pose>)], kind: ToolkitKind) -> Vec<SampleRecord> {
+pub fn score_chunk(
+    shapes: &[PreparedShape],
+    samples: &[Sample],
+    preds: &[(Vec<f32>, Vec<Pose>)],
+    kind: ToolkitKind,
+) -> Vec<SampleRecord> {
     samples
         .par_iter()
         .zip(preds.par_iter())
@@ -154,7 +218,14 @@ pub fn score_chunk(shapes: &[PreparedShape], samples: &[Sample], preds: &[(Vec<f
                 k: s.missing.len(),
                 toolkit_kind: kind.name(),
                 missing: s.missing.clone(),
-                toolkit: s.toolkit.iter().map(|c| CandidateRecord { shape: shapes[c.shape].id.clone(), part: c.part }).collect(),
+                toolkit: s
+                    .toolkit
+                    .iter()
+                    .map(|c| CandidateRecord {
+                        shape: shapes[c.shape].id.clone(),
+                        part: c.part,
+                    })
+                    .collect(),
                 scores: scores.clone(),
                 poses: r.selected.iter().map(|&j| poses[j].to_array()).collect(),
                 selected: r.selected,

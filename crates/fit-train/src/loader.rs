@@ -73,9 +73,20 @@ pub struct TrainLoader {
 impl TrainLoader {
     /// A loader whose first epoch is `first_epoch` (1 for a fresh run, E + 1 when resuming
     /// after epoch E).
-    pub fn new(shapes: Arc<Vec<PreparedShape>>, plan: TrainPlan, first_epoch: usize, interrupter: Interrupter) -> Self {
+    pub fn new(
+        shapes: Arc<Vec<PreparedShape>>,
+        plan: TrainPlan,
+        first_epoch: usize,
+        interrupter: Interrupter,
+    ) -> Self {
         let n = shapes.len();
-        TrainLoader { shapes, plan, share: (0, n), next_epoch: Arc::new(AtomicUsize::new(first_epoch)), interrupter }
+        TrainLoader {
+            shapes,
+            plan,
+            share: (0, n),
+            next_epoch: Arc::new(AtomicUsize::new(first_epoch)),
+            interrupter,
+        }
     }
 
     /// Batches per epoch.
@@ -84,7 +95,13 @@ impl TrainLoader {
     }
 
     fn with_share(&self, share: (usize, usize)) -> Self {
-        TrainLoader { shapes: self.shapes.clone(), plan: self.plan.clone(), share, next_epoch: self.next_epoch.clone(), interrupter: self.interrupter.clone() }
+        TrainLoader {
+            shapes: self.shapes.clone(),
+            plan: self.plan.clone(),
+            share,
+            next_epoch: self.next_epoch.clone(),
+            interrupter: self.interrupter.clone(),
+        }
     }
 
     /// The `[lo, hi)` range of a batch of `len` samples that this share takes.
@@ -96,18 +113,34 @@ impl TrainLoader {
 
 /// `hash(tag, seed, epoch, batch)`, the seeds of one epoch's randomness.
 pub fn step_seed(tag: &[u8], seed: u64, epoch: usize, batch: usize) -> u64 {
-    stable_hash(&[tag, &seed.to_le_bytes(), &(epoch as u64).to_le_bytes(), &(batch as u64).to_le_bytes()])
+    stable_hash(&[
+        tag,
+        &seed.to_le_bytes(),
+        &(epoch as u64).to_le_bytes(),
+        &(batch as u64).to_le_bytes(),
+    ])
 }
 
 /// The shuffled batches of shape indices for one epoch.
 pub fn epoch_batches(shapes: usize, batch_size: usize, seed: u64, epoch: usize) -> Vec<Vec<usize>> {
     let mut order: Vec<usize> = (0..shapes).collect();
-    order.shuffle(&mut ChaCha8Rng::seed_from_u64(step_seed(b"shuffle", seed, epoch, 0)));
-    order.chunks(batch_size.max(1)).map(<[usize]>::to_vec).collect()
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(step_seed(
+        b"shuffle", seed, epoch, 0,
+    )));
+    order
+        .chunks(batch_size.max(1))
+        .map(<[usize]>::to_vec)
+        .collect()
 }
 
 /// The samples (missing parts and training toolkit) of one batch.
-pub fn batch_samples(shapes: &[PreparedShape], plan: &TrainPlan, epoch: usize, index: usize, chunk: &[usize]) -> Vec<Sample> {
+pub fn batch_samples(
+    shapes: &[PreparedShape],
+    plan: &TrainPlan,
+    epoch: usize,
+    index: usize,
+    chunk: &[usize],
+) -> Vec<Sample> {
     let mut rng = ChaCha8Rng::seed_from_u64(step_seed(b"batch", plan.seed, epoch, index));
     training_samples(shapes, chunk, plan.k_max, plan.negatives, &mut rng)
 }
@@ -153,10 +186,30 @@ impl DataLoader<TrainItem> for TrainLoader {
     fn iter<'a>(&'a self) -> Box<dyn DataLoaderIterator<TrainItem> + 'a> {
         // Every slice of one loader is iterated once per epoch; the first slice of a split
         // loader (or the only one) advances the shared counter.
-        let epoch = if self.share.0 == 0 { self.next_epoch.fetch_add(1, Ordering::SeqCst) } else { self.next_epoch.load(Ordering::SeqCst) - 1 };
-        let batches = epoch_batches(self.shapes.len(), self.plan.batch_size, self.plan.seed, epoch);
-        let total = batches.iter().map(|b| self.bounds(b.len())).map(|(lo, hi)| hi - lo).sum();
-        Box::new(TrainIter { loader: self, epoch, batches: batches.into_iter(), index: 0, done: 0, total })
+        let epoch = if self.share.0 == 0 {
+            self.next_epoch.fetch_add(1, Ordering::SeqCst)
+        } else {
+            self.next_epoch.load(Ordering::SeqCst) - 1
+        };
+        let batches = epoch_batches(
+            self.shapes.len(),
+            self.plan.batch_size,
+            self.plan.seed,
+            epoch,
+        );
+        let total = batches
+            .iter()
+            .map(|b| self.bounds(b.len()))
+            .map(|(lo, hi)| hi - lo)
+            .sum();
+        Box::new(TrainIter {
+            loader: self,
+            epoch,
+            batches: batches.into_iter(),
+            index: 0,
+            done: 0,
+            total,
+        })
     }
 
     fn num_items(&self) -> usize {
@@ -193,7 +246,12 @@ impl ValLoader {
     /// Serves `samples` in chunks of `batch_size`.
     pub fn new(shapes: Arc<Vec<PreparedShape>>, samples: Vec<Sample>, batch_size: usize) -> Self {
         let n = samples.len();
-        ValLoader { shapes, samples: Arc::new(samples), range: (0, n), batch_size: batch_size.max(1) }
+        ValLoader {
+            shapes,
+            samples: Arc::new(samples),
+            range: (0, n),
+            batch_size: batch_size.max(1),
+        }
     }
 }
 
@@ -211,7 +269,10 @@ impl Iterator for ValIter<'_> {
             return None;
         }
         let end = (self.at + l.batch_size).min(l.range.1);
-        let item = ValItem { shapes: l.shapes.clone(), samples: l.samples[self.at..end].to_vec() };
+        let item = ValItem {
+            shapes: l.shapes.clone(),
+            samples: l.samples[self.at..end].to_vec(),
+        };
         self.at = end;
         Some(Ok(item))
     }
@@ -219,13 +280,20 @@ impl Iterator for ValIter<'_> {
 
 impl DataLoaderIterator<ValItem> for ValIter<'_> {
     fn progress(&self) -> Progress {
-        Progress::new(self.at - self.loader.range.0, self.loader.range.1 - self.loader.range.0, Some("samples".into()))
+        Progress::new(
+            self.at - self.loader.range.0,
+            self.loader.range.1 - self.loader.range.0,
+            Some("samples".into()),
+        )
     }
 }
 
 impl DataLoader<ValItem> for ValLoader {
     fn iter<'a>(&'a self) -> Box<dyn DataLoaderIterator<ValItem> + 'a> {
-        Box::new(ValIter { loader: self, at: self.range.0 })
+        Box::new(ValIter {
+            loader: self,
+            at: self.range.0,
+        })
     }
 
     fn num_items(&self) -> usize {
@@ -233,11 +301,21 @@ impl DataLoader<ValItem> for ValLoader {
     }
 
     fn to_device(&self, _device: &Device) -> Arc<dyn DataLoader<ValItem>> {
-        Arc::new(ValLoader { shapes: self.shapes.clone(), samples: self.samples.clone(), range: self.range, batch_size: self.batch_size })
+        Arc::new(ValLoader {
+            shapes: self.shapes.clone(),
+            samples: self.samples.clone(),
+            range: self.range,
+            batch_size: self.batch_size,
+        })
     }
 
     fn slice(&self, start: usize, end: usize) -> Arc<dyn DataLoader<ValItem>> {
         let (a, b) = (self.range.0 + start, (self.range.0 + end).min(self.range.1));
-        Arc::new(ValLoader { shapes: self.shapes.clone(), samples: self.samples.clone(), range: (a, b.max(a)), batch_size: self.batch_size })
+        Arc::new(ValLoader {
+            shapes: self.shapes.clone(),
+            samples: self.samples.clone(),
+            range: (a, b.max(a)),
+            batch_size: self.batch_size,
+        })
     }
 }

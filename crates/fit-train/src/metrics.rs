@@ -19,8 +19,8 @@
 use std::collections::HashMap;
 
 use fit_data::chamfer::{chamfer, chamfer_with_shared};
-use fit_data::nn::NearestIndex;
 use fit_data::geometry::{Pose, dist2};
+use fit_data::nn::NearestIndex;
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::Sample;
 use serde::{Deserialize, Serialize};
@@ -86,38 +86,76 @@ pub fn cover(missing: &[i64], selected: &[Option<i64>]) -> Vec<bool> {
 
 /// Scores one sample. `poses[j]` is the predicted pose of toolkit candidate `j` (only the
 /// selected ones are used).
-pub fn score_sample(shapes: &[PreparedShape], sample: &Sample, scores: &[f32], poses: &[Pose]) -> Scored {
+pub fn score_sample(
+    shapes: &[PreparedShape],
+    sample: &Sample,
+    scores: &[f32],
+    poses: &[Pose],
+) -> Scored {
     let shape = &shapes[sample.shape];
     let k = sample.missing.len();
     let selected = select_top_k(scores, k);
 
     // MA: multiset cover by geometric class, same shape only.
-    let missing: Vec<i64> = sample.missing.iter().map(|&m| shape.geo_part_ids[m]).collect();
-    let chosen: Vec<Option<i64>> = selected.iter().map(|&j| sample.toolkit[j]).map(|c| (c.shape == sample.shape).then(|| shape.geo_part_ids[c.part])).collect();
+    let missing: Vec<i64> = sample
+        .missing
+        .iter()
+        .map(|&m| shape.geo_part_ids[m])
+        .collect();
+    let chosen: Vec<Option<i64>> = selected
+        .iter()
+        .map(|&j| sample.toolkit[j])
+        .map(|c| (c.shape == sample.shape).then(|| shape.geo_part_ids[c.part]))
+        .collect();
     let covered = cover(&missing, &chosen).into_iter().filter(|&c| c).count();
     let ma = covered as f64 / k.max(1) as f64;
 
     // Posed clouds.
-    let placed: Vec<Vec<fit_data::Point>> = selected.iter().map(|&j| {
-        let c = sample.toolkit[j];
-        poses[j].apply(&shapes[c.shape].part_pcs[c.part])
-    }).collect();
-    let truth: Vec<Vec<fit_data::Point>> = sample.missing.iter().map(|&m| shape.posed_part(m)).collect();
+    let placed: Vec<Vec<fit_data::Point>> = selected
+        .iter()
+        .map(|&j| {
+            let c = sample.toolkit[j];
+            poses[j].apply(&shapes[c.shape].part_pcs[c.part])
+        })
+        .collect();
+    let truth: Vec<Vec<fit_data::Point>> = sample
+        .missing
+        .iter()
+        .map(|&m| shape.posed_part(m))
+        .collect();
 
     // Pairing by Hungarian on Chamfer of the posed clouds.
-    let cost: Vec<Vec<f64>> = truth.iter().map(|t| placed.iter().map(|p| chamfer(t, p)).collect()).collect();
+    let cost: Vec<Vec<f64>> = truth
+        .iter()
+        .map(|t| placed.iter().map(|p| chamfer(t, p)).collect())
+        .collect();
     let pairing = fit_model::matcher::hungarian_min(&cost);
-    let pa = pairing.iter().enumerate().filter(|&(i, &j)| cost[i][j] < PART_THRESHOLD).count() as f64 / k.max(1) as f64;
+    let pa = pairing
+        .iter()
+        .enumerate()
+        .filter(|&(i, &j)| cost[i][j] < PART_THRESHOLD)
+        .count() as f64
+        / k.max(1) as f64;
 
     // SCD: the given parts are common to the completed and the true shape.
     let given: Vec<usize> = sample.given(shape.num_parts());
-    let given_points: Vec<fit_data::Point> = given.iter().flat_map(|&g| shape.posed_part(g)).collect();
+    let given_points: Vec<fit_data::Point> =
+        given.iter().flat_map(|&g| shape.posed_part(g)).collect();
     let placed_points: Vec<fit_data::Point> = placed.iter().flatten().copied().collect();
     let truth_points: Vec<fit_data::Point> = truth.iter().flatten().copied().collect();
-    let scd = chamfer_with_shared(&NearestIndex::new(&given_points), &placed_points, &truth_points);
+    let scd = chamfer_with_shared(
+        &NearestIndex::new(&given_points),
+        &placed_points,
+        &truth_points,
+    );
 
     // CA.
-    let missing_slot: HashMap<usize, usize> = sample.missing.iter().enumerate().map(|(i, &m)| (m, i)).collect();
+    let missing_slot: HashMap<usize, usize> = sample
+        .missing
+        .iter()
+        .enumerate()
+        .map(|(i, &m)| (m, i))
+        .collect();
     let pose_of = |part: usize| -> Pose {
         match missing_slot.get(&part) {
             Some(&i) => poses[selected[pairing[i]]],
@@ -144,7 +182,11 @@ pub fn score_sample(shapes: &[PreparedShape], sample: &Sample, scores: &[f32], p
         }
     }
     let ca = (pairs > 0).then(|| good as f64 / pairs as f64);
-    Scored { metrics: SampleMetrics { ma, scd, pa, ca }, selected, pairing }
+    Scored {
+        metrics: SampleMetrics { ma, scd, pa, ca },
+        selected,
+        pairing,
+    }
 }
 
 /// Means over samples (each sample counts once; CA over the samples that have it).
@@ -185,7 +227,13 @@ pub fn summarise<'a>(metrics: impl IntoIterator<Item = &'a SampleMetrics>) -> Su
         }
     }
     let d = n.max(1) as f64;
-    Summary { samples: n, ma: ma / d, scd: scd / d, pa: pa / d, ca: if nca > 0 { ca / nca as f64 } else { f64::NAN } }
+    Summary {
+        samples: n,
+        ma: ma / d,
+        scd: scd / d,
+        pa: pa / d,
+        ca: if nca > 0 { ca / nca as f64 } else { f64::NAN },
+    }
 }
 
 #[cfg(test)]
@@ -207,7 +255,12 @@ mod tests {
         PreparedShape {
             id: id.into(),
             part_pcs: vec![vec![[0.0, 0.0, 0.0]]; p],
-            part_poses: (0..p).map(|i| Pose { t: [i as f32, 0.0, 0.0], ..Pose::IDENTITY }).collect(),
+            part_poses: (0..p)
+                .map(|i| Pose {
+                    t: [i as f32, 0.0, 0.0],
+                    ..Pose::IDENTITY
+                })
+                .collect(),
             part_ids: classes.to_vec(),
             geo_part_ids: classes.to_vec(),
             contact_points: contacts,
@@ -217,22 +270,56 @@ mod tests {
     }
 
     fn at(x: f32) -> Pose {
-        Pose { t: [x, 0.0, 0.0], ..Pose::IDENTITY }
+        Pose {
+            t: [x, 0.0, 0.0],
+            ..Pose::IDENTITY
+        }
     }
 
     #[test]
     fn perfect_prediction_scores_one_and_zero_scd() {
         let shapes = vec![line_shape("a", &[0, 1, 2])];
-        let sample = Sample { shape: 0, missing: vec![1], toolkit: vec![Candidate { shape: 0, part: 0, correct: false }, Candidate { shape: 0, part: 1, correct: true }] };
+        let sample = Sample {
+            shape: 0,
+            missing: vec![1],
+            toolkit: vec![
+                Candidate {
+                    shape: 0,
+                    part: 0,
+                    correct: false,
+                },
+                Candidate {
+                    shape: 0,
+                    part: 1,
+                    correct: true,
+                },
+            ],
+        };
         let r = score_sample(&shapes, &sample, &[0.1, 0.9], &[at(5.0), at(1.0)]);
         assert_eq!(r.selected, vec![1]);
-        assert_eq!(r.metrics, SampleMetrics { ma: 1.0, scd: 0.0, pa: 1.0, ca: Some(1.0) });
+        assert_eq!(
+            r.metrics,
+            SampleMetrics {
+                ma: 1.0,
+                scd: 0.0,
+                pa: 1.0,
+                ca: Some(1.0)
+            }
+        );
     }
 
     #[test]
     fn known_pose_errors_give_known_values() {
         let shapes = vec![line_shape("a", &[0, 1])];
-        let sample = Sample { shape: 0, missing: vec![1], toolkit: vec![Candidate { shape: 0, part: 1, correct: true }] };
+        let sample = Sample {
+            shape: 0,
+            missing: vec![1],
+            toolkit: vec![Candidate {
+                shape: 0,
+                part: 1,
+                correct: true,
+            }],
+        };
         // Off by 0.2: part Chamfer 0.04 + 0.04 = 0.08 > 0.01 → PA 0; contact distance² 0.04 → CA 0;
         // SCD: {0, 1.2} vs {0, 1}: (0 + 0.04) / 2 each way → 0.04.
         let r = score_sample(&shapes, &sample, &[1.0], &[at(1.2)]);
@@ -249,17 +336,47 @@ mod tests {
     #[test]
     fn match_accuracy_counts_a_multiset_and_never_other_shapes() {
         // Shape 0: legs (class 0) at parts 0, 1, 2; seat (class 1) at part 3. Shape 1: a copy.
-        let shapes = vec![line_shape("a", &[0, 0, 0, 1]), line_shape("b", &[0, 0, 0, 1])];
-        let c = |shape, part| Candidate { shape, part, correct: false };
+        let shapes = vec![
+            line_shape("a", &[0, 0, 0, 1]),
+            line_shape("b", &[0, 0, 0, 1]),
+        ];
+        let c = |shape, part| Candidate {
+            shape,
+            part,
+            correct: false,
+        };
         let poses = vec![Pose::IDENTITY; 4];
         // Two legs missing, two legs of the same shape selected: MA = 1.
-        let s = Sample { shape: 0, missing: vec![0, 1], toolkit: vec![c(0, 2), c(0, 0), c(0, 3), c(1, 1)] };
-        assert_eq!(score_sample(&shapes, &s, &[0.9, 0.8, 0.1, 0.2], &poses).metrics.ma, 1.0);
+        let s = Sample {
+            shape: 0,
+            missing: vec![0, 1],
+            toolkit: vec![c(0, 2), c(0, 0), c(0, 3), c(1, 1)],
+        };
+        assert_eq!(
+            score_sample(&shapes, &s, &[0.9, 0.8, 0.1, 0.2], &poses)
+                .metrics
+                .ma,
+            1.0
+        );
         // A leg and the seat missing, two legs selected: only one is covered: MA = 0.5.
-        let s = Sample { shape: 0, missing: vec![0, 3], toolkit: vec![c(0, 2), c(0, 0), c(0, 3), c(1, 3)] };
-        assert_eq!(score_sample(&shapes, &s, &[0.9, 0.8, 0.1, 0.2], &poses).metrics.ma, 0.5);
+        let s = Sample {
+            shape: 0,
+            missing: vec![0, 3],
+            toolkit: vec![c(0, 2), c(0, 0), c(0, 3), c(1, 3)],
+        };
+        assert_eq!(
+            score_sample(&shapes, &s, &[0.9, 0.8, 0.1, 0.2], &poses)
+                .metrics
+                .ma,
+            0.5
+        );
         // The seat of another shape is never correct: MA = 0.5 (the leg only).
-        assert_eq!(score_sample(&shapes, &s, &[0.9, 0.1, 0.2, 0.8], &poses).metrics.ma, 0.5);
+        assert_eq!(
+            score_sample(&shapes, &s, &[0.9, 0.1, 0.2, 0.8], &poses)
+                .metrics
+                .ma,
+            0.5
+        );
     }
 
     #[test]
@@ -267,10 +384,23 @@ mod tests {
         let mut shape = line_shape("a", &[0, 1]);
         shape.contact_points.iter_mut().for_each(|x| *x = 0.0);
         let shapes = vec![shape];
-        let sample = Sample { shape: 0, missing: vec![1], toolkit: vec![Candidate { shape: 0, part: 1, correct: true }] };
+        let sample = Sample {
+            shape: 0,
+            missing: vec![1],
+            toolkit: vec![Candidate {
+                shape: 0,
+                part: 1,
+                correct: true,
+            }],
+        };
         let r = score_sample(&shapes, &sample, &[1.0], &[at(1.0)]);
         assert_eq!(r.metrics.ca, None);
-        let with = SampleMetrics { ma: 0.0, scd: 1.0, pa: 0.0, ca: Some(0.5) };
+        let with = SampleMetrics {
+            ma: 0.0,
+            scd: 1.0,
+            pa: 0.0,
+            ca: Some(0.5),
+        };
         let s = summarise([&r.metrics, &with]);
         assert_eq!((s.samples, s.ma, s.pa, s.ca), (2, 0.5, 0.5, 0.5));
         assert!((s.scd - 0.5).abs() < 1e-12);

@@ -18,20 +18,36 @@ const BLUE: Rgb<u8> = Rgb([40, 100, 215]);
 /// Whether each selected candidate is correct, counting a multiset: every missing part can be
 /// covered once, by a candidate of its own shape and geometric class.
 pub fn selected_correct(shapes: &HashMap<&str, &PreparedShape>, r: &SampleRecord) -> Vec<bool> {
-    let Some(own) = shapes.get(r.shape.as_str()) else { return vec![false; r.selected.len()] };
+    let Some(own) = shapes.get(r.shape.as_str()) else {
+        return vec![false; r.selected.len()];
+    };
     let missing: Vec<i64> = r.missing.iter().map(|&m| own.geo_part_ids[m]).collect();
-    let chosen: Vec<Option<i64>> = r.selected.iter().map(|&j| &r.toolkit[j]).map(|c| (c.shape == r.shape).then(|| own.geo_part_ids[c.part])).collect();
+    let chosen: Vec<Option<i64>> = r
+        .selected
+        .iter()
+        .map(|&j| &r.toolkit[j])
+        .map(|c| (c.shape == r.shape).then(|| own.geo_part_ids[c.part]))
+        .collect();
     crate::metrics::cover(&missing, &chosen)
 }
 
 fn cloud(points: &[[f32; 3]], pose: &Pose, colour: Rgb<u8>) -> Item {
-    Item::Points { points: pose.apply(points), colour }
+    Item::Points {
+        points: pose.apply(points),
+        colour,
+    }
 }
 
 /// The two-tile picture of one evaluated sample; `None` if its shapes are not in `shapes`.
-pub fn render_sample(shapes: &HashMap<&str, &PreparedShape>, r: &SampleRecord, size: u32) -> Option<RgbImage> {
+pub fn render_sample(
+    shapes: &HashMap<&str, &PreparedShape>,
+    r: &SampleRecord,
+    size: u32,
+) -> Option<RgbImage> {
     let own = shapes.get(r.shape.as_str())?;
-    let given: Vec<usize> = (0..own.num_parts()).filter(|i| !r.missing.contains(i)).collect();
+    let given: Vec<usize> = (0..own.num_parts())
+        .filter(|i| !r.missing.contains(i))
+        .collect();
     let mut predicted = Scene::new();
     let mut truth = Scene::new();
     for &g in &given {
@@ -45,11 +61,24 @@ pub fn render_sample(shapes: &HashMap<&str, &PreparedShape>, r: &SampleRecord, s
     for ((&j, pose), ok) in r.selected.iter().zip(&r.poses).zip(&correct) {
         let c = &r.toolkit[j];
         let src = shapes.get(c.shape.as_str())?;
-        predicted.push(cloud(&src.part_pcs[c.part], &Pose::from_array(pose), if *ok { GREEN } else { RED }));
+        predicted.push(cloud(
+            &src.part_pcs[c.part],
+            &Pose::from_array(pose),
+            if *ok { GREEN } else { RED },
+        ));
     }
     let m = &r.metrics;
-    let caption = format!("{} k={} {}: MA {:.2} PA {:.2}", r.shape, r.k, r.toolkit_kind, m.ma, m.pa);
-    Some(fit_render::sheet::sheet(&[(predicted.render(size, size), caption), (truth.render(size, size), "ground truth".into())], 2))
+    let caption = format!(
+        "{} k={} {}: MA {:.2} PA {:.2}",
+        r.shape, r.k, r.toolkit_kind, m.ma, m.pa
+    );
+    Some(fit_render::sheet::sheet(
+        &[
+            (predicted.render(size, size), caption),
+            (truth.render(size, size), "ground truth".into()),
+        ],
+        2,
+    ))
 }
 
 #[cfg(test)]
@@ -62,7 +91,9 @@ mod tests {
         let n = classes.len();
         PreparedShape {
             id: id.into(),
-            part_pcs: (0..n).map(|i| vec![[i as f32 * 0.1, 0.0, 0.0], [i as f32 * 0.1, 0.1, 0.0]]).collect(),
+            part_pcs: (0..n)
+                .map(|i| vec![[i as f32 * 0.1, 0.0, 0.0], [i as f32 * 0.1, 0.1, 0.0]])
+                .collect(),
             part_poses: vec![Pose::IDENTITY; n],
             part_ids: classes.to_vec(),
             geo_part_ids: classes.to_vec(),
@@ -79,7 +110,10 @@ mod tests {
         let mut b = shape("b", &[0, 1, 1, 2]);
         b.part_pcs.iter_mut().flatten().for_each(|p| p[1] += 0.5);
         let shapes: HashMap<&str, &PreparedShape> = [("a", &a), ("b", &b)].into_iter().collect();
-        let cand = |s: &str, p: usize| CandidateRecord { shape: s.into(), part: p };
+        let cand = |s: &str, p: usize| CandidateRecord {
+            shape: s.into(),
+            part: p,
+        };
         let r = SampleRecord {
             shape: "a".into(),
             k: 2,
@@ -91,11 +125,20 @@ mod tests {
             selected: vec![0, 1, 2],
             poses: vec![Pose::IDENTITY.to_array(); 3],
             identical: false,
-            metrics: SampleMetrics { ma: 0.5, scd: 0.0, pa: 0.0, ca: None },
+            metrics: SampleMetrics {
+                ma: 0.5,
+                scd: 0.0,
+                pa: 0.0,
+                ca: None,
+            },
         };
         assert_eq!(selected_correct(&shapes, &r), vec![true, false, false]);
         let img = render_sample(&shapes, &r, 64).unwrap();
-        let [greenish, reddish] = [(1, 0), (0, 1)].map(|(hi, lo)| img.pixels().filter(|p| i32::from(p.0[hi]) > i32::from(p.0[lo]) + 50 && p.0[2] < 120).count());
+        let [greenish, reddish] = [(1, 0), (0, 1)].map(|(hi, lo)| {
+            img.pixels()
+                .filter(|p| i32::from(p.0[hi]) > i32::from(p.0[lo]) + 50 && p.0[2] < 120)
+                .count()
+        });
         assert!(greenish > 0, "a correct part is drawn green");
         assert!(reddish > 0, "a wrong part is drawn red");
     }

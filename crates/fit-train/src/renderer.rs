@@ -4,10 +4,13 @@
 
 use std::collections::HashMap;
 
+use burn::train::LearnerSummary;
 use burn::train::logger::{EvaluationProgressLogger, TrainingProgressLogger};
 use burn::train::metric::{MetricDefinition, MetricId, NumericEntry};
-use burn::train::renderer::{EvaluationName, MetricState, MetricsRenderer, MetricsRendererEvaluation, MetricsRendererTraining};
-use burn::train::LearnerSummary;
+use burn::train::renderer::{
+    EvaluationName, MetricState, MetricsRenderer, MetricsRendererEvaluation,
+    MetricsRendererTraining,
+};
 use indicatif::ProgressBar;
 
 /// The progress renderer.
@@ -24,7 +27,15 @@ pub struct BarRenderer {
 impl BarRenderer {
     /// A renderer that draws when `show` is set.
     pub fn new(show: bool) -> Self {
-        BarRenderer { show, names: HashMap::new(), last: HashMap::new(), bar: ProgressBar::hidden(), epoch: 1, epochs: 0, split: String::new() }
+        BarRenderer {
+            show,
+            names: HashMap::new(),
+            last: HashMap::new(),
+            bar: ProgressBar::hidden(),
+            epoch: 1,
+            epochs: 0,
+            split: String::new(),
+        }
     }
 
     fn record(&mut self, valid: bool, state: MetricState) {
@@ -33,7 +44,9 @@ impl BarRenderer {
         {
             let v = match value {
                 NumericEntry::Value(v) | NumericEntry::Final(v) => v,
-                NumericEntry::Aggregated { aggregated_value, .. } => aggregated_value,
+                NumericEntry::Aggregated {
+                    aggregated_value, ..
+                } => aggregated_value,
             };
             self.last.insert((valid, name.clone()), v);
             if !valid && name == "loss" {
@@ -43,7 +56,10 @@ impl BarRenderer {
     }
 
     fn value(&self, valid: bool, name: &str) -> f64 {
-        self.last.get(&(valid, name.to_string())).copied().unwrap_or(f64::NAN)
+        self.last
+            .get(&(valid, name.to_string()))
+            .copied()
+            .unwrap_or(f64::NAN)
     }
 }
 
@@ -56,7 +72,10 @@ impl MetricsRendererTraining for BarRenderer {
         self.record(true, state);
     }
 
-    fn on_train_end(&mut self, _summary: Option<LearnerSummary>) -> Result<(), Box<dyn core::error::Error>> {
+    fn on_train_end(
+        &mut self,
+        _summary: Option<LearnerSummary>,
+    ) -> Result<(), Box<dyn core::error::Error>> {
         Ok(())
     }
 }
@@ -66,7 +85,13 @@ impl MetricsRendererEvaluation for BarRenderer {
 }
 
 impl TrainingProgressLogger for BarRenderer {
-    fn start(&mut self, total_epochs: usize, starting_epoch: usize, _total_items: Option<usize>, _label: Option<&str>) {
+    fn start(
+        &mut self,
+        total_epochs: usize,
+        starting_epoch: usize,
+        _total_items: Option<usize>,
+        _label: Option<&str>,
+    ) {
         self.epochs = total_epochs;
         self.epoch = starting_epoch;
     }
@@ -77,8 +102,16 @@ impl TrainingProgressLogger for BarRenderer {
 
     fn start_split(&mut self, split: &str, total_items: usize) {
         self.split = split.to_string();
-        let prefix = if split == "train" { format!("epoch {}/{}", self.epoch, self.epochs) } else { "validate".to_string() };
-        self.bar = fit_data::cli::progress_bar(total_items as u64, self.show, "{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed}, eta {eta})");
+        let prefix = if split == "train" {
+            format!("epoch {}/{}", self.epoch, self.epochs)
+        } else {
+            "validate".to_string()
+        };
+        self.bar = fit_data::cli::progress_bar(
+            total_items as u64,
+            self.show,
+            "{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed}, eta {eta})",
+        );
         self.bar.set_prefix(prefix);
     }
 
@@ -125,6 +158,7 @@ impl MetricsRenderer for BarRenderer {
     fn manual_close(&mut self) {}
 
     fn register_metric(&mut self, definition: MetricDefinition) {
-        self.names.insert(definition.metric_id.clone(), definition.name.to_string());
+        self.names
+            .insert(definition.metric_id.clone(), definition.name.to_string());
     }
 }

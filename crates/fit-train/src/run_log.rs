@@ -29,14 +29,27 @@ pub struct EpochRow {
     pub seconds: f64,
 }
 
-const CSV_HEADER: &str = "epoch,loss,l_c,l_t,l_r,l_s,l_sym,val_ma,val_scd,val_pa,val_ca,val_samples,seconds";
+const CSV_HEADER: &str =
+    "epoch,loss,l_c,l_t,l_r,l_s,l_sym,val_ma,val_scd,val_pa,val_ca,val_samples,seconds";
 
 impl EpochRow {
     fn csv(&self) -> String {
         let (l, v) = (&self.loss, &self.val);
         format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{:.2}",
-            self.epoch, l.total, l.classification, l.translation, l.rotation, l.shape, l.symmetry, v.ma, v.scd, v.pa, v.ca, v.samples, self.seconds
+            self.epoch,
+            l.total,
+            l.classification,
+            l.translation,
+            l.rotation,
+            l.shape,
+            l.symmetry,
+            v.ma,
+            v.scd,
+            v.pa,
+            v.ca,
+            v.samples,
+            self.seconds
         )
     }
 }
@@ -54,18 +67,36 @@ pub fn write_rows(path: &Path, rows: &[EpochRow]) -> Result<(), fit_data::DataEr
 
 /// The rows of a `metrics.csv` up to `epoch` (a resumed run continues the file).
 pub fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
-    let Ok(text) = std::fs::read_to_string(path) else { return Vec::new() };
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Vec::new();
+    };
     text.lines()
         .skip(1)
         .filter_map(|line| {
-            let f: Vec<f64> = line.split(',').map(|x| x.parse::<f64>().unwrap_or(f64::NAN)).collect();
+            let f: Vec<f64> = line
+                .split(',')
+                .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
+                .collect();
             if f.len() != 13 || f[0] as usize > epoch {
                 return None;
             }
             Some(EpochRow {
                 epoch: f[0] as usize,
-                loss: LossTerms { total: f[1], classification: f[2], translation: f[3], rotation: f[4], shape: f[5], symmetry: f[6] },
-                val: Summary { ma: f[7], scd: f[8], pa: f[9], ca: f[10], samples: f[11] as usize },
+                loss: LossTerms {
+                    total: f[1],
+                    classification: f[2],
+                    translation: f[3],
+                    rotation: f[4],
+                    shape: f[5],
+                    symmetry: f[6],
+                },
+                val: Summary {
+                    ma: f[7],
+                    scd: f[8],
+                    pa: f[9],
+                    ca: f[10],
+                    samples: f[11] as usize,
+                },
                 seconds: f[12],
             })
         })
@@ -105,7 +136,10 @@ impl RunLog {
     }
 
     fn get(&self, split: &str, name: &str) -> f64 {
-        self.finals.get(&(split.to_string(), name.to_string())).copied().unwrap_or(f64::NAN)
+        self.finals
+            .get(&(split.to_string(), name.to_string()))
+            .copied()
+            .unwrap_or(f64::NAN)
     }
 
     fn end_epoch(&mut self, epoch: usize) {
@@ -113,8 +147,21 @@ impl RunLog {
         let v = |n| self.get("valid", n);
         let row = EpochRow {
             epoch,
-            loss: LossTerms { total: t("loss"), classification: t("l_c"), translation: t("l_t"), rotation: t("l_r"), shape: t("l_s"), symmetry: t("l_sym") },
-            val: Summary { ma: v("val_ma"), scd: v("val_scd"), pa: v("val_pa"), ca: v("val_ca"), samples: self.val_samples },
+            loss: LossTerms {
+                total: t("loss"),
+                classification: t("l_c"),
+                translation: t("l_t"),
+                rotation: t("l_r"),
+                shape: t("l_s"),
+                symmetry: t("l_sym"),
+            },
+            val: Summary {
+                ma: v("val_ma"),
+                scd: v("val_scd"),
+                pa: v("val_pa"),
+                ca: v("val_ca"),
+                samples: self.val_samples,
+            },
             seconds: self.epoch_started.elapsed().as_secs_f64(),
         };
         self.epoch_started = Instant::now();
@@ -122,10 +169,17 @@ impl RunLog {
         let mut rows = self.rows.lock().unwrap_or_else(|e| e.into_inner());
         rows.retain(|r| r.epoch < epoch);
         rows.push(row);
-        let written = write_rows(&self.out.join("metrics.csv"), &rows).map_err(|e| format!("{}: {e}", self.out.join("metrics.csv").display()));
-        let drawn = written.and_then(|()| crate::plot::write_png(&rows, &self.out.join("curves.png")).map_err(|e| format!("{e:#}")));
+        let written = write_rows(&self.out.join("metrics.csv"), &rows)
+            .map_err(|e| format!("{}: {e}", self.out.join("metrics.csv").display()));
+        let drawn = written.and_then(|()| {
+            crate::plot::write_png(&rows, &self.out.join("curves.png"))
+                .map_err(|e| format!("{e:#}"))
+        });
         if let Err(e) = drawn {
-            self.error.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(e);
+            self.error
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .get_or_insert(e);
         }
     }
 }
@@ -133,19 +187,28 @@ impl RunLog {
 impl MetricLogger for RunLog {
     fn log(&mut self, update: MetricsUpdate, _epoch: usize, split: &Split) {
         for u in update.entries_numeric {
-            if let (Some(NumericEntry::Final(value)), Some(name)) = (&u.numeric_entry, self.names.get(&u.entry.metric_id)) {
-                self.finals.insert((split.to_string(), name.clone()), *value);
+            if let (Some(NumericEntry::Final(value)), Some(name)) =
+                (&u.numeric_entry, self.names.get(&u.entry.metric_id))
+            {
+                self.finals
+                    .insert((split.to_string(), name.clone()), *value);
             }
         }
     }
 
-    fn read_numeric(&mut self, name: &str, _epoch: usize, _split: &Split) -> Result<Vec<NumericEntry>, String> {
+    fn read_numeric(
+        &mut self,
+        name: &str,
+        _epoch: usize,
+        _split: &Split,
+    ) -> Result<Vec<NumericEntry>, String> {
         // burn's file logger, registered beside this one, answers these queries.
         Err(format!("{name}: not kept by the metrics.csv logger"))
     }
 
     fn log_metric_definition(&mut self, definition: MetricDefinition) {
-        self.names.insert(definition.metric_id.clone(), definition.name.to_string());
+        self.names
+            .insert(definition.metric_id.clone(), definition.name.to_string());
     }
 
     fn log_epoch_summary(&mut self, summary: EpochSummary) {

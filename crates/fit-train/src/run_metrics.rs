@@ -8,7 +8,10 @@ use std::sync::Arc;
 
 use burn::tensor::TensorReadError;
 use burn::train::metric::state::{FormatOptions, NumericMetricState};
-use burn::train::metric::{Adaptor, Metric, MetricAttributes, MetricMetadata, MetricName, Numeric, NumericAttributes, NumericEntry, SerializedEntry};
+use burn::train::metric::{
+    Adaptor, Metric, MetricAttributes, MetricMetadata, MetricName, Numeric, NumericAttributes,
+    NumericEntry, SerializedEntry,
+};
 
 use crate::trainee::{TrainStepOutput, ValStepOutput};
 
@@ -24,7 +27,11 @@ pub struct Mean<K> {
 
 impl<K> Mean<K> {
     fn new(value: f64, count: usize) -> Self {
-        Mean { value, count, _kind: PhantomData }
+        Mean {
+            value,
+            count,
+            _kind: PhantomData,
+        }
     }
 }
 
@@ -46,7 +53,11 @@ pub struct MeanMetric<K: Quantity> {
 
 impl<K: Quantity> Default for MeanMetric<K> {
     fn default() -> Self {
-        MeanMetric { name: Arc::new(K::NAME.to_string()), state: NumericMetricState::default(), _kind: PhantomData }
+        MeanMetric {
+            name: Arc::new(K::NAME.to_string()),
+            state: NumericMetricState::default(),
+            _kind: PhantomData,
+        }
     }
 }
 
@@ -58,16 +69,28 @@ impl<K: Quantity> Metric for MeanMetric<K> {
     }
 
     fn attributes(&self) -> MetricAttributes {
-        NumericAttributes { unit: None, higher_is_better: K::HIGHER_IS_BETTER }.into()
+        NumericAttributes {
+            unit: None,
+            higher_is_better: K::HIGHER_IS_BETTER,
+        }
+        .into()
     }
 
-    fn update(&mut self, item: &Mean<K>, _metadata: &MetricMetadata) -> Result<SerializedEntry, TensorReadError> {
+    fn update(
+        &mut self,
+        item: &Mean<K>,
+        _metadata: &MetricMetadata,
+    ) -> Result<SerializedEntry, TensorReadError> {
         self.state.update(item.value, item.count);
-        Ok(self.state.compute_update(FormatOptions::new(self.name()).precision(4)))
+        Ok(self
+            .state
+            .compute_update(FormatOptions::new(self.name()).precision(4)))
     }
 
     fn compute(&mut self) -> Result<SerializedEntry, TensorReadError> {
-        Ok(self.state.compute_final(FormatOptions::new(self.name()).precision(4)))
+        Ok(self
+            .state
+            .compute_final(FormatOptions::new(self.name()).precision(4)))
     }
 
     fn clear(&mut self) {
@@ -167,13 +190,29 @@ mod tests {
     use burn::data::dataloader::Progress;
 
     fn meta() -> MetricMetadata {
-        MetricMetadata { progress: Progress::new(1, 1, None), iteration: Some(1), lr: None }
+        MetricMetadata {
+            progress: Progress::new(1, 1, None),
+            iteration: Some(1),
+            lr: None,
+        }
     }
 
     #[test]
     fn epoch_value_is_the_per_sample_mean_over_unequal_batches() {
-        let m = |ma: f64, ca: Option<f64>| SampleMetrics { ma, scd: 0.0, pa: 0.0, ca };
-        let batches = [ValStepOutput { metrics: vec![m(1.0, Some(1.0)), m(1.0, None), m(0.0, Some(0.0))] }, ValStepOutput { metrics: vec![m(0.0, None)] }];
+        let m = |ma: f64, ca: Option<f64>| SampleMetrics {
+            ma,
+            scd: 0.0,
+            pa: 0.0,
+            ca,
+        };
+        let batches = [
+            ValStepOutput {
+                metrics: vec![m(1.0, Some(1.0)), m(1.0, None), m(0.0, Some(0.0))],
+            },
+            ValStepOutput {
+                metrics: vec![m(0.0, None)],
+            },
+        ];
         let mut ma = MeanMetric::<ValMa>::default();
         let mut ca = MeanMetric::<ValCa>::default();
         for b in &batches {

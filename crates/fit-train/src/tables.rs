@@ -26,20 +26,41 @@ pub fn table1(records: &[SampleRecord]) -> Vec<Row> {
     keys.sort();
     keys.dedup();
     keys.into_iter()
-        .map(|(k, t)| Row { k, group: t.to_string(), proportion: 1.0, summary: summarise(records.iter().filter(|r| r.k == k && r.toolkit_kind == t).map(|r| &r.metrics)) })
+        .map(|(k, t)| Row {
+            k,
+            group: t.to_string(),
+            proportion: 1.0,
+            summary: summarise(
+                records
+                    .iter()
+                    .filter(|r| r.k == k && r.toolkit_kind == t)
+                    .map(|r| &r.metrics),
+            ),
+        })
         .collect()
 }
 
 /// Table 3 rows (k = 2, per toolkit, identical vs non-identical pairs).
 pub fn table3(records: &[SampleRecord]) -> Vec<Row> {
     let mut out = Vec::new();
-    let mut kinds: Vec<&str> = records.iter().filter(|r| r.k == 2).map(|r| r.toolkit_kind).collect();
+    let mut kinds: Vec<&str> = records
+        .iter()
+        .filter(|r| r.k == 2)
+        .map(|r| r.toolkit_kind)
+        .collect();
     kinds.sort();
     kinds.dedup();
     for t in kinds {
-        let all: Vec<&SampleRecord> = records.iter().filter(|r| r.k == 2 && r.toolkit_kind == t).collect();
+        let all: Vec<&SampleRecord> = records
+            .iter()
+            .filter(|r| r.k == 2 && r.toolkit_kind == t)
+            .collect();
         for (name, ident) in [("identical", true), ("non-identical", false)] {
-            let group: Vec<&SampleRecord> = all.iter().copied().filter(|r| r.identical == ident).collect();
+            let group: Vec<&SampleRecord> = all
+                .iter()
+                .copied()
+                .filter(|r| r.identical == ident)
+                .collect();
             out.push(Row {
                 k: 2,
                 group: format!("{t} / {name}"),
@@ -52,7 +73,11 @@ pub fn table3(records: &[SampleRecord]) -> Vec<Row> {
 }
 
 fn pct(x: f64) -> String {
-    if x.is_nan() { "n/a".into() } else { format!("{:.2}", 100.0 * x) }
+    if x.is_nan() {
+        "n/a".into()
+    } else {
+        format!("{:.2}", 100.0 * x)
+    }
 }
 
 /// Markdown in the paper's layout.
@@ -65,8 +90,22 @@ pub fn markdown(rows: &[Row], with_proportion: bool) -> String {
     }
     for r in rows {
         let m = &r.summary;
-        let prop = if with_proportion { format!(" {} |", pct(r.proportion)) } else { String::new() };
-        s.push_str(&format!("| {} | {} |{} {} | {:.4} | {} | {} | {} |\n", r.k, r.group, prop, pct(m.ma), m.scd, pct(m.pa), pct(m.ca), m.samples));
+        let prop = if with_proportion {
+            format!(" {} |", pct(r.proportion))
+        } else {
+            String::new()
+        };
+        s.push_str(&format!(
+            "| {} | {} |{} {} | {:.4} | {} | {} | {} |\n",
+            r.k,
+            r.group,
+            prop,
+            pct(m.ma),
+            m.scd,
+            pct(m.pa),
+            pct(m.ca),
+            m.samples
+        ));
     }
     s
 }
@@ -76,7 +115,10 @@ pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from("k,group,proportion,samples,ma,scd,pa,ca\n");
     for r in rows {
         let m = &r.summary;
-        s.push_str(&format!("{},{},{},{},{},{},{},{}\n", r.k, r.group, r.proportion, m.samples, m.ma, m.scd, m.pa, m.ca));
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{}\n",
+            r.k, r.group, r.proportion, m.samples, m.ma, m.scd, m.pa, m.ca
+        ));
     }
     s
 }
@@ -89,15 +131,29 @@ pub fn compare_markdown(runs: &[(String, Vec<Row>)], with_proportion: bool) -> S
         "| run | k | toolkit | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |\n|---|---|---|---|---|---|---|---|\n"
     });
     // Rows grouped by (k, toolkit) so the runs of one setting sit together, as in the paper.
-    let mut keys: Vec<(usize, String)> = runs.iter().flat_map(|(_, rows)| rows.iter().map(|r| (r.k, r.group.clone()))).collect();
+    let mut keys: Vec<(usize, String)> = runs
+        .iter()
+        .flat_map(|(_, rows)| rows.iter().map(|r| (r.k, r.group.clone())))
+        .collect();
     keys.sort();
     keys.dedup();
     for (k, group) in keys {
         for (name, rows) in runs {
             for r in rows.iter().filter(|r| r.k == k && r.group == group) {
                 let m = &r.summary;
-                let prop = if with_proportion { format!(" {} |", pct(r.proportion)) } else { String::new() };
-                s.push_str(&format!("| {name} | {k} | {group} |{prop} {} | {:.4} | {} | {} | {} |\n", pct(m.ma), m.scd, pct(m.pa), pct(m.ca), m.samples));
+                let prop = if with_proportion {
+                    format!(" {} |", pct(r.proportion))
+                } else {
+                    String::new()
+                };
+                s.push_str(&format!(
+                    "| {name} | {k} | {group} |{prop} {} | {:.4} | {} | {} | {} |\n",
+                    pct(m.ma),
+                    m.scd,
+                    pct(m.pa),
+                    pct(m.ca),
+                    m.samples
+                ));
             }
         }
     }
@@ -110,7 +166,10 @@ pub fn compare_csv(runs: &[(String, Vec<Row>)]) -> String {
     for (name, rows) in runs {
         for r in rows {
             let m = &r.summary;
-            s.push_str(&format!("{name},{},{},{},{},{},{},{},{}\n", r.k, r.group, r.proportion, m.samples, m.ma, m.scd, m.pa, m.ca));
+            s.push_str(&format!(
+                "{name},{},{},{},{},{},{},{},{}\n",
+                r.k, r.group, r.proportion, m.samples, m.ma, m.scd, m.pa, m.ca
+            ));
         }
     }
     s
@@ -121,15 +180,39 @@ mod tests {
     use super::*;
 
     fn row(k: usize, group: &str, ma: f64) -> Row {
-        Row { k, group: group.into(), proportion: 1.0, summary: Summary { ma, scd: 0.001, pa: 0.5, ca: f64::NAN, samples: 10 } }
+        Row {
+            k,
+            group: group.into(),
+            proportion: 1.0,
+            summary: Summary {
+                ma,
+                scd: 0.001,
+                pa: 0.5,
+                ca: f64::NAN,
+                samples: 10,
+            },
+        }
     }
 
     #[test]
     fn comparison_groups_settings_and_labels_runs() {
-        let runs = vec![("fit".to_string(), vec![row(1, "original", 0.9), row(2, "original", 0.7)]), ("random".to_string(), vec![row(1, "original", 0.2)])];
+        let runs = vec![
+            (
+                "fit".to_string(),
+                vec![row(1, "original", 0.9), row(2, "original", 0.7)],
+            ),
+            ("random".to_string(), vec![row(1, "original", 0.2)]),
+        ];
         let md = compare_markdown(&runs, false);
         let lines: Vec<&str> = md.lines().skip(2).collect();
-        assert_eq!(lines, ["| fit | 1 | original | 90.00 | 0.0010 | 50.00 | n/a | 10 |", "| random | 1 | original | 20.00 | 0.0010 | 50.00 | n/a | 10 |", "| fit | 2 | original | 70.00 | 0.0010 | 50.00 | n/a | 10 |"]);
+        assert_eq!(
+            lines,
+            [
+                "| fit | 1 | original | 90.00 | 0.0010 | 50.00 | n/a | 10 |",
+                "| random | 1 | original | 20.00 | 0.0010 | 50.00 | n/a | 10 |",
+                "| fit | 2 | original | 70.00 | 0.0010 | 50.00 | n/a | 10 |"
+            ]
+        );
         assert_eq!(compare_csv(&runs).lines().count(), 4);
     }
 }

@@ -12,7 +12,7 @@ use burn::train::{InferenceStep, TrainOutput, TrainStep};
 use fit_data::toolkit::ToolkitKind;
 use fit_model::loss::LossTerms;
 use fit_model::matcher::match_output;
-use fit_model::{Model, FitInput, LossConfig};
+use fit_model::{FitInput, LossConfig, Model};
 
 use crate::eval::{Predictor, predict_and_score};
 use crate::loader::{TrainItem, ValItem};
@@ -76,19 +76,33 @@ impl TrainStep for Trainee {
     fn step(&self, item: TrainItem) -> TrainOutput<TrainStepOutput> {
         let Some(batch) = item.batch else {
             // This device's share of a small last batch is empty: no gradients.
-            return TrainOutput { grads: GradientsParams::new(), item: TrainStepOutput::default() };
+            return TrainOutput {
+                grads: GradientsParams::new(),
+                item: TrainStepOutput::default(),
+            };
         };
         let device = self.device();
         device.seed(item.dropout_seed);
         let output = self.fit.forward(&FitInput::from_batch(&batch, &device));
         let matches = match_output(&batch, &output, self.loss.match_points);
         let loss = self.loss.forward(&output, &batch, &matches);
-        let out = TrainStepOutput { terms: loss.terms, assemblies: batch.size };
+        let out = TrainStepOutput {
+            terms: loss.terms,
+            assemblies: batch.size,
+        };
         if !loss.terms.total.is_finite() {
             // Stop before any weight sees this step; burn-train writes no checkpoint for an
             // interrupted epoch, so the last good one stays.
-            item.interrupter.stop(Some(&format!("non-finite loss at epoch {}, batch {} ({:?})", item.epoch, item.index + 1, loss.terms)));
-            return TrainOutput { grads: GradientsParams::new(), item: out };
+            item.interrupter.stop(Some(&format!(
+                "non-finite loss at epoch {}, batch {} ({:?})",
+                item.epoch,
+                item.index + 1,
+                loss.terms
+            )));
+            return TrainOutput {
+                grads: GradientsParams::new(),
+                item: out,
+            };
         }
         let grads = (loss.total * item.weight).backward();
         TrainOutput::new(self, grads, out)
@@ -101,7 +115,16 @@ impl InferenceStep for Trainee {
 
     fn step(&self, item: ValItem) -> ValStepOutput {
         let device = self.device();
-        let records = predict_and_score(&Predictor::Model(&self.fit, &device), &item.shapes, &item.samples, self.val_batch, ToolkitKind::Original, self.known_parts);
-        ValStepOutput { metrics: records.into_iter().map(|r| r.metrics).collect() }
+        let records = predict_and_score(
+            &Predictor::Model(&self.fit, &device),
+            &item.shapes,
+            &item.samples,
+            self.val_batch,
+            ToolkitKind::Original,
+            self.known_parts,
+        );
+        ValStepOutput {
+            metrics: records.into_iter().map(|r| r.metrics).collect(),
+        }
     }
 }

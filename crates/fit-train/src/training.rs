@@ -21,11 +21,15 @@ use burn::optim::AdamWConfig;
 use burn::optim::lr_scheduler::cosine::CosineAnnealingLrSchedulerConfig;
 use burn::optim::lr_scheduler::module_lr_scheduler::ModuleLrScheduler;
 use burn::prelude::*;
-use burn::train::checkpoint::{ComposedCheckpointingStrategy, KeepLastNCheckpoints, MetricCheckpointingStrategy};
+use burn::tensor::distributed::{DistributedConfig, ReduceOperation};
+use burn::train::checkpoint::{
+    ComposedCheckpointingStrategy, KeepLastNCheckpoints, MetricCheckpointingStrategy,
+};
 use burn::train::logger::FileMetricLogger;
 use burn::train::metric::store::{Aggregate, Direction, Split as MetricSplit};
-use burn::tensor::distributed::{DistributedConfig, ReduceOperation};
-use burn::train::{ExecutionStrategy, Interrupter, Learner, MultiDeviceOptim, SupervisedTraining, TrainingStrategy};
+use burn::train::{
+    ExecutionStrategy, Interrupter, Learner, MultiDeviceOptim, SupervisedTraining, TrainingStrategy,
+};
 
 use fit_data::partnet::Split;
 use fit_data::prepared::Dataset;
@@ -66,62 +70,127 @@ pub struct RunReport {
 
 /// Trains as the config says on `devices` (one, or several for data parallelism), writing
 /// into `cfg.train.out`.
-pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOptions) -> Result<RunReport> {
+pub fn train(
+    cfg: &Config,
+    config_text: &str,
+    devices: &[Device],
+    opts: &RunOptions,
+) -> Result<RunReport> {
     let t = &cfg.train;
     let out = t.out.clone();
-    let Some(device) = devices.first() else { bail!("no device to train on") };
+    let Some(device) = devices.first() else {
+        bail!("no device to train on")
+    };
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    let mut train_data = Dataset::load(&cfg.data.prep, Split::Train).context("loading the training split")?;
-    let val_data = Dataset::load(&cfg.data.prep, Split::Val).context("loading the validation split")?;
+    let mut train_data =
+        Dataset::load(&cfg.data.prep, Split::Train).context("loading the training split")?;
+    let val_data =
+        Dataset::load(&cfg.data.prep, Split::Val).context("loading the validation split")?;
     if t.max_train_shapes > 0 {
         train_data.shapes.truncate(t.max_train_shapes);
     }
     if train_data.shapes.is_empty() {
-        bail!("{}: the training split has no shapes", cfg.data.prep.display());
+        bail!(
+            "{}: the training split has no shapes",
+            cfg.data.prep.display()
+        );
     }
     // burn 0.22 implements DDP's all-reduce for CUDA (and remote) devices only; elsewhere it
     // panics mid-launch.
     if opts.ddp && devices.len() > 1 && !devices.iter().all(|d| format!("{d:?}").contains("Cuda")) {
-        bail!("--ddp: burn 0.22 runs DDP's all-reduce on CUDA devices only; without --ddp the multi-device strategy trains on {devices:?}");
+        bail!(
+            "--ddp: burn 0.22 runs DDP's all-reduce on CUDA devices only; without --ddp the multi-device strategy trains on {devices:?}"
+        );
     }
     if t.batch_size < devices.len() {
-        bail!("train.batch_size = {} is smaller than the {} devices it is split across", t.batch_size, devices.len());
+        bail!(
+            "train.batch_size = {} is smaller than the {} devices it is split across",
+            t.batch_size,
+            devices.len()
+        );
     }
 
-    let resumed = if opts.resume { checkpoint::latest_complete(&out) } else { None };
+    let resumed = if opts.resume {
+        checkpoint::latest_complete(&out)
+    } else {
+        None
+    };
     if let Some(epoch) = resumed {
-        let saved = Config::load(&out.join("config.toml")).with_context(|| format!("{}: cannot resume", out.display()))?;
+        let saved = Config::load(&out.join("config.toml"))
+            .with_context(|| format!("{}: cannot resume", out.display()))?;
         if saved.model != cfg.model {
-            bail!("{}: the run was trained with a different [model]; resume with the config it was trained with", out.join("config.toml").display());
+            bail!(
+                "{}: the run was trained with a different [model]; resume with the config it was trained with",
+                out.join("config.toml").display()
+            );
         }
         checkpoint::check_resumable(&out, epoch, &cfg.model, device)?;
     }
     let done = resumed.unwrap_or(0);
-    checkpoint::clear_after(&out, done).with_context(|| format!("clearing {} after epoch {done}", out.display()))?;
+    checkpoint::clear_after(&out, done)
+        .with_context(|| format!("clearing {} after epoch {done}", out.display()))?;
     let csv_path = out.join("metrics.csv");
-    let rows = if done > 0 { read_rows(&csv_path, done) } else { Vec::new() };
-    fit_data::io::write_atomic(&out.join("config.toml"), |w| w.write_all(config_text.as_bytes()))?;
+    let rows = if done > 0 {
+        read_rows(&csv_path, done)
+    } else {
+        Vec::new()
+    };
+    fit_data::io::write_atomic(&out.join("config.toml"), |w| {
+        w.write_all(config_text.as_bytes())
+    })?;
     write_rows(&csv_path, &rows).with_context(|| format!("writing {}", csv_path.display()))?;
-    let last = if opts.stop_after > 0 { t.epochs.min(done + opts.stop_after) } else { t.epochs };
+    let last = if opts.stop_after > 0 {
+        t.epochs.min(done + opts.stop_after)
+    } else {
+        t.epochs
+    };
     if done >= last {
         return Ok(RunReport { epochs: rows, out });
     }
 
     let ad = device.clone().autodiff();
     ad.seed(t.seed);
-    let model = checkpoint::trainee(&cfg.model, &cfg.loss, cfg.eval.batch_size, cfg.eval.known_parts, &ad);
-    let optim = AdamWConfig::new().with_weight_decay(t.weight_decay as f32).init();
+    let model = checkpoint::trainee(
+        &cfg.model,
+        &cfg.loss,
+        cfg.eval.batch_size,
+        cfg.eval.known_parts,
+        &ad,
+    );
+    let optim = AdamWConfig::new()
+        .with_weight_decay(t.weight_decay as f32)
+        .init();
     let steps = train_data.shapes.len().div_ceil(t.batch_size);
     let scheduler: ModuleLrScheduler = match t.lr_schedule {
         LrSchedule::Constant => t.learning_rate.into(),
-        LrSchedule::Cosine => CosineAnnealingLrSchedulerConfig::new(t.learning_rate, (steps * t.epochs).max(1)).init().map_err(|e| anyhow::anyhow!("train.lr_schedule = cosine: {e}"))?,
+        LrSchedule::Cosine => {
+            CosineAnnealingLrSchedulerConfig::new(t.learning_rate, (steps * t.epochs).max(1))
+                .init()
+                .map_err(|e| anyhow::anyhow!("train.lr_schedule = cosine: {e}"))?
+        }
     };
     let learner = Learner::new(model, optim, scheduler);
 
     let interrupter = Interrupter::new();
-    let plan = TrainPlan { batch_size: t.batch_size, k_max: t.k_max, negatives: t.negatives, seed: t.seed };
-    let train_loader = TrainLoader::new(Arc::new(train_data.shapes), plan, done + 1, interrupter.clone());
-    let val_samples = limited_samples(&val_data.shapes, 1, ToolkitKind::Original, cfg.eval.seed, t.val_samples);
+    let plan = TrainPlan {
+        batch_size: t.batch_size,
+        k_max: t.k_max,
+        negatives: t.negatives,
+        seed: t.seed,
+    };
+    let train_loader = TrainLoader::new(
+        Arc::new(train_data.shapes),
+        plan,
+        done + 1,
+        interrupter.clone(),
+    );
+    let val_samples = limited_samples(
+        &val_data.shapes,
+        1,
+        ToolkitKind::Original,
+        cfg.eval.seed,
+        t.val_samples,
+    );
     let n_val = val_samples.len();
     let val_shapes = Arc::new(val_data.shapes);
     let val_loader = ValLoader::new(val_shapes.clone(), val_samples, cfg.eval.batch_size);
@@ -133,18 +202,38 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
         .add(KeepLastNCheckpoints::new(1))
         .add(if cfg.eval.known_parts {
             // No MA with the parts known: the best epoch is the one with the best PA.
-            MetricCheckpointingStrategy::new(&MeanMetric::<ValPa>::default(), Aggregate::Mean, Direction::Highest, MetricSplit::Valid)
+            MetricCheckpointingStrategy::new(
+                &MeanMetric::<ValPa>::default(),
+                Aggregate::Mean,
+                Direction::Highest,
+                MetricSplit::Valid,
+            )
         } else {
-            MetricCheckpointingStrategy::new(&MeanMetric::<ValMa>::default(), Aggregate::Mean, Direction::Highest, MetricSplit::Valid)
+            MetricCheckpointingStrategy::new(
+                &MeanMetric::<ValMa>::default(),
+                Aggregate::Mean,
+                Direction::Highest,
+                MetricSplit::Valid,
+            )
         })
         .build();
     let strategy: TrainingStrategy<_> = if devices.len() == 1 {
         ExecutionStrategy::SingleDevice(ad.clone()).into()
     } else if opts.ddp {
         // Sum: each shard's loss is already weighted by its share of the batch.
-        ExecutionStrategy::ddp(devices.iter().map(|d| d.clone().autodiff()).collect(), DistributedConfig { all_reduce_op: ReduceOperation::Sum }).into()
+        ExecutionStrategy::ddp(
+            devices.iter().map(|d| d.clone().autodiff()).collect(),
+            DistributedConfig {
+                all_reduce_op: ReduceOperation::Sum,
+            },
+        )
+        .into()
     } else {
-        ExecutionStrategy::MultiDevice(devices.iter().map(|d| d.clone().autodiff()).collect(), MultiDeviceOptim::OptimMainDevice).into()
+        ExecutionStrategy::MultiDevice(
+            devices.iter().map(|d| d.clone().autodiff()).collect(),
+            MultiDeviceOptim::OptimMainDevice,
+        )
+        .into()
     };
     let mut training = SupervisedTraining::new(&out, Arc::new(train_loader), Arc::new(val_loader))
         .with_interrupter(interrupter.clone())
@@ -162,7 +251,11 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
         // burn's file logger first: it answers the best-epoch queries.
         .with_metric_logger(FileMetricLogger::new(&out))
         .with_metric_logger(run_log)
-        .with_custom_checkpointers(AtomicCheckpointer::new(&ckpt_dir, "model"), AtomicCheckpointer::new(&ckpt_dir, "optim"), AtomicCheckpointer::new(&ckpt_dir, "scheduler"))
+        .with_custom_checkpointers(
+            AtomicCheckpointer::new(&ckpt_dir, "model"),
+            AtomicCheckpointer::new(&ckpt_dir, "optim"),
+            AtomicCheckpointer::new(&ckpt_dir, "scheduler"),
+        )
         .with_checkpointing_strategy(keep)
         .renderer(Box::new(BarRenderer::new(opts.progress)))
         .num_epochs(last);
@@ -181,16 +274,34 @@ pub fn train(cfg: &Config, config_text: &str, devices: &[Device], opts: &RunOpti
     if let Some(stop) = result.interrupted {
         let reason = stop.reason.unwrap_or_else(|| "interrupted".into());
         let kept = match checkpoint::latest_complete(&out) {
-            Some(e) => format!("the last good checkpoint (epoch {e}) is kept in {}", checkpoint::dir(&out).display()),
+            Some(e) => format!(
+                "the last good checkpoint (epoch {e}) is kept in {}",
+                checkpoint::dir(&out).display()
+            ),
             None => "no checkpoint was written yet".into(),
         };
         bail!("{reason}; training stopped, {kept}");
     }
     // The --k auto threshold of fit-complete, from the best checkpoint.
     if let Some(best) = checkpoint::best(&out) {
-        let resolved = checkpoint::Resolved { run: out.clone(), epoch: best, model_file: checkpoint::file(&out, "model", best), model: cfg.model.clone(), known_parts: cfg.eval.known_parts };
+        let resolved = checkpoint::Resolved {
+            run: out.clone(),
+            epoch: best,
+            model_file: checkpoint::file(&out, "model", best),
+            model: cfg.model.clone(),
+            known_parts: cfg.eval.known_parts,
+        };
         let fit = checkpoint::load(&resolved, device)?;
-        let cal = calibration::calibrate(&fit, device, &val_shapes, t.k_max, cfg.eval.seed, t.val_samples, cfg.eval.batch_size, best);
+        let cal = calibration::calibrate(
+            &fit,
+            device,
+            &val_shapes,
+            t.k_max,
+            cfg.eval.seed,
+            t.val_samples,
+            cfg.eval.batch_size,
+            best,
+        );
         fit_data::io::write_json(&calibration::path(&out), &cal)?;
     }
     Ok(RunReport { epochs: rows, out })
@@ -201,11 +312,17 @@ pub fn parameters(model: &Model) -> Vec<f32> {
     struct Collect(Vec<f32>);
     impl burn::module::ModuleVisitor for Collect {
         fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
-            self.0.extend(param.val().into_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default());
+            self.0.extend(
+                param
+                    .val()
+                    .into_data()
+                    .convert::<f32>()
+                    .try_to_vec::<f32>()
+                    .unwrap_or_default(),
+            );
         }
     }
     let mut c = Collect(Vec::new());
     model.visit(&mut c);
     c.0
 }
-

@@ -86,14 +86,21 @@ enum Command {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Synth { category, count, seed, out, preview } => {
+        Command::Synth {
+            category,
+            count,
+            seed,
+            out,
+            preview,
+        } => {
             let splits = fit_data::synth::generate(&category, count, seed, &out)?;
             if let Some(png) = preview {
                 let mut ids: Vec<String> = splits.iter().flatten().cloned().collect();
                 ids.sort();
                 ids.truncate(16);
                 let sheet = fit_data::preview::contact_sheet(&out, &ids, 4, 240)?;
-                let bytes = fit_render::png_bytes(&sheet).map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+                let bytes = fit_render::png_bytes(&sheet)
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
                 fit_data::io::write_atomic(&png, |w| w.write_all(&bytes))?;
                 println!("drew {} shapes in {}", ids.len(), png.display());
             }
@@ -105,7 +112,20 @@ fn run(cli: Cli) -> Result<()> {
                 splits[2].len()
             );
         }
-        Command::Prepare { partnet, category, out, splits, points, dense_points, k_max, max_parts, contact_threshold, seed, force, quiet } => {
+        Command::Prepare {
+            partnet,
+            category,
+            out,
+            splits,
+            points,
+            dense_points,
+            k_max,
+            max_parts,
+            contact_threshold,
+            seed,
+            force,
+            quiet,
+        } => {
             let settings = PrepareSettings {
                 points_per_part: points,
                 dense_points: dense_points.unwrap_or(10 * points),
@@ -115,29 +135,52 @@ fn run(cli: Cli) -> Result<()> {
                 seed,
                 ..PrepareSettings::defaults()
             };
-            let opts = PrepareOptions { partnet: partnet.clone(), category: category.clone(), out: out.clone(), split_dir: splits, settings, force, progress: !quiet };
-            let report = prepare(&opts).with_context(|| format!("preparing {category} from {}", partnet.display()))?;
+            let opts = PrepareOptions {
+                partnet: partnet.clone(),
+                category: category.clone(),
+                out: out.clone(),
+                split_dir: splits,
+                settings,
+                force,
+                progress: !quiet,
+            };
+            let report = prepare(&opts)
+                .with_context(|| format!("preparing {category} from {}", partnet.display()))?;
             for (split, r) in &report.splits {
                 let skipped: usize = r.skip_counts.values().sum();
-                let reasons: Vec<String> = r.skip_counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
+                let reasons: Vec<String> = r
+                    .skip_counts
+                    .iter()
+                    .map(|(k, v)| format!("{k} {v}"))
+                    .collect();
                 println!(
                     "{:>5}: {} prepared, {} reused, {} skipped{}",
                     split.name(),
                     r.prepared,
                     r.reused,
                     skipped,
-                    if reasons.is_empty() { String::new() } else { format!(" ({})", reasons.join(", ")) }
+                    if reasons.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" ({})", reasons.join(", "))
+                    }
                 );
             }
             for line in &report.unreadable_meta {
                 eprintln!("skipped folder: {line}");
             }
-            println!("{} semantic classes; output in {}", report.classes, out.display());
+            println!(
+                "{} semantic classes; output in {}",
+                report.classes,
+                out.display()
+            );
         }
         Command::Stats { prep } => {
             let mut stdout = std::io::stdout().lock();
             for split in Split::ALL {
-                let data = Dataset::load(&prep, split).with_context(|| format!("loading the {} split of {}", split.name(), prep.display()))?;
+                let data = Dataset::load(&prep, split).with_context(|| {
+                    format!("loading the {} split of {}", split.name(), prep.display())
+                })?;
                 let text = fit_data::stats::render(&fit_data::stats::split_stats(&data));
                 // A closed pipe (`| head`) ends the output quietly instead of panicking.
                 if let Err(e) = std::io::Write::write_all(&mut stdout, text.as_bytes()) {

@@ -2,9 +2,9 @@
 
 use std::path::Path;
 
+use crate::Result;
 use crate::mesh::TriMesh;
 use crate::partnet::{Meta, Node};
-use crate::Result;
 
 /// A node to build: a group of children, or a leaf part made of one or more meshes (PartNet
 /// leaves may cover several `objs`).
@@ -28,17 +28,26 @@ pub enum Spec {
 
 /// An inner node.
 pub fn group(name: &str, children: Vec<Spec>) -> Spec {
-    Spec::Group { name: name.to_string(), children }
+    Spec::Group {
+        name: name.to_string(),
+        children,
+    }
 }
 
 /// A part of one mesh.
 pub fn leaf(name: &str, mesh: TriMesh) -> Spec {
-    Spec::Leaf { name: name.to_string(), meshes: vec![mesh] }
+    Spec::Leaf {
+        name: name.to_string(),
+        meshes: vec![mesh],
+    }
 }
 
 /// A part made of several meshes.
 pub fn leaf_multi(name: &str, meshes: Vec<TriMesh>) -> Spec {
-    Spec::Leaf { name: name.to_string(), meshes }
+    Spec::Leaf {
+        name: name.to_string(),
+        meshes,
+    }
 }
 
 /// `chair_back` → `Chair Back`.
@@ -46,7 +55,9 @@ fn text_of(name: &str) -> String {
     name.split('_')
         .map(|w| {
             let mut c = w.chars();
-            c.next().map(|f| f.to_uppercase().chain(c).collect::<String>()).unwrap_or_default()
+            c.next()
+                .map(|f| f.to_uppercase().chain(c).collect::<String>())
+                .unwrap_or_default()
         })
         .collect::<Vec<_>>()
         .join(" ")
@@ -79,9 +90,18 @@ impl Spec {
             *next_id += 1;
             match s {
                 Spec::Group { name, children } => {
-                    let children: Vec<Node> = children.into_iter().map(|c| walk(c, next_id, objs)).collect();
+                    let children: Vec<Node> = children
+                        .into_iter()
+                        .map(|c| walk(c, next_id, objs))
+                        .collect();
                     let all = children.iter().flat_map(|c| c.objs.clone()).collect();
-                    Node { text: text_of(&name), name, id, objs: all, children }
+                    Node {
+                        text: text_of(&name),
+                        name,
+                        id,
+                        objs: all,
+                        children,
+                    }
                 }
                 Spec::Leaf { name, meshes } => {
                     let names: Vec<String> = meshes
@@ -92,12 +112,21 @@ impl Spec {
                             n
                         })
                         .collect();
-                    Node { text: text_of(&name), name, id, objs: names, children: Vec::new() }
+                    Node {
+                        text: text_of(&name),
+                        name,
+                        id,
+                        objs: names,
+                        children: Vec::new(),
+                    }
                 }
             }
         }
         let mut objs = Vec::new();
-        let root = self.prune().unwrap_or(Spec::Group { name: "empty".into(), children: vec![] });
+        let root = self.prune().unwrap_or(Spec::Group {
+            name: "empty".into(),
+            children: vec![],
+        });
         let node = walk(root, &mut 0, &mut objs);
         (node, objs)
     }
@@ -111,6 +140,10 @@ pub fn write_shape(dir: &Path, anno_id: &str, category: &str, root: Spec) -> Res
         mesh.write_obj(&shape_dir.join("objs").join(format!("{name}.obj")), name)?;
     }
     crate::io::write_json(&shape_dir.join("result_after_merging.json"), &vec![node])?;
-    let meta = Meta { model_cat: crate::partnet::category_file_name(category), anno_id: anno_id.to_string(), model_id: None };
+    let meta = Meta {
+        model_cat: crate::partnet::category_file_name(category),
+        anno_id: anno_id.to_string(),
+        model_id: None,
+    };
     crate::io::write_json(&shape_dir.join("meta.json"), &meta)
 }

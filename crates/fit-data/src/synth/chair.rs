@@ -28,7 +28,10 @@ pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
     let board = at(cuboid([w / 2.0, t / 2.0, d / 2.0]), [0.0, h - t / 2.0, 0.0]);
     let seat = if rng.random_bool(0.3) {
         let ct = u(rng, 0.02, 0.05);
-        let cushion = at(cuboid([w / 2.0 - 0.02, ct / 2.0, d / 2.0 - 0.02]), [0.0, h + ct / 2.0 - EMBED, 0.0]);
+        let cushion = at(
+            cuboid([w / 2.0 - 0.02, ct / 2.0, d / 2.0 - 0.02]),
+            [0.0, h + ct / 2.0 - EMBED, 0.0],
+        );
         leaf_multi("seat_surface", vec![board, cushion])
     } else {
         leaf("seat_surface", board)
@@ -36,7 +39,11 @@ pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
     let seat_top = h;
 
     let star = rng.random_bool(0.3);
-    let base = if star { star_base(rng, seat_bottom) } else { leg_base(rng, w, d, seat_bottom) };
+    let base = if star {
+        star_base(rng, seat_bottom)
+    } else {
+        leg_base(rng, w, d, seat_bottom)
+    };
     let base_parts = base.leaf_count();
 
     // Back and arms within the remaining part budget.
@@ -44,7 +51,11 @@ pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
     let want_arms = rng.random_bool(0.35) && budget >= 5 + 4;
     let back_budget = budget - if want_arms { 4 } else { 0 };
     let back = back(rng, w, d, t, seat_top, back_budget);
-    let mut children = vec![group("chair_seat", vec![seat]), back, group("chair_base", vec![base])];
+    let mut children = vec![
+        group("chair_seat", vec![seat]),
+        back,
+        group("chair_base", vec![base]),
+    ];
     if want_arms {
         children.push(arms(rng, w, d, seat_top));
     }
@@ -67,10 +78,15 @@ fn leg_base(rng: &mut impl Rng, w: f64, d: f64, seat_bottom: f64) -> Spec {
     let inset = u(rng, 0.0, 0.05);
     let (x, z) = (w / 2.0 - inset - s, d / 2.0 - inset - s);
     let corners = [(-x, -z), (x, -z), (-x, z), (x, z)];
-    let mut parts: Vec<Spec> = corners.iter().map(|&(cx, cz)| leaf("leg", leg_mesh(kind, s, seat_bottom, cx, cz))).collect();
+    let mut parts: Vec<Spec> = corners
+        .iter()
+        .map(|&(cx, cz)| leaf("leg", leg_mesh(kind, s, seat_bottom, cx, cz)))
+        .collect();
     let sh = u(rng, 0.08, 0.25);
     let b = s * 0.6;
-    let stretch = |a: (f64, f64), c: (f64, f64)| leaf("bar_stretcher", bar([a.0, sh, a.1], [c.0, sh, c.1], b));
+    let stretch = |a: (f64, f64), c: (f64, f64)| {
+        leaf("bar_stretcher", bar([a.0, sh, a.1], [c.0, sh, c.1], b))
+    };
     match rng.random_range(0..4u32) {
         0 => {}
         1 => {
@@ -80,7 +96,12 @@ fn leg_base(rng: &mut impl Rng, w: f64, d: f64, seat_bottom: f64) -> Spec {
             parts.push(stretch((-x, 0.0), (x, 0.0)));
         }
         2 => {
-            for (a, c) in [((-x, -z), (-x, z)), ((x, -z), (x, z)), ((-x, -z), (x, -z)), ((-x, z), (x, z))] {
+            for (a, c) in [
+                ((-x, -z), (-x, z)),
+                ((x, -z), (x, z)),
+                ((-x, -z), (x, -z)),
+                ((-x, z), (x, z)),
+            ] {
                 parts.push(stretch(a, c));
             }
         }
@@ -97,13 +118,20 @@ fn star_base(rng: &mut impl Rng, seat_bottom: f64) -> Spec {
     let wheel = u(rng, 0.02, 0.03);
     let hub_y = 2.0 * wheel + 0.03;
     let rc = u(rng, 0.02, 0.035);
-    let column = at(cylinder(rc, seat_bottom - hub_y + EMBED, 20), [0.0, (seat_bottom + hub_y + EMBED) / 2.0, 0.0]);
+    let column = at(
+        cylinder(rc, seat_bottom - hub_y + EMBED, 20),
+        [0.0, (seat_bottom + hub_y + EMBED) / 2.0, 0.0],
+    );
     let len = u(rng, 0.24, 0.32);
     let drop = u(rng, 0.0, 0.03);
     let sb = u(rng, 0.012, 0.02);
     let mut parts = vec![leaf("central_support", column)];
     // Spokes symmetric about x = 0: one points to +z for odd n, pairs at ±45° for n = 4.
-    let start = if n == 5 { std::f64::consts::FRAC_PI_2 } else { std::f64::consts::FRAC_PI_4 };
+    let start = if n == 5 {
+        std::f64::consts::FRAC_PI_2
+    } else {
+        std::f64::consts::FRAC_PI_4
+    };
     let ends: Vec<[f64; 3]> = (0..n)
         .map(|k| {
             let a = start + std::f64::consts::TAU * k as f64 / n as f64;
@@ -119,10 +147,16 @@ fn star_base(rng: &mut impl Rng, seat_bottom: f64) -> Spec {
         let tangent = Vector3::new(-e[2], 0.0, e[0]).normalize();
         let pose = Isometry3::from_parts(
             Translation3::new(e[0], wheel, e[2]),
-            UnitQuaternion::rotation_between(&Vector3::y(), &tangent).unwrap_or_else(UnitQuaternion::identity),
+            UnitQuaternion::rotation_between(&Vector3::y(), &tangent)
+                .unwrap_or_else(UnitQuaternion::identity),
         );
         let w = transform(&cylinder(wheel, wheel * 0.8, 16), &pose);
-        let stem = rod([e[0], wheel, e[2]], [e[0], hub_y - drop, e[2]], wheel * 0.3, 8);
+        let stem = rod(
+            [e[0], wheel, e[2]],
+            [e[0], hub_y - drop, e[2]],
+            wheel * 0.3,
+            8,
+        );
         parts.push(leaf_multi("caster", vec![w, stem]));
     }
     group("star_leg_base", parts)
@@ -132,7 +166,8 @@ fn star_base(rng: &mut impl Rng, seat_bottom: f64) -> Spec {
 fn tilt(mesh: TriMesh, pivot: [f64; 3], angle: f64) -> TriMesh {
     let p = Vector3::from(pivot);
     let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -angle);
-    let iso = Isometry3::from_parts(Translation3::from(p), rot) * Isometry3::translation(-p.x, -p.y, -p.z);
+    let iso = Isometry3::from_parts(Translation3::from(p), rot)
+        * Isometry3::translation(-p.x, -p.y, -p.z);
     transform(&mesh, &iso)
 }
 
@@ -145,18 +180,44 @@ fn back(rng: &mut impl Rng, w: f64, d: f64, t: f64, seat_top: f64, budget: usize
     let y0 = seat_top - t / 2.0; // back parts start inside the seat
     if budget < 5 || rng.random_bool(0.45) {
         let bw = w * u(rng, 0.85, 1.0);
-        let panel = at(cuboid([bw / 2.0, (bh + t / 2.0) / 2.0, bt / 2.0]), [0.0, y0 + (bh + t / 2.0) / 2.0, z0]);
-        return group("chair_back", vec![leaf("back_surface", tilt(panel, pivot, angle))]);
+        let panel = at(
+            cuboid([bw / 2.0, (bh + t / 2.0) / 2.0, bt / 2.0]),
+            [0.0, y0 + (bh + t / 2.0) / 2.0, z0],
+        );
+        return group(
+            "chair_back",
+            vec![leaf("back_surface", tilt(panel, pivot, angle))],
+        );
     }
     let p = u(rng, 0.015, 0.03);
     let xp = w / 2.0 - p;
     let top = y0 + bh + t / 2.0;
     let rail_h = u(rng, 0.03, 0.07);
-    let post = |x: f64| tilt(at(cuboid([p, (top - y0) / 2.0, bt / 2.0]), [x, (top + y0) / 2.0, z0]), pivot, angle);
-    let rail = tilt(at(cuboid([xp, rail_h / 2.0, bt / 2.0 * 0.8]), [0.0, top - rail_h / 2.0, z0]), pivot, angle);
+    let post = |x: f64| {
+        tilt(
+            at(
+                cuboid([p, (top - y0) / 2.0, bt / 2.0]),
+                [x, (top + y0) / 2.0, z0],
+            ),
+            pivot,
+            angle,
+        )
+    };
+    let rail = tilt(
+        at(
+            cuboid([xp, rail_h / 2.0, bt / 2.0 * 0.8]),
+            [0.0, top - rail_h / 2.0, z0],
+        ),
+        pivot,
+        angle,
+    );
     let frame = group(
         "back_frame",
-        vec![leaf("back_frame_vertical_bar", post(-xp)), leaf("back_frame_vertical_bar", post(xp)), leaf("back_frame_horizontal_bar", rail)],
+        vec![
+            leaf("back_frame_vertical_bar", post(-xp)),
+            leaf("back_frame_vertical_bar", post(xp)),
+            leaf("back_frame_horizontal_bar", rail),
+        ],
     );
     let max_slats = budget.saturating_sub(3).clamp(1, 5);
     let mut slats = Vec::new();
@@ -166,7 +227,10 @@ fn back(rng: &mut impl Rng, w: f64, d: f64, t: f64, seat_top: f64, budget: usize
         let (y_lo, y_hi) = (seat_top - EMBED, top - rail_h + EMBED);
         for k in 0..n {
             let x = -xp + 2.0 * xp * (k + 1) as f64 / (n + 1) as f64;
-            let m = at(cuboid([sb, (y_hi - y_lo) / 2.0, bt / 2.0 * 0.6]), [x, (y_hi + y_lo) / 2.0, z0]);
+            let m = at(
+                cuboid([sb, (y_hi - y_lo) / 2.0, bt / 2.0 * 0.6]),
+                [x, (y_hi + y_lo) / 2.0, z0],
+            );
             slats.push(leaf("back_surface_vertical_bar", tilt(m, pivot, angle)));
         }
     } else {
@@ -188,8 +252,16 @@ fn arms(rng: &mut impl Rng, w: f64, d: f64, seat_top: f64) -> Spec {
     for side in [-1.0, 1.0] {
         let x = side * (w / 2.0 - a);
         let (zb, zf) = (-d / 2.0, d / 2.0 - u(rng, 0.0, 0.05).min(d / 4.0));
-        let horizontal = if round { rod([x, ah, zb], [x, ah, zf + a], a, 12) } else { bar([x, ah, zb], [x, ah, zf + a], a) };
-        let support = if round { rod([x, seat_top - EMBED, zf], [x, ah, zf], a * 0.8, 12) } else { bar([x, seat_top - EMBED, zf], [x, ah, zf], a * 0.8) };
+        let horizontal = if round {
+            rod([x, ah, zb], [x, ah, zf + a], a, 12)
+        } else {
+            bar([x, ah, zb], [x, ah, zf + a], a)
+        };
+        let support = if round {
+            rod([x, seat_top - EMBED, zf], [x, ah, zf], a * 0.8, 12)
+        } else {
+            bar([x, seat_top - EMBED, zf], [x, ah, zf], a * 0.8)
+        };
         parts.push(leaf("arm_horizontal_bar", horizontal));
         parts.push(leaf("arm_near_vertical_bar", support));
     }

@@ -18,7 +18,11 @@ fn u(rng: &mut impl Rng, lo: f64, hi: f64) -> f64 {
 /// One random lamp.
 pub fn lamp(rng: &mut impl Rng, max_parts: usize) -> Spec {
     let floor = rng.random_bool(0.35);
-    let scale = if floor { u(rng, 1.2, 1.8) } else { u(rng, 0.35, 0.6) };
+    let scale = if floor {
+        u(rng, 1.2, 1.8)
+    } else {
+        u(rng, 0.35, 0.6)
+    };
     let rb = u(rng, 0.06, 0.12) * scale.max(0.8);
     let bh = u(rng, 0.015, 0.04) * scale.max(0.8);
     let base_mesh: TriMesh = match rng.random_range(0..3u32) {
@@ -31,15 +35,25 @@ pub fn lamp(rng: &mut impl Rng, max_parts: usize) -> Spec {
     let mut pole_start = base_top;
     if rng.random_bool(0.3) {
         let ch = bh * 0.6;
-        base_parts.push(leaf("lamp_base_part", at(cylinder(rb * 0.35, ch, 24), [0.0, base_top + ch / 2.0 - EMBED, 0.0])));
+        base_parts.push(leaf(
+            "lamp_base_part",
+            at(
+                cylinder(rb * 0.35, ch, 24),
+                [0.0, base_top + ch / 2.0 - EMBED, 0.0],
+            ),
+        ));
         pole_start = base_top + ch - EMBED;
     }
 
     let twin = rng.random_bool(0.25);
     let head_parts = if twin { 2 * 3 + 1 } else { 3 };
-    let max_segments = max_parts.saturating_sub(base_parts.len() + head_parts).clamp(1, 4);
+    let max_segments = max_parts
+        .saturating_sub(base_parts.len() + head_parts)
+        .clamp(1, 4);
     let n_seg = rng.random_range(1..=max_segments);
-    let joints = n_seg > 1 && rng.random_bool(0.5) && base_parts.len() + head_parts + 2 * n_seg - 1 <= max_parts;
+    let joints = n_seg > 1
+        && rng.random_bool(0.5)
+        && base_parts.len() + head_parts + 2 * n_seg - 1 <= max_parts;
     let pr = u(rng, 0.006, 0.014) * scale.max(0.8);
     let total = scale * u(rng, 0.7, 0.95);
     let mut p = Vector3::new(0.0, pole_start - EMBED, 0.0);
@@ -63,12 +77,33 @@ pub fn lamp(rng: &mut impl Rng, max_parts: usize) -> Spec {
     let finial_torus = rng.random_bool(0.5);
     let head = |centre: Vector3<f64>, parts: &mut Vec<Spec>| {
         let shade_top = centre.y + sh / 2.0;
-        parts.push(leaf("lamp_shade", at(frustum(sr, sr * 0.55, sh, 32), centre.into())));
-        parts.push(leaf("light_bulb", at(sphere(sr * 0.35, 16), [centre.x, centre.y - sh * 0.25, centre.z])));
+        parts.push(leaf(
+            "lamp_shade",
+            at(frustum(sr, sr * 0.55, sh, 32), centre.into()),
+        ));
+        parts.push(leaf(
+            "light_bulb",
+            at(
+                sphere(sr * 0.35, 16),
+                [centre.x, centre.y - sh * 0.25, centre.z],
+            ),
+        ));
         if finial_torus {
-            parts.push(leaf("lamp_finial", at(torus(sr * 0.3, sr * 0.06, 24, 8), [centre.x, shade_top, centre.z])));
+            parts.push(leaf(
+                "lamp_finial",
+                at(
+                    torus(sr * 0.3, sr * 0.06, 24, 8),
+                    [centre.x, shade_top, centre.z],
+                ),
+            ));
         } else {
-            parts.push(leaf("lamp_finial", at(sphere(sr * 0.12, 12), [centre.x, shade_top + sr * 0.1, centre.z])));
+            parts.push(leaf(
+                "lamp_finial",
+                at(
+                    sphere(sr * 0.12, 12),
+                    [centre.x, shade_top + sr * 0.1, centre.z],
+                ),
+            ));
         }
     };
     let mut heads = Vec::new();

@@ -25,19 +25,30 @@ pub const CATEGORIES: [&str; 3] = ["chair", "table", "lamp"];
 
 /// Builds shape number `index` of `category` for `seed` (deterministic).
 pub fn build(category: &str, index: usize, seed: u64) -> Result<builder::Spec> {
-    let h = crate::prepare::stable_hash(&[b"synth", category.as_bytes(), &seed.to_le_bytes(), &(index as u64).to_le_bytes()]);
+    let h = crate::prepare::stable_hash(&[
+        b"synth",
+        category.as_bytes(),
+        &seed.to_le_bytes(),
+        &(index as u64).to_le_bytes(),
+    ]);
     let mut rng = ChaCha8Rng::seed_from_u64(h);
     match category {
         "chair" => Ok(chair::chair(&mut rng, crate::MAX_PARTS)),
         "table" => Ok(table::table(&mut rng, crate::MAX_PARTS)),
         "lamp" => Ok(lamp::lamp(&mut rng, crate::MAX_PARTS)),
-        other => Err(DataError::Invalid(format!("unknown category '{other}' (expected one of {})", CATEGORIES.join(", ")))),
+        other => Err(DataError::Invalid(format!(
+            "unknown category '{other}' (expected one of {})",
+            CATEGORIES.join(", ")
+        ))),
     }
 }
 
 /// PartNet-style numeric annotation id of shape `index` (category prefix 1/2/3).
 pub fn anno_id(category: &str, index: usize) -> String {
-    let prefix = CATEGORIES.iter().position(|c| *c == category).map_or(9, |p| p + 1);
+    let prefix = CATEGORIES
+        .iter()
+        .position(|c| *c == category)
+        .map_or(9, |p| p + 1);
     format!("{prefix}{index:05}")
 }
 
@@ -46,17 +57,41 @@ pub fn anno_id(category: &str, index: usize) -> String {
 pub fn generate(category: &str, count: usize, seed: u64, out: &Path) -> Result<[Vec<String>; 3]> {
     let category = category.to_lowercase();
     if !CATEGORIES.contains(&category.as_str()) {
-        return Err(DataError::Invalid(format!("unknown category '{category}' (expected one of {})", CATEGORIES.join(", "))));
+        return Err(DataError::Invalid(format!(
+            "unknown category '{category}' (expected one of {})",
+            CATEGORIES.join(", ")
+        )));
     }
     if count > 99_999 {
-        return Err(DataError::Invalid(format!("--count {count} is more than the 99999 shapes ids allow")));
+        return Err(DataError::Invalid(format!(
+            "--count {count} is more than the 99999 shapes ids allow"
+        )));
     }
-    (0..count).into_par_iter().try_for_each(|i| builder::write_shape(out, &anno_id(&category, i), &category, build(&category, i, seed)?))?;
-    let n_val = if count >= 3 { ((count as f64 * 0.2).round() as usize).max(1) } else { 0 };
-    let n_test = if count >= 3 { ((count as f64 * 0.1).round() as usize).max(1) } else { 0 };
+    (0..count).into_par_iter().try_for_each(|i| {
+        builder::write_shape(
+            out,
+            &anno_id(&category, i),
+            &category,
+            build(&category, i, seed)?,
+        )
+    })?;
+    let n_val = if count >= 3 {
+        ((count as f64 * 0.2).round() as usize).max(1)
+    } else {
+        0
+    };
+    let n_test = if count >= 3 {
+        ((count as f64 * 0.1).round() as usize).max(1)
+    } else {
+        0
+    };
     let n_train = count - n_val - n_test;
     let ids: Vec<String> = (0..count).map(|i| anno_id(&category, i)).collect();
-    let splits = [ids[..n_train].to_vec(), ids[n_train..n_train + n_val].to_vec(), ids[n_train + n_val..].to_vec()];
+    let splits = [
+        ids[..n_train].to_vec(),
+        ids[n_train..n_train + n_val].to_vec(),
+        ids[n_train + n_val..].to_vec(),
+    ];
     crate::partnet::write_splits(&out.join("train_val_test_split"), &category, &splits)?;
     Ok(splits)
 }

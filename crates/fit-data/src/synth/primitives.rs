@@ -10,11 +10,25 @@ pub fn cuboid(h: [f64; 3]) -> TriMesh {
     let mut vertices = Vec::with_capacity(8);
     for i in 0..8 {
         let s = |b: usize| if i & (1 << b) != 0 { 1.0 } else { -1.0 };
-        vertices.push([(s(0) * h[0]) as f32, (s(1) * h[1]) as f32, (s(2) * h[2]) as f32]);
+        vertices.push([
+            (s(0) * h[0]) as f32,
+            (s(1) * h[1]) as f32,
+            (s(2) * h[2]) as f32,
+        ]);
     }
     // Corner index = x | y<<1 | z<<2; two outward triangles per face.
-    let quads = [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
-    let faces = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+    let quads = [
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+    ];
+    let faces = quads
+        .iter()
+        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+        .collect();
     TriMesh { vertices, faces }
 }
 
@@ -58,7 +72,11 @@ pub fn sphere(r: f64, segments: usize) -> TriMesh {
         let phi = std::f64::consts::PI * i as f64 / rings as f64;
         for k in 0..seg {
             let a = std::f64::consts::TAU * k as f64 / seg as f64;
-            vertices.push([(r * phi.sin() * a.cos()) as f32, (r * phi.cos()) as f32, (r * phi.sin() * a.sin()) as f32]);
+            vertices.push([
+                (r * phi.sin() * a.cos()) as f32,
+                (r * phi.cos()) as f32,
+                (r * phi.sin() * a.sin()) as f32,
+            ]);
         }
     }
     vertices.push([0.0, -r as f32, 0.0]);
@@ -67,7 +85,11 @@ pub fn sphere(r: f64, segments: usize) -> TriMesh {
     let mut faces = Vec::new();
     for k in 0..seg as u32 {
         faces.push([0, ring(0, k + 1), ring(0, k)]);
-        faces.push([bottom, ring(rings as u32 - 2, k), ring(rings as u32 - 2, k + 1)]);
+        faces.push([
+            bottom,
+            ring(rings as u32 - 2, k),
+            ring(rings as u32 - 2, k + 1),
+        ]);
     }
     for i in 0..rings as u32 - 2 {
         for k in 0..seg as u32 {
@@ -87,7 +109,11 @@ pub fn torus(major: f64, minor: f64, seg_major: usize, seg_minor: usize) -> TriM
         for j in 0..b_n {
             let b = std::f64::consts::TAU * j as f64 / b_n as f64;
             let r = major + minor * b.cos();
-            vertices.push([(r * a.cos()) as f32, (minor * b.sin()) as f32, (r * a.sin()) as f32]);
+            vertices.push([
+                (r * a.cos()) as f32,
+                (minor * b.sin()) as f32,
+                (r * a.sin()) as f32,
+            ]);
         }
     }
     let idx = |i: usize, j: usize| ((i % a_n) * b_n + j % b_n) as u32;
@@ -111,13 +137,20 @@ pub fn transform(mesh: &TriMesh, iso: &Isometry3<f64>) -> TriMesh {
 
 /// Moves a mesh by `t`.
 pub fn at(mesh: TriMesh, t: [f64; 3]) -> TriMesh {
-    transform(&mesh, &Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), UnitQuaternion::identity()))
+    transform(
+        &mesh,
+        &Isometry3::from_parts(
+            Translation3::new(t[0], t[1], t[2]),
+            UnitQuaternion::identity(),
+        ),
+    )
 }
 
 /// The rotation taking +y to `dir`.
 pub fn y_to(dir: Vector3<f64>) -> UnitQuaternion<f64> {
-    UnitQuaternion::rotation_between(&Vector3::y(), &dir)
-        .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI))
+    UnitQuaternion::rotation_between(&Vector3::y(), &dir).unwrap_or_else(|| {
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+    })
 }
 
 /// A round rod of radius `r` from `a` to `b`.
@@ -125,7 +158,10 @@ pub fn rod(a: [f64; 3], b: [f64; 3], r: f64, segments: usize) -> TriMesh {
     let (a, b) = (Vector3::from(a), Vector3::from(b));
     let d = b - a;
     let mid = (a + b) / 2.0;
-    transform(&cylinder(r, d.norm(), segments), &Isometry3::from_parts(Translation3::from(mid), y_to(d)))
+    transform(
+        &cylinder(r, d.norm(), segments),
+        &Isometry3::from_parts(Translation3::from(mid), y_to(d)),
+    )
 }
 
 /// A square bar of half-width `h` from `a` to `b`.
@@ -133,7 +169,10 @@ pub fn bar(a: [f64; 3], b: [f64; 3], h: f64) -> TriMesh {
     let (a, b) = (Vector3::from(a), Vector3::from(b));
     let d = b - a;
     let mid = (a + b) / 2.0;
-    transform(&cuboid([h, d.norm() / 2.0, h]), &Isometry3::from_parts(Translation3::from(mid), y_to(d)))
+    transform(
+        &cuboid([h, d.norm() / 2.0, h]),
+        &Isometry3::from_parts(Translation3::from(mid), y_to(d)),
+    )
 }
 
 #[cfg(test)]

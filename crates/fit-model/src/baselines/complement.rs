@@ -11,10 +11,10 @@ use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 
 use super::{shape_feature, with_shape};
+use crate::FitInput;
 use crate::fit::{FitConfig, FitOutput};
 use crate::heads::{Mlp3, pose_from_raw};
 use crate::pointnet::{PointNet, PointNetConfig, per_slot};
-use crate::FitInput;
 
 /// Logit of a cosine similarity of 1 (a temperature of 0.1).
 pub const SIMILARITY_SCALE: f32 = 10.0;
@@ -37,7 +37,12 @@ fn unit(x: Tensor<3>) -> Tensor<3> {
 impl Complement {
     /// Builds the model: PointNets of `cfg.pointnet`, embeddings and head of `cfg.head_hidden`.
     pub fn new(cfg: &FitConfig, device: &Device) -> Complement {
-        let net = || PointNetConfig { widths: cfg.pointnet.clone() }.init(device);
+        let net = || {
+            PointNetConfig {
+                widths: cfg.pointnet.clone(),
+            }
+            .init(device)
+        };
         let (shape_net, part_net) = (net(), net());
         let (ds, dp) = (shape_net.out_dim(), part_net.out_dim());
         Complement {
@@ -55,11 +60,26 @@ impl Complement {
     pub fn forward(&self, input: &FitInput) -> FitOutput {
         let [b, c] = input.cand_pad.dims();
         let shape = shape_feature(&self.shape_net, input);
-        let cands = per_slot(&self.part_net.forward_clouds(input.clouds.clone()), input.cand_cloud.clone(), b, c);
-        let es = unit(self.shape_embedding.forward(shape.clone().unsqueeze_dim::<3>(1))); // [B, 1, e]
+        let cands = per_slot(
+            &self.part_net.forward_clouds(input.clouds.clone()),
+            input.cand_cloud.clone(),
+            b,
+            c,
+        );
+        let es = unit(
+            self.shape_embedding
+                .forward(shape.clone().unsqueeze_dim::<3>(1)),
+        ); // [B, 1, e]
         let ec = unit(self.part_embedding.forward(cands.clone())); // [B, C, e]
-        let logits = (ec * es).sum_dim(2).reshape([b, c]).mul_scalar(SIMILARITY_SCALE);
+        let logits = (ec * es)
+            .sum_dim(2)
+            .reshape([b, c])
+            .mul_scalar(SIMILARITY_SCALE);
         let poses = pose_from_raw(self.pose_head.forward(with_shape(shape.clone(), cands)));
-        FitOutput { logits, poses, memory: shape.unsqueeze_dim::<3>(1) }
+        FitOutput {
+            logits,
+            poses,
+            memory: shape.unsqueeze_dim::<3>(1),
+        }
     }
 }

@@ -13,10 +13,10 @@
 use burn::nn::{Linear, LinearConfig, Relu};
 use burn::prelude::*;
 
+use crate::FitInput;
 use crate::fit::{FitConfig, FitOutput};
 use crate::heads::{Mlp3, pose_from_raw};
 use crate::pointnet::{PointNet, PointNetConfig, per_slot};
-use crate::FitInput;
 
 /// One message-passing iteration with its pose predictor.
 #[derive(Module, Debug)]
@@ -47,11 +47,17 @@ impl GraphStep {
     /// - h: `[B, N, d]`, real: `[B, N]` → `[B, N, d]`
     fn forward(&self, h: Tensor<3>, real: Tensor<2>) -> Tensor<3> {
         let [b, n, d] = h.dims();
-        let messages = self.activation.forward(self.message_self.forward(h.clone()).unsqueeze_dim::<4>(2) + self.message_other.forward(h.clone()).unsqueeze_dim::<4>(1)); // [B, N, N, d]
+        let messages = self.activation.forward(
+            self.message_self.forward(h.clone()).unsqueeze_dim::<4>(2)
+                + self.message_other.forward(h.clone()).unsqueeze_dim::<4>(1),
+        ); // [B, N, N, d]
         let w = real.clone().reshape([b, 1, n, 1]);
         let count = real.sum_dim(1).clamp_min(1.0).reshape([b, 1, 1]);
         let mean = (messages * w).sum_dim(2).reshape([b, n, d]) / count;
-        h.clone() + self.activation.forward(self.update.forward(Tensor::cat(vec![h, mean], 2)))
+        h.clone()
+            + self
+                .activation
+                .forward(self.update.forward(Tensor::cat(vec![h, mean], 2)))
     }
 }
 
@@ -70,12 +76,17 @@ impl DglStyle {
     /// Builds the model: PointNet of `cfg.pointnet`, `cfg.graph_iterations` steps, heads of
     /// `cfg.head_hidden`.
     pub fn new(cfg: &FitConfig, device: &Device) -> DglStyle {
-        let pointnet = PointNetConfig { widths: cfg.pointnet.clone() }.init(device);
+        let pointnet = PointNetConfig {
+            widths: cfg.pointnet.clone(),
+        }
+        .init(device);
         let d = pointnet.out_dim();
         DglStyle {
             embed_given: LinearConfig::new(d + 7, d).init(device),
             embed_candidate: LinearConfig::new(d, d).init(device),
-            steps: (0..cfg.graph_iterations).map(|_| GraphStep::new(d, cfg.head_hidden, device)).collect(),
+            steps: (0..cfg.graph_iterations)
+                .map(|_| GraphStep::new(d, cfg.head_hidden, device))
+                .collect(),
             score_head: Mlp3::new(d, cfg.head_hidden, 1, device),
             activation: Relu::new(),
             pointnet,
@@ -91,9 +102,14 @@ impl DglStyle {
         let features = self.pointnet.forward_clouds(input.clouds.clone());
         let given = per_slot(&features, input.given_cloud.clone(), b, g);
         let cands = per_slot(&features, input.cand_cloud.clone(), b, c);
-        let hg = self.activation.forward(self.embed_given.forward(Tensor::cat(vec![given, input.given_poses.clone()], 2)));
+        let hg = self.activation.forward(
+            self.embed_given
+                .forward(Tensor::cat(vec![given, input.given_poses.clone()], 2)),
+        );
         let mut hc = self.activation.forward(self.embed_candidate.forward(cands));
-        let real = Tensor::cat(vec![input.given_pad.clone(), input.cand_pad.clone()], 1).bool_not().float();
+        let real = Tensor::cat(vec![input.given_pad.clone(), input.cand_pad.clone()], 1)
+            .bool_not()
+            .float();
         // Candidates start at the identity pose, at the origin of the shape frame.
         let mut poses = pose_from_raw(Tensor::zeros([b, c, 7], &hc.device()));
         let mut hg = hg;
@@ -106,6 +122,10 @@ impl DglStyle {
             poses = pose_from_raw(step.pose_out.forward(hc.clone()));
         }
         let logits = self.score_head.forward(hc).reshape([b, c]);
-        FitOutput { logits, poses, memory: hg }
+        FitOutput {
+            logits,
+            poses,
+            memory: hg,
+        }
     }
 }

@@ -5,10 +5,10 @@
 use burn::prelude::*;
 
 use super::{shape_feature, with_shape};
+use crate::FitInput;
 use crate::fit::{FitConfig, FitOutput};
 use crate::heads::{Mlp3, pose_from_raw};
 use crate::pointnet::{PointNet, PointNetConfig, per_slot};
-use crate::FitInput;
 
 /// Shape PointNet, part PointNet, two MLP heads.
 #[derive(Module, Debug)]
@@ -22,10 +22,20 @@ pub struct GlobalFeature {
 impl GlobalFeature {
     /// Builds the model: both PointNets of `cfg.pointnet`, heads of `cfg.head_hidden`.
     pub fn new(cfg: &FitConfig, device: &Device) -> GlobalFeature {
-        let net = || PointNetConfig { widths: cfg.pointnet.clone() }.init(device);
+        let net = || {
+            PointNetConfig {
+                widths: cfg.pointnet.clone(),
+            }
+            .init(device)
+        };
         let (shape_net, part_net) = (net(), net());
         let d = shape_net.out_dim() + part_net.out_dim();
-        GlobalFeature { shape_net, part_net, score_head: Mlp3::new(d, cfg.head_hidden, 1, device), pose_head: Mlp3::new(d, cfg.head_hidden, 7, device) }
+        GlobalFeature {
+            shape_net,
+            part_net,
+            score_head: Mlp3::new(d, cfg.head_hidden, 1, device),
+            pose_head: Mlp3::new(d, cfg.head_hidden, 7, device),
+        }
     }
 
     /// # Shapes
@@ -34,9 +44,18 @@ impl GlobalFeature {
     pub fn forward(&self, input: &FitInput) -> FitOutput {
         let [b, c] = input.cand_pad.dims();
         let shape = shape_feature(&self.shape_net, input);
-        let cands = per_slot(&self.part_net.forward_clouds(input.clouds.clone()), input.cand_cloud.clone(), b, c);
+        let cands = per_slot(
+            &self.part_net.forward_clouds(input.clouds.clone()),
+            input.cand_cloud.clone(),
+            b,
+            c,
+        );
         let x = with_shape(shape.clone(), cands);
         let logits = self.score_head.forward(x.clone()).reshape([b, c]);
-        FitOutput { logits, poses: pose_from_raw(self.pose_head.forward(x)), memory: shape.unsqueeze_dim::<3>(1) }
+        FitOutput {
+            logits,
+            poses: pose_from_raw(self.pose_head.forward(x)),
+            memory: shape.unsqueeze_dim::<3>(1),
+        }
     }
 }

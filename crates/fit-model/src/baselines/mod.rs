@@ -26,7 +26,9 @@ use burn::prelude::*;
 /// - x: `[B, S, d]`, pad: `[B, S]` (true = padded) → `[B, d]`
 pub(crate) fn masked_max(x: Tensor<3>, pad: Tensor<2, Bool>) -> Tensor<2> {
     let [b, _, d] = x.dims();
-    x.mask_fill(pad.unsqueeze_dim::<3>(2), -1e9).max_dim(1).reshape([b, d])
+    x.mask_fill(pad.unsqueeze_dim::<3>(2), -1e9)
+        .max_dim(1)
+        .reshape([b, d])
 }
 
 /// The feature of the whole incomplete shape: PointNet of the union of the given parts' posed
@@ -36,11 +38,23 @@ pub(crate) fn masked_max(x: Tensor<3>, pad: Tensor<2, Bool>) -> Tensor<2> {
 ///
 /// # Shapes
 /// - input: see [`crate::FitInput`] → `[B, d]`
-pub(crate) fn shape_feature(shape_net: &crate::pointnet::PointNet, input: &crate::FitInput) -> Tensor<2> {
+pub(crate) fn shape_feature(
+    shape_net: &crate::pointnet::PointNet,
+    input: &crate::FitInput,
+) -> Tensor<2> {
     let [b, g] = input.given_pad.dims();
     let [_, n, _] = input.clouds.dims();
-    let given = shape_net.forward_clouds(input.clouds.clone().slice([0..input.given_clouds, 0..n, 0..3]));
-    masked_max(crate::pointnet::per_slot(&given, input.given_cloud.clone(), b, g), input.given_pad.clone())
+    let given =
+        shape_net.forward_clouds(
+            input
+                .clouds
+                .clone()
+                .slice([0..input.given_clouds, 0..n, 0..3]),
+        );
+    masked_max(
+        crate::pointnet::per_slot(&given, input.given_cloud.clone(), b, g),
+        input.given_pad.clone(),
+    )
 }
 
 /// `[shape ; candidate]` per candidate.
@@ -50,7 +64,10 @@ pub(crate) fn shape_feature(shape_net: &crate::pointnet::PointNet, input: &crate
 pub(crate) fn with_shape(shape: Tensor<2>, cands: Tensor<3>) -> Tensor<3> {
     let [b, c, _] = cands.dims();
     let [_, d] = shape.dims();
-    Tensor::cat(vec![shape.unsqueeze_dim::<3>(1).expand([b, c, d]), cands], 2)
+    Tensor::cat(
+        vec![shape.unsqueeze_dim::<3>(1).expand([b, c, d]), cands],
+        2,
+    )
 }
 
 #[cfg(test)]
@@ -61,7 +78,10 @@ mod tests {
     fn masked_max_ignores_padded_slots() {
         let device = Device::default();
         let x = Tensor::<3>::from_floats([[[1.0, 5.0], [3.0, -2.0], [9.0, 9.0]]], &device);
-        let pad = Tensor::<2, Bool>::from_data(burn::tensor::TensorData::new(vec![false, false, true], [1, 3]), &device);
+        let pad = Tensor::<2, Bool>::from_data(
+            burn::tensor::TensorData::new(vec![false, false, true], [1, 3]),
+            &device,
+        );
         let m: Vec<f32> = masked_max(x, pad).into_data().try_to_vec().unwrap();
         assert_eq!(m, vec![3.0, 5.0]);
     }

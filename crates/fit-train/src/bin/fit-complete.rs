@@ -76,18 +76,36 @@ fn picture(given: &[TriMesh], added: &[TriMesh]) -> fit_render::RgbImage {
     let mut partial = Scene::new();
     let mut full = Scene::new();
     for m in given {
-        let item = Item::Mesh { vertices: m.vertices.clone(), triangles: m.faces.clone(), colour: grey };
+        let item = Item::Mesh {
+            vertices: m.vertices.clone(),
+            triangles: m.faces.clone(),
+            colour: grey,
+        };
         partial.push(item.clone());
         full.push(item);
     }
     for m in added {
-        full.push(Item::Mesh { vertices: m.vertices.clone(), triangles: m.faces.clone(), colour: Rgb([60, 170, 80]) });
+        full.push(Item::Mesh {
+            vertices: m.vertices.clone(),
+            triangles: m.faces.clone(),
+            colour: Rgb([60, 170, 80]),
+        });
     }
-    fit_render::sheet::sheet(&[(partial.render(400, 400), "given parts".into()), (full.render(400, 400), format!("completed (+{} in green)", added.len()))], 2)
+    fit_render::sheet::sheet(
+        &[
+            (partial.render(400, 400), "given parts".into()),
+            (
+                full.render(400, 400),
+                format!("completed (+{} in green)", added.len()),
+            ),
+        ],
+        2,
+    )
 }
 
 fn run(cli: Cli) -> Result<()> {
-    let (device, name) = fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
+    let (device, name) =
+        fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let resolved = fit_train::checkpoint::resolve(&cli.checkpoint)?;
     let k = match cli.k.as_str() {
         "auto" => KChoice::Auto(fit_train::calibration::read(&resolved.run)?.threshold),
@@ -101,13 +119,34 @@ fn run(cli: Cli) -> Result<()> {
     let model = fit_train::checkpoint::load(&resolved, &device)?;
     let settings = settings(&resolved.run, cli.points);
     if !cli.quiet {
-        eprintln!("device: {name}; checkpoint {} (epoch {}); {} given parts, {} candidates", resolved.model_file.display(), resolved.epoch, given.len(), toolkit.len());
+        eprintln!(
+            "device: {name}; checkpoint {} (epoch {}); {} given parts, {} candidates",
+            resolved.model_file.display(),
+            resolved.epoch,
+            given.len(),
+            toolkit.len()
+        );
     }
-    let done = complete(&model, &device, &given, &toolkit, k, &settings, &cli.toolkit)?;
+    let done = complete(
+        &model,
+        &device,
+        &given,
+        &toolkit,
+        k,
+        &settings,
+        &cli.toolkit,
+    )?;
 
     std::fs::create_dir_all(&cli.out).map_err(|e| anyhow::anyhow!("{}: {e}", cli.out.display()))?;
-    let mut objects: Vec<(String, TriMesh)> = given.iter().map(|p| (p.name.clone(), p.mesh.clone())).collect();
-    objects.extend(done.chosen.iter().map(|c| (c.name.clone(), c.placed.clone())));
+    let mut objects: Vec<(String, TriMesh)> = given
+        .iter()
+        .map(|p| (p.name.clone(), p.mesh.clone()))
+        .collect();
+    objects.extend(
+        done.chosen
+            .iter()
+            .map(|c| (c.name.clone(), c.placed.clone())),
+    );
     write_obj_objects(&cli.out.join("completed.obj"), &objects)?;
     let report = Report {
         checkpoint: resolved.model_file.display().to_string(),
@@ -119,16 +158,34 @@ fn run(cli: Cli) -> Result<()> {
         completion: &done,
     };
     fit_data::io::write_json(&cli.out.join("completion.json"), &report)?;
-    let png = picture(&given.iter().map(|p| p.mesh.clone()).collect::<Vec<_>>(), &done.chosen.iter().map(|c| c.placed.clone()).collect::<Vec<_>>());
+    let png = picture(
+        &given.iter().map(|p| p.mesh.clone()).collect::<Vec<_>>(),
+        &done
+            .chosen
+            .iter()
+            .map(|c| c.placed.clone())
+            .collect::<Vec<_>>(),
+    );
     let png_path = cli.out.join("completion.png");
-    fit_data::io::write_atomic(&png_path, |w| w.write_all(&fit_render::png_bytes(&png).map_err(std::io::Error::other)?))?;
+    fit_data::io::write_atomic(&png_path, |w| {
+        w.write_all(&fit_render::png_bytes(&png).map_err(std::io::Error::other)?)
+    })?;
     if let Some(t) = done.threshold {
         println!("k = auto: threshold {t:.3} → {} part(s)", done.k);
     }
     for c in &done.chosen {
-        println!("added '{}' (toolkit #{}, score {:.3}) at [{}]", c.name, c.candidate, c.score, c.pose.map(|v| format!("{v:.4}")).join(", "));
+        println!(
+            "added '{}' (toolkit #{}, score {:.3}) at [{}]",
+            c.name,
+            c.candidate,
+            c.score,
+            c.pose.map(|v| format!("{v:.4}")).join(", ")
+        );
     }
-    println!("wrote {}/{{completed.obj, completion.json, completion.png}}", cli.out.display());
+    println!(
+        "wrote {}/{{completed.obj, completion.json, completion.png}}",
+        cli.out.display()
+    );
     Ok(())
 }
 

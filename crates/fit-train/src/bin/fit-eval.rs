@@ -80,18 +80,45 @@ fn compare(cli: &Cli) -> Result<()> {
     let mut runs = Vec::new();
     for p in &cli.compare {
         let (file, name) = if p.is_dir() {
-            (p.join("eval").join(format!("{stem}.json")), p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
+            (
+                p.join("eval").join(format!("{stem}.json")),
+                p.file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+            )
         } else {
             // fit-eval names its files tableN-SPLIT.json, so the folder says which run it is.
             let label = p.parent().and_then(|d| d.file_name()).or(p.file_stem());
-            (p.clone(), label.map(|n| n.to_string_lossy().into_owned()).unwrap_or_default())
+            (
+                p.clone(),
+                label
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+            )
         };
-        let rows: Vec<tables::Row> = fit_data::io::read_json(&file).with_context(|| format!("{}: run fit-eval on it first (with --table {} --split {})", p.display(), cli.table, cli.split))?;
+        let rows: Vec<tables::Row> = fit_data::io::read_json(&file).with_context(|| {
+            format!(
+                "{}: run fit-eval on it first (with --table {} --split {})",
+                p.display(),
+                cli.table,
+                cli.split
+            )
+        })?;
         runs.push((name, rows));
     }
-    println!("Table {} — {} split\n\n{}", cli.table, cli.split, tables::compare_markdown(&runs, cli.table == 3));
-    let out = cli.out.clone().unwrap_or_else(|| PathBuf::from("runs/compare"));
-    fit_data::io::write_atomic(&out.join(format!("compare-{stem}.csv")), |w| w.write_all(tables::compare_csv(&runs).as_bytes()))?;
+    println!(
+        "Table {} — {} split\n\n{}",
+        cli.table,
+        cli.split,
+        tables::compare_markdown(&runs, cli.table == 3)
+    );
+    let out = cli
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs/compare"));
+    fit_data::io::write_atomic(&out.join(format!("compare-{stem}.csv")), |w| {
+        w.write_all(tables::compare_csv(&runs).as_bytes())
+    })?;
     eprintln!("wrote {}/compare-{stem}.csv", out.display());
     Ok(())
 }
@@ -100,7 +127,11 @@ fn run(cli: Cli) -> Result<()> {
     if !cli.compare.is_empty() {
         return compare(&cli);
     }
-    let cfg = Config::load(cli.config.as_ref().expect("clap requires --config without --compare"))?;
+    let cfg = Config::load(
+        cli.config
+            .as_ref()
+            .expect("clap requires --config without --compare"),
+    )?;
     let split: Split = cli.split.parse()?;
     let ks = cli.k.clone().unwrap_or_else(|| cfg.eval.ks.clone());
     let kinds: Vec<ToolkitKind> = match &cli.toolkit {
@@ -108,11 +139,16 @@ fn run(cli: Cli) -> Result<()> {
         None => cfg.eval.toolkit_kinds().map_err(anyhow::Error::msg)?,
     };
     if cli.table != 1 && cli.table != 3 {
-        bail!("--table {} is not a table fit-eval makes (1 or 3)", cli.table);
+        bail!(
+            "--table {} is not a table fit-eval makes (1 or 3)",
+            cli.table
+        );
     }
     let ks = if cli.table == 3 { vec![2] } else { ks };
-    let data = Dataset::load(&cfg.data.prep, split).with_context(|| format!("loading the {} split", split.name()))?;
-    let (device, name) = fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
+    let data = Dataset::load(&cfg.data.prep, split)
+        .with_context(|| format!("loading the {} split", split.name()))?;
+    let (device, name) =
+        fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let loaded;
     let mut known_parts = cli.known_parts || cfg.eval.known_parts;
     let predictor = match (&cli.baseline, &cli.checkpoint) {
@@ -122,7 +158,11 @@ fn run(cli: Cli) -> Result<()> {
         (None, Some(ck)) => {
             let resolved = fit_train::checkpoint::resolve(ck)?;
             if !cli.quiet {
-                eprintln!("checkpoint: {} (epoch {})", resolved.model_file.display(), resolved.epoch);
+                eprintln!(
+                    "checkpoint: {} (epoch {})",
+                    resolved.model_file.display(),
+                    resolved.epoch
+                );
             }
             known_parts |= resolved.known_parts;
             loaded = fit_train::checkpoint::load(&resolved, &device)?;
@@ -131,31 +171,59 @@ fn run(cli: Cli) -> Result<()> {
         (None, None) => bail!("give --checkpoint RUN (or --baseline random|oracle)"),
     };
     if !cli.quiet {
-        eprintln!("device: {name}; {} split: {} shapes", split.name(), data.shapes.len());
+        eprintln!(
+            "device: {name}; {} split: {} shapes",
+            split.name(),
+            data.shapes.len()
+        );
     }
-    let progress = fit_data::cli::progress_bar(0, !cli.quiet, "evaluate [{bar:30}] {pos}/{len} samples ({per_sec}, eta {eta})");
+    let progress = fit_data::cli::progress_bar(
+        0,
+        !cli.quiet,
+        "evaluate [{bar:30}] {pos}/{len} samples ({per_sec}, eta {eta})",
+    );
     let mut records: Vec<SampleRecord> = Vec::new();
     for &k in &ks {
         for &kind in &kinds {
-            let run = EvalRun { seed: cfg.eval.seed, batch_size: cfg.eval.batch_size, limit: cli.max_samples, known_parts };
+            let run = EvalRun {
+                seed: cfg.eval.seed,
+                batch_size: cfg.eval.batch_size,
+                limit: cli.max_samples,
+                known_parts,
+            };
             records.extend(evaluate(&predictor, &data.shapes, k, kind, run, &progress));
         }
     }
     progress.finish_and_clear();
-    let rows = if cli.table == 3 { tables::table3(&records) } else { tables::table1(&records) };
+    let rows = if cli.table == 3 {
+        tables::table3(&records)
+    } else {
+        tables::table1(&records)
+    };
     let what = match (&cli.baseline, cli.table) {
         (Some(b), t) => format!("Table {t} — baseline {b}, {} split", split.name()),
-        (None, t) => format!("Table {t} — {}, {} split", cli.checkpoint.as_ref().map(|p| p.display().to_string()).unwrap_or_default(), split.name()),
+        (None, t) => format!(
+            "Table {t} — {}, {} split",
+            cli.checkpoint
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            split.name()
+        ),
     };
     println!("{what}\n\n{}", tables::markdown(&rows, cli.table == 3));
     let out = cli.out.clone().unwrap_or_else(|| match &cli.checkpoint {
-        Some(ck) if cli.baseline.is_none() => fit_train::checkpoint::resolve(ck).map(|r| r.run.join("eval")).unwrap_or_else(|_| PathBuf::from("runs/eval")),
+        Some(ck) if cli.baseline.is_none() => fit_train::checkpoint::resolve(ck)
+            .map(|r| r.run.join("eval"))
+            .unwrap_or_else(|_| PathBuf::from("runs/eval")),
         _ => PathBuf::from("runs/eval").join(cli.baseline.clone().unwrap_or_default()),
     });
     let stem = format!("table{}-{}", cli.table, split.name());
     fit_data::io::write_json(&out.join(format!("{stem}.json")), &rows)?;
     let csv = tables::csv(&rows);
-    fit_data::io::write_atomic(&out.join(format!("{stem}.csv")), |w| w.write_all(csv.as_bytes()))?;
+    fit_data::io::write_atomic(&out.join(format!("{stem}.csv")), |w| {
+        w.write_all(csv.as_bytes())
+    })?;
     if let Some(path) = &cli.dump_predictions {
         fit_data::io::write_atomic(path, |w| {
             for r in &records {
@@ -167,13 +235,21 @@ fn run(cli: Cli) -> Result<()> {
     }
     if cli.render > 0 && !records.is_empty() {
         let dir = cli.render_dir.clone().unwrap_or_else(|| out.join("render"));
-        let shapes: std::collections::HashMap<&str, &fit_data::PreparedShape> = data.shapes.iter().map(|s| (s.id.as_str(), s)).collect();
+        let shapes: std::collections::HashMap<&str, &fit_data::PreparedShape> =
+            data.shapes.iter().map(|s| (s.id.as_str(), s)).collect();
         let n = cli.render.min(records.len());
         for i in 0..n {
             let r = &records[i * records.len() / n];
-            let Some(img) = fit_train::render::render_sample(&shapes, r, 360) else { continue };
-            let path = dir.join(format!("{:03}-{}-k{}-{}.png", i, r.shape, r.k, r.toolkit_kind));
-            fit_data::io::write_atomic(&path, |w| w.write_all(&fit_render::png_bytes(&img).map_err(std::io::Error::other)?))?;
+            let Some(img) = fit_train::render::render_sample(&shapes, r, 360) else {
+                continue;
+            };
+            let path = dir.join(format!(
+                "{:03}-{}-k{}-{}.png",
+                i, r.shape, r.k, r.toolkit_kind
+            ));
+            fit_data::io::write_atomic(&path, |w| {
+                w.write_all(&fit_render::png_bytes(&img).map_err(std::io::Error::other)?)
+            })?;
         }
         eprintln!("drew {n} samples in {}", dir.display());
     }

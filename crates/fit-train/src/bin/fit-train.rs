@@ -50,23 +50,39 @@ struct Cli {
 }
 
 fn run(cli: Cli) -> Result<()> {
-    let (devices, name) = fit_train::device::select_list(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
+    let (devices, name) =
+        fit_train::device::select_list(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let device = devices[0].clone();
     if cli.bench_step {
         let (model, loss) = match &cli.config {
             Some(path) => {
-                let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("reading {}", path.display()))?;
                 let (cfg, _) = Config::parse_with_overrides(&text, path, &cli.set)?;
                 (cfg.model, cfg.loss)
             }
-            None => (fit_model::FitConfig::default(), fit_model::LossConfig::default()),
+            None => (
+                fit_model::FitConfig::default(),
+                fit_model::LossConfig::default(),
+            ),
         };
-        let report = fit_train::bench::bench_step(&model, &loss, &device, cli.batch.max(1), cli.steps.max(1), cli.points.max(1));
+        let report = fit_train::bench::bench_step(
+            &model,
+            &loss,
+            &device,
+            cli.batch.max(1),
+            cli.steps.max(1),
+            cli.points.max(1),
+        );
         println!("{}", serde_json::to_string(&report)?);
         return Ok(());
     }
-    let config = cli.config.clone().expect("clap requires --config without --bench-step");
-    let text = std::fs::read_to_string(&config).with_context(|| format!("reading {}", config.display()))?;
+    let config = cli
+        .config
+        .clone()
+        .expect("clap requires --config without --bench-step");
+    let text = std::fs::read_to_string(&config)
+        .with_context(|| format!("reading {}", config.display()))?;
     let (cfg, text) = Config::parse_with_overrides(&text, &config, &cli.set)?;
     if !cli.quiet {
         let strategy = match (devices.len(), cli.ddp) {
@@ -74,12 +90,37 @@ fn run(cli: Cli) -> Result<()> {
             (n, false) => format!("data-parallel over {n} devices, gradients summed on the first"),
             (n, true) => format!("DDP over {n} devices, gradients all-reduced"),
         };
-        eprintln!("device: {name} ({devices:?}, {strategy}); output: {}", cfg.train.out.display());
+        eprintln!(
+            "device: {name} ({devices:?}, {strategy}); output: {}",
+            cfg.train.out.display()
+        );
     }
-    let report = train(&cfg, &text, &devices, &RunOptions { resume: cli.resume, progress: !cli.quiet, stop_after: 0, ddp: cli.ddp })?;
+    let report = train(
+        &cfg,
+        &text,
+        &devices,
+        &RunOptions {
+            resume: cli.resume,
+            progress: !cli.quiet,
+            stop_after: 0,
+            ddp: cli.ddp,
+        },
+    )?;
     if let Some(last) = report.epochs.last() {
-        let best = fit_train::checkpoint::best(&report.out).map(|e| fit_train::checkpoint::file(&report.out, "model", e).display().to_string()).unwrap_or_else(|| "none".into());
-        println!("trained {} epochs; last validation MA {:.3} PA {:.3}; best checkpoint: {best} (evaluate with --checkpoint {})", last.epoch, last.val.ma, last.val.pa, report.out.display());
+        let best = fit_train::checkpoint::best(&report.out)
+            .map(|e| {
+                fit_train::checkpoint::file(&report.out, "model", e)
+                    .display()
+                    .to_string()
+            })
+            .unwrap_or_else(|| "none".into());
+        println!(
+            "trained {} epochs; last validation MA {:.3} PA {:.3}; best checkpoint: {best} (evaluate with --checkpoint {})",
+            last.epoch,
+            last.val.ma,
+            last.val.pa,
+            report.out.display()
+        );
     }
     Ok(())
 }
