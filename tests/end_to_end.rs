@@ -445,6 +445,7 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
         k_max: 2,
         negatives: 6,
         seed: 3,
+        classes: fit_data::batch::ClassScope::Joint,
     };
     let samples = fit_train::loader::batch_samples(&data.shapes, &plan, 1, 0, &[0, 1, 2, 3]);
     let batch = Batch::collate(&data.shapes, &samples);
@@ -858,11 +859,11 @@ fn baselines_train_and_evaluate_through_the_same_binaries() {
         );
         let resolved = checkpoint::resolve(&out).unwrap();
         let model = checkpoint::load(&resolved, &fit_train::device::parse("cpu").unwrap()).unwrap();
-        let tag = match model {
-            fit_model::Model::Fit(_) => "fit",
-            fit_model::Model::GlobalFeature(_) => "global_feature",
-            fit_model::Model::Complement(_) => "complement",
-            fit_model::Model::Dgl(_) => "dgl",
+        let tag = match model.net {
+            fit_model::Network::Fit(_) => "fit",
+            fit_model::Network::GlobalFeature(_) => "global_feature",
+            fit_model::Network::Complement(_) => "complement",
+            fit_model::Network::Dgl(_) => "dgl",
         };
         assert_eq!(tag, kind);
         let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval"))

@@ -67,13 +67,53 @@ pub fn geometric_classes(clouds: &[&[crate::Point]]) -> Vec<usize> {
     equivalence_classes(&vec![(); clouds.len()], &ext, DEFAULT_EQUIVALENCE_TOLERANCE)
 }
 
+/// Over which parts the part-aware position indices (geometric classes) are computed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClassScope {
+    /// Over the given parts and the toolkit together (given parts first): a candidate shares
+    /// its class index with the given parts of the same geometry and its intra-class index
+    /// counts them. This tells the model which candidates duplicate a given part.
+    #[default]
+    Joint,
+    /// Over the given parts alone and over the toolkit alone: the indices say which parts of
+    /// each set are identical to each other, not which candidates duplicate a given part.
+    Separate,
+}
+
+/// Inter- and intra-class indices of the given parts and of the candidates of one sample.
+fn class_indices(
+    given: &[&[crate::Point]],
+    toolkit: &[&[crate::Point]],
+    scope: ClassScope,
+) -> (Vec<usize>, Vec<usize>) {
+    match scope {
+        ClassScope::Joint => {
+            let all: Vec<&[crate::Point]> = given.iter().chain(toolkit).copied().collect();
+            position_indices(&geometric_classes(&all))
+        }
+        ClassScope::Separate => {
+            let (mut inter, mut intra) = position_indices(&geometric_classes(given));
+            let (ti, tj) = position_indices(&geometric_classes(toolkit));
+            inter.extend(ti);
+            intra.extend(tj);
+            (inter, intra)
+        }
+    }
+}
+
 impl Batch {
+    /// [`Batch::collate_with`] with the classes over given parts and toolkit together
+    /// ([`ClassScope::Joint`]).
+    pub fn collate(shapes: &[PreparedShape], samples: &[Sample]) -> Batch {
+        Self::collate_with(shapes, samples, ClassScope::Joint)
+    }
+
     /// Collates samples drawn from `shapes` (indices in the samples refer to `shapes`).
     ///
-    /// Part-aware position indices are computed over the given parts followed by the toolkit,
-    /// from canonical geometry only, so a candidate's inter-class index equals that of the
-    /// given parts it is geometrically identical to, and its intra-class index counts them.
-    pub fn collate(shapes: &[PreparedShape], samples: &[Sample]) -> Batch {
+    /// Part-aware position indices are computed from canonical geometry only, over the sets
+    /// `scope` names (see [`ClassScope`]).
+    pub fn collate_with(shapes: &[PreparedShape], samples: &[Sample], scope: ClassScope) -> Batch {
         let n = shapes.first().map_or(0, PreparedShape::points_per_part);
         let b = samples.len();
         let g = samples
@@ -125,19 +165,16 @@ impl Batch {
         for (bi, s) in samples.iter().enumerate() {
             let shape = &shapes[s.shape];
             let given = s.given(shape.num_parts());
-            // Classes over the given parts and the toolkit together (given parts first), so a
-            // candidate shares its class index with the given parts of the same geometry and
-            // its intra-class index counts them.
-            let clouds: Vec<&[crate::Point]> = given
+            let given_clouds: Vec<&[crate::Point]> = given
                 .iter()
                 .map(|&p| shape.part_pcs[p].as_slice())
-                .chain(
-                    s.toolkit
-                        .iter()
-                        .map(|cand| shapes[cand.shape].part_pcs[cand.part].as_slice()),
-                )
                 .collect();
-            let (inter, intra) = position_indices(&geometric_classes(&clouds));
+            let cand_clouds: Vec<&[crate::Point]> = s
+                .toolkit
+                .iter()
+                .map(|cand| shapes[cand.shape].part_pcs[cand.part].as_slice())
+                .collect();
+            let (inter, intra) = class_indices(&given_clouds, &cand_clouds, scope);
             for (gi, &p) in given.iter().enumerate() {
                 let slot = bi * g + gi;
                 put(&mut out.given_points, slot, &shape.posed_part(p));
@@ -150,7 +187,7 @@ impl Batch {
             let ng = given.len();
             for (ci, cand) in s.toolkit.iter().enumerate() {
                 let slot = bi * c + ci;
-                put(&mut out.cand_points, slot, clouds[ng + ci]);
+                put(&mut out.cand_points, slot, cand_clouds[ci]);
                 out.cand_mask[slot] = 1.0;
                 out.cand_correct[slot] = if cand.correct { 1.0 } else { 0.0 };
                 if cand.shape == s.shape {

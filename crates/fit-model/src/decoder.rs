@@ -6,7 +6,7 @@ use burn::nn::transformer::PositionWiseFeedForward;
 use burn::nn::{Dropout, LayerNorm};
 use burn::prelude::*;
 
-use crate::encoder::LayerShape;
+use crate::encoder::{LayerShape, residual};
 
 /// One decoder layer.
 #[derive(Module, Debug)]
@@ -18,6 +18,7 @@ pub struct DecoderLayer {
     ffn: PositionWiseFeedForward,
     norm_ffn: LayerNorm,
     dropout: Dropout,
+    norm_first: bool,
 }
 
 impl DecoderLayer {
@@ -31,6 +32,7 @@ impl DecoderLayer {
             ffn: shape.ffn(device),
             norm_ffn: shape.norm(device),
             dropout: shape.dropout(),
+            norm_first: shape.norm_first,
         }
     }
 
@@ -44,21 +46,21 @@ impl DecoderLayer {
         memory_pad: Tensor<2, Bool>,
     ) -> Tensor<3> {
         let q = match (&self.self_attention, &self.norm_self) {
-            (Some(attn), Some(norm)) => {
-                let a = attn
-                    .forward(MhaInput::self_attn(q.clone()).mask_pad(q_pad))
-                    .context;
-                norm.forward(q + self.dropout.forward(a))
-            }
+            (Some(attn), Some(norm)) => residual(self.norm_first, norm, q, |h| {
+                let a = attn.forward(MhaInput::self_attn(h).mask_pad(q_pad));
+                self.dropout.forward(a.context)
+            }),
             _ => q,
         };
-        let a = self
-            .cross_attention
-            .forward(MhaInput::new(q.clone(), memory.clone(), memory).mask_pad(memory_pad))
-            .context;
-        let q = self.norm_cross.forward(q + self.dropout.forward(a));
-        let f = self.ffn.forward(q.clone());
-        self.norm_ffn.forward(q + self.dropout.forward(f))
+        let q = residual(self.norm_first, &self.norm_cross, q, |h| {
+            let a = self
+                .cross_attention
+                .forward(MhaInput::new(h, memory.clone(), memory).mask_pad(memory_pad));
+            self.dropout.forward(a.context)
+        });
+        residual(self.norm_first, &self.norm_ffn, q, |h| {
+            self.dropout.forward(self.ffn.forward(h))
+        })
     }
 }
 
@@ -66,6 +68,7 @@ impl DecoderLayer {
 #[derive(Module, Debug)]
 pub struct Decoder {
     layers: Vec<DecoderLayer>,
+    final_norm: Option<LayerNorm>,
 }
 
 impl Decoder {
@@ -80,6 +83,7 @@ impl Decoder {
             layers: (0..layers)
                 .map(|_| DecoderLayer::new(shape, self_attention, device))
                 .collect(),
+            final_norm: shape.final_norm(device),
         }
     }
 
@@ -96,6 +100,9 @@ impl Decoder {
         for layer in &self.layers {
             q = layer.forward(q, q_pad.clone(), memory.clone(), memory_pad.clone());
         }
-        q
+        match &self.final_norm {
+            Some(norm) => norm.forward(q),
+            None => q,
+        }
     }
 }

@@ -4,7 +4,7 @@
 
 use burn::nn::attention::{MhaInput, MultiHeadAttention, MultiHeadAttentionConfig};
 use burn::nn::transformer::{PositionWiseFeedForward, PositionWiseFeedForwardConfig};
-use burn::nn::{Dropout, DropoutConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig};
+use burn::nn::{Dropout, DropoutConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig, Relu};
 use burn::prelude::*;
 
 /// Shape of one encoder or decoder layer.
@@ -18,6 +18,13 @@ pub struct LayerShape {
     pub d_ff: usize,
     /// Dropout probability.
     pub dropout: f64,
+    /// Pre-norm layers (`x + f(norm(x))`, a final norm after the stack) instead of the
+    /// original transformer's post-norm (`norm(x + f(x))`).
+    pub norm_first: bool,
+    /// Width of the pose as concatenated: 7 for the raw `[t, q]`, more when a pose MLP embeds it.
+    pub pose_dim: usize,
+    /// Fourier octaves of the translation fed to the pose MLP (see [`PoseMlp`]).
+    pub pose_frequencies: usize,
 }
 
 impl LayerShape {
@@ -38,7 +45,73 @@ impl LayerShape {
         DropoutConfig::new(self.dropout).init()
     }
     pub(crate) fn pose_projection(&self, device: &Device) -> Linear {
-        LinearConfig::new(self.d_model + 7, self.d_model).init(device)
+        LinearConfig::new(self.d_model + self.pose_dim, self.d_model).init(device)
+    }
+
+    /// The final norm of a pre-norm stack (`None` for post-norm).
+    pub(crate) fn final_norm(&self, device: &Device) -> Option<LayerNorm> {
+        self.norm_first.then(|| self.norm(device))
+    }
+}
+
+/// A residual sub-layer in either norm placement: `x + f(norm(x))` (pre-norm) or
+/// `norm(x + f(x))` (post-norm); `f` includes the dropout.
+pub(crate) fn residual(
+    norm_first: bool,
+    norm: &LayerNorm,
+    x: Tensor<3>,
+    f: impl FnOnce(Tensor<3>) -> Tensor<3>,
+) -> Tensor<3> {
+    if norm_first {
+        x.clone() + f(norm.forward(x))
+    } else {
+        norm.forward(x.clone() + f(x))
+    }
+}
+
+/// Embeds a 7-d pose `[t, q]` with a 2-layer MLP (→ width → width, ReLU between): a sharper
+/// pose signal than the raw 7 numbers among hundreds of feature channels. With `frequencies`
+/// F > 0 the translation enters as Fourier features too, `[t, sin(2^f π t), cos(2^f π t)]`
+/// for f < F, so that dot products in attention can compare positions (a kernel of their
+/// difference) instead of only scaling them.
+#[derive(Module, Debug)]
+pub struct PoseMlp {
+    l1: Linear,
+    l2: Linear,
+    activation: Relu,
+    frequencies: usize,
+}
+
+impl PoseMlp {
+    /// A pose MLP of `width` output channels over `frequencies` Fourier octaves of t.
+    pub fn new(width: usize, frequencies: usize, device: &Device) -> PoseMlp {
+        PoseMlp {
+            l1: LinearConfig::new(7 + 6 * frequencies, width).init(device),
+            l2: LinearConfig::new(width, width).init(device),
+            activation: Relu::new(),
+            frequencies,
+        }
+    }
+
+    /// # Shapes
+    /// - pose: `[B, S, 7]` → `[B, S, width]`
+    pub fn forward(&self, pose: Tensor<3>) -> Tensor<3> {
+        let x = if self.frequencies == 0 {
+            pose
+        } else {
+            let [b, s, _] = pose.dims();
+            let t = pose.clone().slice([0..b, 0..s, 0..3]);
+            let mut parts = vec![pose];
+            for f in 0..self.frequencies {
+                let scaled = t
+                    .clone()
+                    .mul_scalar(std::f64::consts::PI * (1u64 << f) as f64);
+                parts.push(scaled.clone().sin());
+                parts.push(scaled.cos());
+            }
+            Tensor::cat(parts, 2)
+        };
+        self.l2.forward(self.activation.forward(self.l1.forward(x)))
     }
 }
 
@@ -59,6 +132,7 @@ pub struct EncoderLayer {
     ffn: PositionWiseFeedForward,
     norm_ffn: LayerNorm,
     dropout: Dropout,
+    norm_first: bool,
 }
 
 impl EncoderLayer {
@@ -71,6 +145,7 @@ impl EncoderLayer {
             ffn: shape.ffn(device),
             norm_ffn: shape.norm(device),
             dropout: shape.dropout(),
+            norm_first: shape.norm_first,
         }
     }
 
@@ -81,13 +156,13 @@ impl EncoderLayer {
             Some(proj) => with_pose(proj, x, pose),
             None => x,
         };
-        let a = self
-            .attention
-            .forward(MhaInput::self_attn(x.clone()).mask_pad(pad))
-            .context;
-        let x = self.norm_attention.forward(x + self.dropout.forward(a));
-        let f = self.ffn.forward(x.clone());
-        self.norm_ffn.forward(x + self.dropout.forward(f))
+        let x = residual(self.norm_first, &self.norm_attention, x, |h| {
+            let a = self.attention.forward(MhaInput::self_attn(h).mask_pad(pad));
+            self.dropout.forward(a.context)
+        });
+        residual(self.norm_first, &self.norm_ffn, x, |h| {
+            self.dropout.forward(self.ffn.forward(h))
+        })
     }
 }
 
@@ -96,22 +171,33 @@ impl EncoderLayer {
 pub struct Encoder {
     layers: Vec<EncoderLayer>,
     memory_pose: Option<Linear>,
+    pose_mlp: Option<PoseMlp>,
+    final_norm: Option<LayerNorm>,
+}
+
+/// Where an encoder concatenates the given parts' poses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PoseInputs {
+    /// At the input of every layer.
+    pub layers: bool,
+    /// To the memory.
+    pub memory: bool,
 }
 
 impl Encoder {
     /// Builds `layers` layers.
-    pub fn new(
-        shape: &LayerShape,
-        layers: usize,
-        pose_in_layers: bool,
-        pose_in_memory: bool,
-        device: &Device,
-    ) -> Encoder {
+    /// Builds `layers` layers; with `shape.pose_dim > 7` the poses go through a [`PoseMlp`]
+    /// of that width first.
+    pub fn new(shape: &LayerShape, layers: usize, poses: PoseInputs, device: &Device) -> Encoder {
+        let any = poses.layers || poses.memory;
         Encoder {
             layers: (0..layers)
-                .map(|_| EncoderLayer::new(shape, pose_in_layers, device))
+                .map(|_| EncoderLayer::new(shape, poses.layers, device))
                 .collect(),
-            memory_pose: pose_in_memory.then(|| shape.pose_projection(device)),
+            memory_pose: poses.memory.then(|| shape.pose_projection(device)),
+            pose_mlp: (any && shape.pose_dim != 7)
+                .then(|| PoseMlp::new(shape.pose_dim, shape.pose_frequencies, device)),
+            final_norm: shape.final_norm(device),
         }
     }
 
@@ -120,9 +206,16 @@ impl Encoder {
     /// # Shapes
     /// - x: `[B, G, d]`, pose: `[B, G, 7]`, pad: `[B, G]` → `[B, G, d]`
     pub fn forward(&self, x: Tensor<3>, pose: Tensor<3>, pad: Tensor<2, Bool>) -> Tensor<3> {
+        let pose = match &self.pose_mlp {
+            Some(mlp) => mlp.forward(pose),
+            None => pose,
+        };
         let mut x = x;
         for layer in &self.layers {
             x = layer.forward(x, pose.clone(), pad.clone());
+        }
+        if let Some(norm) = &self.final_norm {
+            x = norm.forward(x);
         }
         match &self.memory_pose {
             Some(proj) => with_pose(proj, x, pose),

@@ -4,9 +4,11 @@
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
+pub use fit_data::batch::ClassScope;
+
 use crate::baselines::{Complement, DglStyle, GlobalFeature};
 use crate::decoder::Decoder;
-use crate::encoder::{Encoder, LayerShape};
+use crate::encoder::{Encoder, LayerShape, PoseInputs};
 use crate::heads::{Mlp3, pose_from_raw};
 use crate::input::FitInput;
 use crate::pointnet::{PointNet, PointNetConfig, per_slot};
@@ -73,6 +75,17 @@ pub struct FitConfig {
     pub head_hidden: usize,
     /// Message-passing iterations of the `dgl` baseline (DGL: 5).
     pub graph_iterations: usize,
+    /// Pre-norm transformer layers (`false`: post-norm, the original transformer's, as the
+    /// paper's "standard transformer").
+    pub norm_first: bool,
+    /// Width of the pose MLP that embeds the given parts' poses before they are concatenated
+    /// (0: the raw 7-d pose, the paper's form).
+    pub pose_mlp: usize,
+    /// Fourier octaves of the translation at the pose MLP's input (0: none; needs `pose_mlp`).
+    pub pose_frequencies: usize,
+    /// Over which parts the part-aware classes are computed: `joint` (given parts and
+    /// toolkit together) or `separate` (each set alone; see `docs/model.md`).
+    pub class_scope: ClassScope,
 }
 
 impl Default for FitConfig {
@@ -90,6 +103,10 @@ impl Default for FitConfig {
             head_hidden: 256,
             kind: ModelKind::Fit,
             graph_iterations: 5,
+            class_scope: ClassScope::Joint,
+            norm_first: false,
+            pose_mlp: 0,
+            pose_frequencies: 0,
         }
     }
 }
@@ -124,6 +141,15 @@ impl FitConfig {
         if self.ff_dim == 0 || self.head_hidden == 0 {
             return Err("model.ff_dim and model.head_hidden must be positive".into());
         }
+        if self.pose_mlp > 0 && self.pose_mlp < 8 {
+            return Err(format!(
+                "model.pose_mlp must be 0 (raw poses) or at least 8, got {}",
+                self.pose_mlp
+            ));
+        }
+        if self.pose_frequencies > 0 && self.pose_mlp == 0 {
+            return Err("model.pose_frequencies needs a pose MLP (model.pose_mlp ≥ 8)".into());
+        }
         if self.kind == ModelKind::Dgl && self.graph_iterations == 0 {
             return Err("model.graph_iterations must be positive for the dgl model".into());
         }
@@ -136,19 +162,37 @@ impl FitConfig {
         if let Err(e) = self.validate() {
             panic!("invalid FiT configuration: {e}");
         }
-        match self.kind {
-            ModelKind::Fit => Model::Fit(Fit::new(self, device)),
-            ModelKind::GlobalFeature => Model::GlobalFeature(GlobalFeature::new(self, device)),
-            ModelKind::Complement => Model::Complement(Complement::new(self, device)),
-            ModelKind::Dgl => Model::Dgl(DglStyle::new(self, device)),
+        let net = match self.kind {
+            ModelKind::Fit => Network::Fit(Fit::new(self, device)),
+            ModelKind::GlobalFeature => Network::GlobalFeature(GlobalFeature::new(self, device)),
+            ModelKind::Complement => Network::Complement(Complement::new(self, device)),
+            ModelKind::Dgl => Network::Dgl(DglStyle::new(self, device)),
+        };
+        Model {
+            net,
+            class_scope: self.class_scope,
         }
     }
 }
 
-/// The models of [`ModelKind`], one module type so that training, checkpoints and evaluation
-/// serve them all.
+/// A model of [`ModelKind`] with the input convention it was trained with (the scope of its
+/// part-aware classes), one module type so that training, checkpoints and evaluation serve
+/// them all.
 #[derive(Module, Debug)]
-pub enum Model {
+pub struct Model {
+    /// The network.
+    pub net: Network,
+    /// How batches for this model compute their part-aware classes.
+    #[module(skip)]
+    pub class_scope: ClassScope,
+}
+
+/// The networks of [`ModelKind`].
+// One network per model, built once: the size difference of the variants costs nothing, and
+// boxing a Burn module would complicate its record.
+#[allow(clippy::large_enum_variant)]
+#[derive(Module, Debug)]
+pub enum Network {
     /// FiT.
     Fit(Fit),
     /// The global-feature baseline.
@@ -167,12 +211,21 @@ impl Model {
     /// - output: logits `[B, C]`, poses `[B, C, 7]`, memory `[B, G′, d]` (the model's summary
     ///   of the given parts: FiT's memory, a baseline's shape feature or given-part nodes)
     pub fn forward(&self, input: &FitInput) -> FitOutput {
-        match self {
-            Model::Fit(m) => m.forward(input),
-            Model::GlobalFeature(m) => m.forward(input),
-            Model::Complement(m) => m.forward(input),
-            Model::Dgl(m) => m.forward(input),
+        match &self.net {
+            Network::Fit(m) => m.forward(input),
+            Network::GlobalFeature(m) => m.forward(input),
+            Network::Complement(m) => m.forward(input),
+            Network::Dgl(m) => m.forward(input),
         }
+    }
+
+    /// Collates samples the way this model reads them (its [`ClassScope`]).
+    pub fn collate(
+        &self,
+        shapes: &[fit_data::prepared::PreparedShape],
+        samples: &[fit_data::toolkit::Sample],
+    ) -> fit_data::batch::Batch {
+        fit_data::batch::Batch::collate_with(shapes, samples, self.class_scope)
     }
 }
 
@@ -213,8 +266,11 @@ impl Fit {
             heads: cfg.heads,
             d_ff: cfg.ff_dim,
             dropout: cfg.dropout,
+            norm_first: cfg.norm_first,
+            pose_dim: if cfg.pose_mlp > 0 { cfg.pose_mlp } else { 7 },
+            pose_frequencies: cfg.pose_frequencies,
         };
-        let (pose_layers, pose_memory) = match cfg.pose_concat {
+        let (layers, memory) = match cfg.pose_concat {
             PoseConcat::None => (false, false),
             PoseConcat::Encoder => (true, false),
             PoseConcat::Memory => (false, true),
@@ -225,7 +281,12 @@ impl Fit {
                 widths: cfg.pointnet.clone(),
             }
             .init(device),
-            encoder: Encoder::new(&shape, cfg.encoder_layers, pose_layers, pose_memory, device),
+            encoder: Encoder::new(
+                &shape,
+                cfg.encoder_layers,
+                PoseInputs { layers, memory },
+                device,
+            ),
             decoder: Decoder::new(
                 &shape,
                 cfg.decoder_layers,

@@ -29,6 +29,6 @@ pub mod matcher;
 pub mod pointnet;
 pub mod position;
 
-pub use fit::{Fit, FitConfig, FitOutput, Model, ModelKind};
+pub use fit::{ClassScope, Fit, FitConfig, FitOutput, Model, ModelKind, Network};
 pub use input::FitInput;
 pub use loss::{FitLoss, LossConfig};

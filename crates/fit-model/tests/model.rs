@@ -300,11 +300,12 @@ fn symmetric_assembly_has_zero_symmetry_loss() {
 
 #[test]
 fn overfits_one_small_batch() {
+    // Every term on its own, not only the total (which L_c alone could bring down): a model
+    // that can learn the task must memorise one fixed batch in every term.
     let device = Device::default().autodiff();
     device.seed(3);
     let shapes = shapes();
     let batch = Batch::collate(&shapes, &samples(&shapes, 5));
-    let matches = fit_model::matcher::match_batch(&batch, &identity_poses(&batch), N);
     let mut model = FitConfig {
         dropout: 0.0,
         ..small_config()
@@ -314,16 +315,85 @@ fn overfits_one_small_batch() {
     let loss = LossConfig::default();
     let input = FitInput::from_batch(&batch, &device);
     let mut first = None;
-    let mut last = f64::NAN;
+    let mut last = fit_model::loss::LossTerms::default();
     for _ in 0..300 {
-        let l = loss.forward(&model.forward(&input), &batch, &matches);
-        first.get_or_insert(l.terms.total);
-        last = l.terms.total;
+        let out = model.forward(&input);
+        let matches = fit_model::matcher::match_output(&batch, &out, N);
+        let l = loss.forward(&out, &batch, &matches);
+        first.get_or_insert(l.terms);
+        last = l.terms;
         let grads = GradientsParams::from_grads(l.total.backward(), &model);
         model = optim.step(1e-3, model, grads);
     }
     let first = first.unwrap();
-    assert!(last < first / 20.0, "loss {first} → {last}");
+    for (name, a, b) in [
+        ("total", first.total, last.total),
+        ("L_c", first.classification, last.classification),
+        ("L_t", first.translation, last.translation),
+        ("L_r", first.rotation, last.rotation),
+        ("L_s", first.shape, last.shape),
+    ] {
+        assert!(
+            b < a / 20.0,
+            "{name}: {a} → {b} (all terms: {first:?} → {last:?})"
+        );
+    }
+}
+
+#[test]
+fn learns_fresh_samples_of_a_few_shapes() {
+    // Fresh missing parts and toolkits at every step over three shapes (the "few shapes"
+    // overfit of docs/training.md), then judged on samples it has not seen. Chance picks the
+    // right part about once in five here, and a translation that ignores the input leaves
+    // L_t near its first value.
+    let device = Device::default().autodiff();
+    device.seed(4);
+    let shapes = shapes();
+    let mut model = FitConfig {
+        dropout: 0.0,
+        ..small_config()
+    }
+    .init(&device);
+    let mut optim = AdamWConfig::new().init();
+    let loss = LossConfig::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let all: Vec<usize> = (0..shapes.len()).collect();
+    let fresh = |rng: &mut ChaCha8Rng| {
+        let s = fit_data::toolkit::training_samples(&shapes, &all, 1, 3, rng);
+        Batch::collate(&shapes, &s)
+    };
+    let judge = |model: &fit_model::Model, rng: &mut ChaCha8Rng| {
+        let (mut right, mut n, mut lt) = (0usize, 0usize, 0.0);
+        for _ in 0..8 {
+            let batch = fresh(rng);
+            let out = model.forward(&FitInput::from_batch(&batch, &device));
+            let scores = host(out.scores());
+            let c = batch.max_candidates;
+            for b in 0..batch.size {
+                let best = (0..c)
+                    .filter(|&j| batch.cand_mask[b * c + j] > 0.5)
+                    .max_by(|&x, &y| scores[b * c + x].total_cmp(&scores[b * c + y]))
+                    .unwrap();
+                right += (batch.cand_correct[b * c + best] > 0.5) as usize;
+                n += 1;
+            }
+            let matches = fit_model::matcher::match_output(&batch, &out, N);
+            lt += loss.forward(&out, &batch, &matches).terms.translation / 8.0;
+        }
+        (right as f64 / n as f64, lt)
+    };
+    let (ma0, lt0) = judge(&model, &mut ChaCha8Rng::seed_from_u64(100));
+    for _ in 0..400 {
+        let batch = fresh(&mut rng);
+        let out = model.forward(&FitInput::from_batch(&batch, &device));
+        let matches = fit_model::matcher::match_output(&batch, &out, N);
+        let l = loss.forward(&out, &batch, &matches);
+        let grads = GradientsParams::from_grads(l.total.backward(), &model);
+        model = optim.step(1e-3, model, grads);
+    }
+    let (ma, lt) = judge(&model, &mut ChaCha8Rng::seed_from_u64(100));
+    assert!(ma >= 0.8, "selection {ma0:.2} → {ma:.2}");
+    assert!(lt < lt0 / 5.0, "L_t {lt0:.4} → {lt:.4}");
 }
 
 #[test]

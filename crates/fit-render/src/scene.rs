@@ -126,7 +126,7 @@ impl Scene {
                         };
                         let n = cross(sub(tri[1], tri[0]), sub(tri[2], tri[0]));
                         let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-                        if !(len > 0.0) {
+                        if len.is_nan() || len <= 0.0 {
                             continue;
                         }
                         let lambert =

@@ -65,17 +65,35 @@ pub fn best_threshold(samples: &[(Vec<f32>, usize)]) -> (f64, f64) {
     best
 }
 
+/// What a calibration evaluates: which counts, which samples, which checkpoint.
+#[derive(Debug, Clone, Copy)]
+pub struct CalibrationRun {
+    /// Counts 1..=k_max are calibrated (at most 3).
+    pub k_max: usize,
+    /// Seed of the validation samples.
+    pub seed: u64,
+    /// At most this many samples over all counts.
+    pub limit: usize,
+    /// Samples per forward pass.
+    pub batch_size: usize,
+    /// The checkpoint's epoch (recorded).
+    pub epoch: usize,
+}
+
 /// Calibrates `model` on validation shapes.
 pub fn calibrate(
     model: &Model,
     device: &Device,
     shapes: &[PreparedShape],
-    k_max: usize,
-    seed: u64,
-    limit: usize,
-    batch_size: usize,
-    epoch: usize,
+    run: CalibrationRun,
 ) -> Calibration {
+    let CalibrationRun {
+        k_max,
+        seed,
+        limit,
+        batch_size,
+        epoch,
+    } = run;
     let ks: Vec<usize> = (1..=k_max.clamp(1, 3)).collect();
     let mut scored = Vec::new();
     for &k in &ks {

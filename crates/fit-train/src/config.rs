@@ -3,6 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
+use burn::lr_scheduler::LrSchedulerConfig;
+use burn::lr_scheduler::cosine::CosineAnnealingLrSchedulerConfig;
+use burn::lr_scheduler::linear::LinearLrSchedulerConfig;
+use burn::lr_scheduler::module_lr_scheduler::ModuleLrScheduler;
+use burn::lr_scheduler::sequential::SequentialLrSchedulerConfig;
 use serde::{Deserialize, Serialize};
 
 use fit_data::toolkit::ToolkitKind;
@@ -50,6 +55,9 @@ pub struct TrainConfig {
     pub learning_rate: f64,
     /// Learning-rate schedule: `constant` (the paper) or `cosine` (annealed to 0 over the run).
     pub lr_schedule: LrSchedule,
+    /// Linear warm-up from 0 to `learning_rate` over this many optimiser steps (0: none, the
+    /// paper).
+    pub warmup_steps: usize,
     /// AdamW weight decay.
     pub weight_decay: f64,
     /// Missing parts per training assembly are drawn uniformly from 1..=k_max.
@@ -74,6 +82,53 @@ pub enum LrSchedule {
     Cosine,
 }
 
+impl TrainConfig {
+    /// burn's scheduler for [`TrainConfig::learning_rate_at`] over `total` steps: a linear
+    /// warm-up, then constant or cosine (burn's own schedulers, in sequence).
+    pub fn scheduler(&self, total: usize) -> Result<ModuleLrScheduler, String> {
+        let lr = self.learning_rate;
+        let w = self.warmup_steps;
+        let after = match self.lr_schedule {
+            LrSchedule::Constant => LrSchedulerConfig::Constant(lr),
+            LrSchedule::Cosine => LrSchedulerConfig::Cosine(CosineAnnealingLrSchedulerConfig::new(
+                lr,
+                total.saturating_sub(w).max(1),
+            )),
+        };
+        if w <= 1 {
+            return match after {
+                LrSchedulerConfig::Constant(lr) => Ok(lr.into()),
+                LrSchedulerConfig::Cosine(c) => c.init(),
+                _ => unreachable!("constant or cosine"),
+            };
+        }
+        // Burn's linear scheduler gives `initial + (s − 1)·(final − initial)/n` at step s, so
+        // (lr/w → lr over w − 1) is `s·lr/w` for s = 1..=w.
+        let warm = LinearLrSchedulerConfig::new(lr / w as f64, lr, w - 1);
+        SequentialLrSchedulerConfig::new(vec![LrSchedulerConfig::Linear(warm), after], vec![w])
+            .init()
+    }
+
+    /// The learning rate of 1-based optimiser step `step` of a run of `total` steps: the
+    /// linear warm-up, then the schedule (constant, or cosine from the end of the warm-up to 0
+    /// at `total`).
+    pub fn learning_rate_at(&self, step: usize, total: usize) -> f64 {
+        let base = self.learning_rate;
+        if step <= self.warmup_steps {
+            return base * step as f64 / self.warmup_steps.max(1) as f64;
+        }
+        match self.lr_schedule {
+            LrSchedule::Constant => base,
+            LrSchedule::Cosine => {
+                // As burn's cosine scheduler: its first step is at the full rate.
+                let span = total.saturating_sub(self.warmup_steps).max(1) as f64;
+                let done = (step - self.warmup_steps - 1) as f64 / span;
+                0.5 * base * (1.0 + (std::f64::consts::PI * done.min(1.0)).cos())
+            }
+        }
+    }
+}
+
 impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
@@ -82,6 +137,7 @@ impl Default for TrainConfig {
             batch_size: 64,
             learning_rate: 1.5e-4,
             lr_schedule: LrSchedule::Constant,
+            warmup_steps: 0,
             weight_decay: 1e-4,
             k_max: 5,
             negatives: 20,
@@ -314,5 +370,53 @@ mod tests {
         assert_eq!(c.model.encoder_layers, 3);
         assert_eq!(c.model.decoder_layers, 3);
         assert_eq!(c.eval.ks, vec![1, 2, 3, 5]);
+    }
+}
+
+#[cfg(test)]
+mod schedule_tests {
+    use super::*;
+
+    fn check(cfg: TrainConfig, total: usize) {
+        let mut s = cfg.scheduler(total).unwrap();
+        for step in 1..=total {
+            let burn = s.step().base();
+            let ours = cfg.learning_rate_at(step, total);
+            assert!(
+                (burn - ours).abs() < 1e-12,
+                "{cfg:?} step {step}: {burn} vs {ours}"
+            );
+        }
+    }
+
+    #[test]
+    fn learning_rate_at_is_the_scheduler_the_engine_runs() {
+        for schedule in [LrSchedule::Constant, LrSchedule::Cosine] {
+            for warmup_steps in [0, 1, 2, 7] {
+                check(
+                    TrainConfig {
+                        learning_rate: 1e-3,
+                        lr_schedule: schedule,
+                        warmup_steps,
+                        ..TrainConfig::default()
+                    },
+                    30,
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn warm_up_is_linear_from_zero() {
+        let cfg = TrainConfig {
+            learning_rate: 1e-3,
+            warmup_steps: 4,
+            ..TrainConfig::default()
+        };
+        let lrs: Vec<f64> = (1..=6).map(|s| cfg.learning_rate_at(s, 10)).collect();
+        let want = [2.5e-4, 5e-4, 7.5e-4, 1e-3, 1e-3, 1e-3];
+        for (a, b) in lrs.iter().zip(want) {
+            assert!((a - b).abs() < 1e-15, "{lrs:?}");
+        }
     }
 }

@@ -5,7 +5,6 @@ use burn::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use fit_data::batch::Batch;
 use fit_data::geometry::Pose;
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::{Sample, ToolkitKind, eval_samples};
@@ -36,7 +35,7 @@ pub fn predict(
         Predictor::Model(model, device) => {
             let mut out = Vec::with_capacity(samples.len());
             for chunk in samples.chunks(batch_size.max(1)) {
-                let batch = Batch::collate(shapes, chunk);
+                let batch = model.collate(shapes, chunk);
                 let o = model.forward(&FitInput::from_batch(&batch, device));
                 let c = batch.max_candidates;
                 let scores: Vec<f32> = o

@@ -41,6 +41,8 @@ pub struct TrainPlan {
     pub negatives: usize,
     /// Seed of shuffling, sampling and dropout.
     pub seed: u64,
+    /// The model's part-aware class scope (`model.class_scope`).
+    pub classes: fit_data::batch::ClassScope,
 }
 
 /// One training step's input: a collated batch (or this device's share of it).
@@ -164,7 +166,8 @@ impl Iterator for TrainIter<'_> {
         let (lo, hi) = l.bounds(samples.len());
         self.done += hi - lo;
         let item = TrainItem {
-            batch: (hi > lo).then(|| Batch::collate(&l.shapes, &samples[lo..hi])),
+            batch: (hi > lo)
+                .then(|| Batch::collate_with(&l.shapes, &samples[lo..hi], l.plan.classes)),
             epoch: self.epoch,
             index: self.index,
             weight: (hi - lo) as f32 / samples.len().max(1) as f32,

@@ -9,6 +9,9 @@
 //!   poses and the missing parts at their ground-truth poses, cost = Chamfer of the posed clouds.
 //! - **SCD**: Chamfer between the completed shape (given parts at ground truth + selected
 //!   candidates at predicted poses) and the ground-truth shape.
+//! - **SCD of the added parts** (`scd_added`): the same Chamfer between the selected candidates
+//!   at their predicted poses and the true missing parts alone, without the given parts that
+//!   dilute SCD.
 //! - **PA**: share of missing parts whose paired candidate is within Chamfer 0.01.
 //! - **CA**: over the contact pairs {i, j} with at least one missing part, the share with
 //!   ‖T_i(c_ij) − T_j(c_ji)‖² < 0.01, T being the predicted pose (of the paired candidate) for a
@@ -37,6 +40,8 @@ pub struct SampleMetrics {
     pub ma: f64,
     /// Shape Chamfer distance.
     pub scd: f64,
+    /// Chamfer between the added parts and the true missing parts alone.
+    pub scd_added: f64,
     /// Part accuracy.
     pub pa: f64,
     /// Connectivity accuracy; `None` without contact pairs involving a missing part.
@@ -148,6 +153,7 @@ pub fn score_sample(
         &placed_points,
         &truth_points,
     );
+    let scd_added = chamfer(&placed_points, &truth_points);
 
     // CA.
     let missing_slot: HashMap<usize, usize> = sample
@@ -183,7 +189,13 @@ pub fn score_sample(
     }
     let ca = (pairs > 0).then(|| good as f64 / pairs as f64);
     Scored {
-        metrics: SampleMetrics { ma, scd, pa, ca },
+        metrics: SampleMetrics {
+            ma,
+            scd,
+            scd_added,
+            pa,
+            ca,
+        },
         selected,
         pairing,
     }
@@ -200,12 +212,19 @@ pub struct Summary {
     /// Mean SCD.
     #[serde(deserialize_with = "nan_if_null")]
     pub scd: f64,
+    /// Mean SCD of the added parts.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub scd_added: f64,
     /// Mean PA.
     #[serde(deserialize_with = "nan_if_null")]
     pub pa: f64,
     /// Mean CA over samples with contact pairs (NaN when none has).
     #[serde(deserialize_with = "nan_if_null")]
     pub ca: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// JSON writes NaN as `null`; read it back as NaN.
@@ -216,10 +235,12 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> 
 /// Averages per-sample metrics.
 pub fn summarise<'a>(metrics: impl IntoIterator<Item = &'a SampleMetrics>) -> Summary {
     let (mut n, mut ma, mut scd, mut pa, mut ca, mut nca) = (0usize, 0.0, 0.0, 0.0, 0.0, 0usize);
+    let mut scd_added = 0.0;
     for m in metrics {
         n += 1;
         ma += m.ma;
         scd += m.scd;
+        scd_added += m.scd_added;
         pa += m.pa;
         if let Some(c) = m.ca {
             ca += c;
@@ -231,6 +252,7 @@ pub fn summarise<'a>(metrics: impl IntoIterator<Item = &'a SampleMetrics>) -> Su
         samples: n,
         ma: ma / d,
         scd: scd / d,
+        scd_added: scd_added / d,
         pa: pa / d,
         ca: if nca > 0 { ca / nca as f64 } else { f64::NAN },
     }
@@ -302,6 +324,7 @@ mod tests {
             SampleMetrics {
                 ma: 1.0,
                 scd: 0.0,
+                scd_added: 0.0,
                 pa: 1.0,
                 ca: Some(1.0)
             }
@@ -327,6 +350,12 @@ mod tests {
         assert_eq!(r.metrics.pa, 0.0);
         assert_eq!(r.metrics.ca, Some(0.0));
         assert!((r.metrics.scd - 0.04).abs() < 1e-6, "{}", r.metrics.scd);
+        // The added part alone: {1.2} vs {1}: 0.04 each way → 0.08, undiluted by the given part.
+        assert!(
+            (r.metrics.scd_added - 0.08).abs() < 1e-6,
+            "{}",
+            r.metrics.scd_added
+        );
         // Off by 0.05: part Chamfer 0.005 < 0.01 → PA 1; contact distance² 0.0025 → CA 1.
         let r = score_sample(&shapes, &sample, &[1.0], &[at(1.05)]);
         assert_eq!((r.metrics.pa, r.metrics.ca), (1.0, Some(1.0)));
@@ -398,12 +427,14 @@ mod tests {
         let with = SampleMetrics {
             ma: 0.0,
             scd: 1.0,
+            scd_added: 2.0,
             pa: 0.0,
             ca: Some(0.5),
         };
         let s = summarise([&r.metrics, &with]);
         assert_eq!((s.samples, s.ma, s.pa, s.ca), (2, 0.5, 0.5, 0.5));
         assert!((s.scd - 0.5).abs() < 1e-12);
+        assert!((s.scd_added - (r.metrics.scd_added + 2.0) / 2.0).abs() < 1e-12);
         assert_eq!(select_top_k(&[0.5, 0.9, 0.5], 2), vec![1, 0]);
     }
 }

@@ -93,6 +93,7 @@ pub fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
                 val: Summary {
                     ma: f[7],
                     scd: f[8],
+                    scd_added: f64::NAN,
                     pa: f[9],
                     ca: f[10],
                     samples: f[11] as usize,
@@ -158,6 +159,8 @@ impl RunLog {
             val: Summary {
                 ma: v("val_ma"),
                 scd: v("val_scd"),
+                // Not tracked per epoch (fit-eval reports it).
+                scd_added: f64::NAN,
                 pa: v("val_pa"),
                 ca: v("val_ca"),
                 samples: self.val_samples,

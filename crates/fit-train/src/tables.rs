@@ -80,13 +80,24 @@ fn pct(x: f64) -> String {
     }
 }
 
+/// A Markdown header line and its separator.
+fn header(line: &str) -> String {
+    let columns = line.matches('|').count() - 1;
+    format!("{line}\n{}|\n", "|---".repeat(columns))
+}
+
 /// Markdown in the paper's layout.
 pub fn markdown(rows: &[Row], with_proportion: bool) -> String {
     let mut s = String::new();
     if with_proportion {
-        s.push_str("| k | pair | prop. | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |\n|---|---|---|---|---|---|---|---|\n");
+        s.push_str(
+            header("| k | pair | prop. | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples |")
+                .as_str(),
+        );
     } else {
-        s.push_str("| k | toolkit | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |\n|---|---|---|---|---|---|---|\n");
+        s.push_str(
+            header("| k | toolkit | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples |").as_str(),
+        );
     }
     for r in rows {
         let m = &r.summary;
@@ -96,12 +107,13 @@ pub fn markdown(rows: &[Row], with_proportion: bool) -> String {
             String::new()
         };
         s.push_str(&format!(
-            "| {} | {} |{} {} | {:.4} | {} | {} | {} |\n",
+            "| {} | {} |{} {} | {:.4} | {:.4} | {} | {} | {} |\n",
             r.k,
             r.group,
             prop,
             pct(m.ma),
             m.scd,
+            m.scd_added,
             pct(m.pa),
             pct(m.ca),
             m.samples
@@ -112,12 +124,12 @@ pub fn markdown(rows: &[Row], with_proportion: bool) -> String {
 
 /// CSV with a header.
 pub fn csv(rows: &[Row]) -> String {
-    let mut s = String::from("k,group,proportion,samples,ma,scd,pa,ca\n");
+    let mut s = String::from("k,group,proportion,samples,ma,scd,scd_added,pa,ca\n");
     for r in rows {
         let m = &r.summary;
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{}\n",
-            r.k, r.group, r.proportion, m.samples, m.ma, m.scd, m.pa, m.ca
+            "{},{},{},{},{},{},{},{},{}\n",
+            r.k, r.group, r.proportion, m.samples, m.ma, m.scd, m.scd_added, m.pa, m.ca
         ));
     }
     s
@@ -125,11 +137,11 @@ pub fn csv(rows: &[Row]) -> String {
 
 /// Runs side by side (`fit-eval --compare`): the rows of each, labelled with its name.
 pub fn compare_markdown(runs: &[(String, Vec<Row>)], with_proportion: bool) -> String {
-    let mut s = String::from(if with_proportion {
-        "| run | k | pair | prop. | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |\n|---|---|---|---|---|---|---|---|---|\n"
+    let mut s = if with_proportion {
+        header("| run | k | pair | prop. | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples |")
     } else {
-        "| run | k | toolkit | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |\n|---|---|---|---|---|---|---|---|\n"
-    });
+        header("| run | k | toolkit | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples |")
+    };
     // Rows grouped by (k, toolkit) so the runs of one setting sit together, as in the paper.
     let mut keys: Vec<(usize, String)> = runs
         .iter()
@@ -147,9 +159,10 @@ pub fn compare_markdown(runs: &[(String, Vec<Row>)], with_proportion: bool) -> S
                     String::new()
                 };
                 s.push_str(&format!(
-                    "| {name} | {k} | {group} |{prop} {} | {:.4} | {} | {} | {} |\n",
+                    "| {name} | {k} | {group} |{prop} {} | {:.4} | {:.4} | {} | {} | {} |\n",
                     pct(m.ma),
                     m.scd,
+                    m.scd_added,
                     pct(m.pa),
                     pct(m.ca),
                     m.samples
@@ -162,13 +175,13 @@ pub fn compare_markdown(runs: &[(String, Vec<Row>)], with_proportion: bool) -> S
 
 /// CSV of [`compare_markdown`]'s rows.
 pub fn compare_csv(runs: &[(String, Vec<Row>)]) -> String {
-    let mut s = String::from("run,k,group,proportion,samples,ma,scd,pa,ca\n");
+    let mut s = String::from("run,k,group,proportion,samples,ma,scd,scd_added,pa,ca\n");
     for (name, rows) in runs {
         for r in rows {
             let m = &r.summary;
             s.push_str(&format!(
-                "{name},{},{},{},{},{},{},{},{}\n",
-                r.k, r.group, r.proportion, m.samples, m.ma, m.scd, m.pa, m.ca
+                "{name},{},{},{},{},{},{},{},{},{}\n",
+                r.k, r.group, r.proportion, m.samples, m.ma, m.scd, m.scd_added, m.pa, m.ca
             ));
         }
     }
@@ -187,6 +200,7 @@ mod tests {
             summary: Summary {
                 ma,
                 scd: 0.001,
+                scd_added: 0.01,
                 pa: 0.5,
                 ca: f64::NAN,
                 samples: 10,

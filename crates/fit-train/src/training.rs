@@ -18,8 +18,6 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use burn::optim::AdamWConfig;
-use burn::optim::lr_scheduler::cosine::CosineAnnealingLrSchedulerConfig;
-use burn::optim::lr_scheduler::module_lr_scheduler::ModuleLrScheduler;
 use burn::prelude::*;
 use burn::tensor::distributed::{DistributedConfig, ReduceOperation};
 use burn::train::checkpoint::{
@@ -38,7 +36,7 @@ use fit_model::Model;
 
 use crate::calibration;
 use crate::checkpoint::{self, AtomicCheckpointer};
-use crate::config::{Config, LrSchedule};
+use crate::config::Config;
 use crate::eval::limited_samples;
 use crate::loader::{TrainLoader, TrainPlan, ValLoader};
 use crate::renderer::BarRenderer;
@@ -161,14 +159,9 @@ pub fn train(
         .with_weight_decay(t.weight_decay as f32)
         .init();
     let steps = train_data.shapes.len().div_ceil(t.batch_size);
-    let scheduler: ModuleLrScheduler = match t.lr_schedule {
-        LrSchedule::Constant => t.learning_rate.into(),
-        LrSchedule::Cosine => {
-            CosineAnnealingLrSchedulerConfig::new(t.learning_rate, (steps * t.epochs).max(1))
-                .init()
-                .map_err(|e| anyhow::anyhow!("train.lr_schedule = cosine: {e}"))?
-        }
-    };
+    let scheduler = t
+        .scheduler((steps * t.epochs).max(1))
+        .map_err(|e| anyhow::anyhow!("train.lr_schedule / warmup_steps: {e}"))?;
     let learner = Learner::new(model, optim, scheduler);
 
     let interrupter = Interrupter::new();
@@ -177,6 +170,7 @@ pub fn train(
         k_max: t.k_max,
         negatives: t.negatives,
         seed: t.seed,
+        classes: cfg.model.class_scope,
     };
     let train_loader = TrainLoader::new(
         Arc::new(train_data.shapes),
@@ -296,11 +290,13 @@ pub fn train(
             &fit,
             device,
             &val_shapes,
-            t.k_max,
-            cfg.eval.seed,
-            t.val_samples,
-            cfg.eval.batch_size,
-            best,
+            calibration::CalibrationRun {
+                k_max: t.k_max,
+                seed: cfg.eval.seed,
+                limit: t.val_samples,
+                batch_size: cfg.eval.batch_size,
+                epoch: best,
+            },
         );
         fit_data::io::write_json(&calibration::path(&out), &cal)?;
     }
