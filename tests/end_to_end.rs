@@ -109,7 +109,7 @@ fn binaries_train_and_print_table_1() {
     );
     let table = String::from_utf8_lossy(&eval.stdout);
     for needle in [
-        "| k | toolkit | MA ↑ | SCD ↓ | PA ↑ | CA ↑ | samples |",
+        "| k | toolkit | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples |",
         "| 1 | blended |",
         "| 2 | original |",
     ] {
@@ -168,8 +168,8 @@ fn binaries_train_and_print_table_1() {
     );
     let table = String::from_utf8_lossy(&oracle.stdout);
     for row in [
-        "| 1 | original | 100.00 | 0.0000 | 100.00 |",
-        "| 2 | blended | 100.00 | 0.0000 | 100.00 |",
+        "| 1 | original | 100.00 | 0.0000 | 0.0000 | 100.00 |",
+        "| 2 | blended | 100.00 | 0.0000 | 0.0000 | 100.00 |",
     ] {
         assert!(table.contains(row), "missing {row:?} in\n{table}");
     }
@@ -269,7 +269,19 @@ fn resumed_run_equals_uninterrupted_run() {
     assert_eq!(a.epochs.len(), 2);
     assert_eq!(b.epochs.len(), 2);
     for (x, y) in a.epochs.iter().zip(&b.epochs) {
-        assert_eq!((x.epoch, x.loss, x.val), (y.epoch, y.loss, y.val));
+        // scd_added is not tracked per epoch (NaN on both sides, and NaN ≠ NaN).
+        assert!(x.val.scd_added.is_nan() && y.val.scd_added.is_nan());
+        let (xv, yv) = (
+            fit_train::metrics::Summary {
+                scd_added: 0.0,
+                ..x.val
+            },
+            fit_train::metrics::Summary {
+                scd_added: 0.0,
+                ..y.val
+            },
+        );
+        assert_eq!((x.epoch, x.loss, xv), (y.epoch, y.loss, yv));
     }
     let last = |run: &Path| {
         checkpoint::load(

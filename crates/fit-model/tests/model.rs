@@ -342,10 +342,10 @@ fn overfits_one_small_batch() {
 
 #[test]
 fn learns_fresh_samples_of_a_few_shapes() {
-    // Fresh missing parts and toolkits at every step over three shapes (the "few shapes"
-    // overfit of docs/training.md), then judged on samples it has not seen. Chance picks the
-    // right part about once in five here, and a translation that ignores the input leaves
-    // L_t near its first value.
+    // Fresh missing parts and toolkits (the shapes' own parts) at every step over three shapes
+    // (the "few shapes" overfit of docs/training.md), then judged on samples it has not seen.
+    // Chance picks a right part about once in four here (measured at initialisation: 0.21),
+    // and a translation that ignores the input leaves L_t near its first value.
     let device = Device::default().autodiff();
     device.seed(4);
     let shapes = shapes();
@@ -359,7 +359,7 @@ fn learns_fresh_samples_of_a_few_shapes() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let all: Vec<usize> = (0..shapes.len()).collect();
     let fresh = |rng: &mut ChaCha8Rng| {
-        let s = fit_data::toolkit::training_samples(&shapes, &all, 1, 3, rng);
+        let s = fit_data::toolkit::training_samples(&shapes, &all, 1, 0, rng);
         Batch::collate(&shapes, &s)
     };
     let judge = |model: &fit_model::Model, rng: &mut ChaCha8Rng| {

@@ -87,7 +87,11 @@ impl TrainConfig {
     /// warm-up, then constant or cosine (burn's own schedulers, in sequence).
     pub fn scheduler(&self, total: usize) -> Result<ModuleLrScheduler, String> {
         let lr = self.learning_rate;
-        let w = self.warmup_steps;
+        let w = if self.warmup_steps <= 1 {
+            0
+        } else {
+            self.warmup_steps
+        };
         let after = match self.lr_schedule {
             LrSchedule::Constant => LrSchedulerConfig::Constant(lr),
             LrSchedule::Cosine => LrSchedulerConfig::Cosine(CosineAnnealingLrSchedulerConfig::new(
@@ -114,15 +118,21 @@ impl TrainConfig {
     /// at `total`).
     pub fn learning_rate_at(&self, step: usize, total: usize) -> f64 {
         let base = self.learning_rate;
-        if step <= self.warmup_steps {
-            return base * step as f64 / self.warmup_steps.max(1) as f64;
+        // A warm-up of one step is the full rate at step 1: no warm-up.
+        let w = if self.warmup_steps <= 1 {
+            0
+        } else {
+            self.warmup_steps
+        };
+        if step <= w {
+            return base * step as f64 / w as f64;
         }
         match self.lr_schedule {
             LrSchedule::Constant => base,
             LrSchedule::Cosine => {
                 // As burn's cosine scheduler: its first step is at the full rate.
-                let span = total.saturating_sub(self.warmup_steps).max(1) as f64;
-                let done = (step - self.warmup_steps - 1) as f64 / span;
+                let span = total.saturating_sub(w).max(1) as f64;
+                let done = (step - w - 1) as f64 / span;
                 0.5 * base * (1.0 + (std::f64::consts::PI * done.min(1.0)).cos())
             }
         }

@@ -222,9 +222,9 @@ mod tests {
         assert_eq!(
             lines,
             [
-                "| fit | 1 | original | 90.00 | 0.0010 | 50.00 | n/a | 10 |",
-                "| random | 1 | original | 20.00 | 0.0010 | 50.00 | n/a | 10 |",
-                "| fit | 2 | original | 70.00 | 0.0010 | 50.00 | n/a | 10 |"
+                "| fit | 1 | original | 90.00 | 0.0010 | 0.0100 | 50.00 | n/a | 10 |",
+                "| random | 1 | original | 20.00 | 0.0010 | 0.0100 | 50.00 | n/a | 10 |",
+                "| fit | 2 | original | 70.00 | 0.0010 | 0.0100 | 50.00 | n/a | 10 |"
             ]
         );
         assert_eq!(compare_csv(&runs).lines().count(), 4);
