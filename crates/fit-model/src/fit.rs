@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 pub use fit_data::batch::ClassScope;
 
 use crate::baselines::{Complement, DglStyle, GlobalFeature};
+use crate::anchor::AnchorTranslation;
 use crate::decoder::Decoder;
 use crate::encoder::{Encoder, LayerShape, PoseInputs};
 use crate::heads::{Mlp3, pose_from_raw};
@@ -26,6 +27,17 @@ pub enum PoseConcat {
     Memory,
     /// Both.
     Both,
+}
+
+/// How FiT predicts a candidate's translation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Translation {
+    /// Regressed by the pose head (the paper).
+    Direct,
+    /// The pose head's offset added to an attention-weighted, linearly mapped mix of the given
+    /// parts' translations ([`crate::anchor`]).
+    Anchored,
 }
 
 /// Which model a config builds: FiT, or one of the paper's learned baselines (Table 2; see
@@ -83,6 +95,10 @@ pub struct FitConfig {
     pub pose_mlp: usize,
     /// Fourier octaves of the translation at the pose MLP's input (0: none; needs `pose_mlp`).
     pub pose_frequencies: usize,
+    /// Translation parameterisation: `direct` (the paper) or `anchored` (see `anchor.rs`).
+    pub translation: Translation,
+    /// Heads of the anchoring attention (`translation = "anchored"`).
+    pub anchor_heads: usize,
     /// Over which parts the part-aware classes are computed: `joint` (given parts and
     /// toolkit together) or `separate` (each set alone; see `docs/model.md`).
     pub class_scope: ClassScope,
@@ -107,6 +123,8 @@ impl Default for FitConfig {
             norm_first: false,
             pose_mlp: 0,
             pose_frequencies: 0,
+            translation: Translation::Direct,
+            anchor_heads: 4,
         }
     }
 }
@@ -149,6 +167,9 @@ impl FitConfig {
         }
         if self.pose_frequencies > 0 && self.pose_mlp == 0 {
             return Err("model.pose_frequencies needs a pose MLP (model.pose_mlp ≥ 8)".into());
+        }
+        if self.translation == Translation::Anchored && self.anchor_heads == 0 {
+            return Err("model.anchor_heads must be positive for translation = anchored".into());
         }
         if self.kind == ModelKind::Dgl && self.graph_iterations == 0 {
             return Err("model.graph_iterations must be positive for the dgl model".into());
@@ -238,6 +259,7 @@ pub struct Fit {
     score_head: Mlp3,
     pose_head: Mlp3,
     position: Option<PartPositionEncoding>,
+    anchor: Option<AnchorTranslation>,
 }
 
 /// The model's predictions.
@@ -297,6 +319,8 @@ impl Fit {
             pose_head: Mlp3::new(shape.d_model, cfg.head_hidden, 7, device),
             position: (cfg.position_dim > 0)
                 .then(|| PartPositionEncoding::new(cfg.position_dim, device)),
+            anchor: (cfg.translation == Translation::Anchored)
+                .then(|| AnchorTranslation::new(shape.d_model, cfg.anchor_heads, device)),
         }
     }
 
@@ -347,7 +371,15 @@ impl Fit {
         );
         let [b, c, _] = q.dims();
         let logits = self.score_head.forward(q.clone()).reshape([b, c]);
-        let poses = pose_from_raw(self.pose_head.forward(q));
+        let mut poses = pose_from_raw(self.pose_head.forward(q.clone()));
+        if let Some(anchor) = &self.anchor {
+            let [_, g, _] = memory.dims();
+            let given_t = input.given_poses.clone().slice([0..b, 0..g, 0..3]);
+            let t = anchor.forward(q, memory.clone(), given_t, input.given_pad.clone());
+            let offset = poses.clone().slice([0..b, 0..c, 0..3]);
+            let rot = poses.slice([0..b, 0..c, 3..7]);
+            poses = Tensor::cat(vec![offset + t, rot], 2);
+        }
         FitOutput {
             logits,
             poses,

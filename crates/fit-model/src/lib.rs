@@ -8,6 +8,7 @@
 //! - [`encoder`]: self-attention over the given parts, with pose concatenation.
 //! - [`decoder`]: candidates as queries, self-attention and cross-attention to the memory.
 //! - [`heads`]: score and pose predictors.
+//! - [`anchor`]: the anchored translation (a switch beyond the paper).
 //! - [`fit`]: the whole model, its configuration, and [`Model`] (FiT or a baseline).
 //! - [`baselines`]: the paper's learned baselines (global feature, Complement, DGL-style).
 //! - [`input`]: fit-data batches as tensors.
@@ -16,6 +17,7 @@
 //! - [`matcher`]: bipartite part matching (Kuhn–Munkres from `pathfinding`).
 //! - [`loss`]: L_c, L_t, L_r, L_s, L_sym and their weighted sum.
 
+pub mod anchor;
 pub mod baselines;
 pub mod chamfer;
 pub mod decoder;
