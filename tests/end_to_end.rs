@@ -2,7 +2,6 @@
 //! synth → prepare → fit-train → fit-eval, resume, a non-finite loss, and every shipped config.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use fit_data::partnet::Split;
 use fit_data::prepare::{PrepareOptions, prepare};
@@ -10,6 +9,9 @@ use fit_data::prepared::PrepareSettings;
 use fit_train::checkpoint;
 use fit_train::config::Config;
 use fit_train::training::{RunOptions, parameters, train};
+
+mod util;
+use util::{RunExt, bin};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -73,16 +75,10 @@ fn binaries_train_and_print_table_1() {
     let (_, text) = tiny(&prep, &out, "");
     let cfg_path = tmp.path().join("tiny.toml");
     std::fs::write(&cfg_path, text).unwrap();
-    let train = Command::new(env!("CARGO_BIN_EXE_fit-train"))
+    bin("fit-train")
         .args(["--quiet", "--config"])
         .arg(&cfg_path)
-        .output()
-        .unwrap();
-    assert!(
-        train.status.success(),
-        "{}",
-        String::from_utf8_lossy(&train.stderr)
-    );
+        .succeeds();
     let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "header + 2 epochs:\n{csv}");
     let png = image::open(out.join("curves.png")).unwrap().to_rgb8();
@@ -93,20 +89,14 @@ fn binaries_train_and_print_table_1() {
         "the curves image is nearly blank ({inked} pixels drawn)"
     );
     let dump = tmp.path().join("pred.jsonl");
-    let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+    let eval = bin("fit-eval")
         .args(["--quiet", "--k", "1,2", "--config"])
         .arg(&cfg_path)
         .arg("--checkpoint")
         .arg(&out)
         .arg("--dump-predictions")
         .arg(&dump)
-        .output()
-        .unwrap();
-    assert!(
-        eval.status.success(),
-        "{}",
-        String::from_utf8_lossy(&eval.stderr)
-    );
+        .succeeds();
     let table = String::from_utf8_lossy(&eval.stdout);
     for needle in [
         "| k | toolkit | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples |",
@@ -140,32 +130,20 @@ fn binaries_train_and_print_table_1() {
         );
     }
     // Table 3 and the random reference run through the same code.
-    let t3 = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+    let t3 = bin("fit-eval")
         .args(["--quiet", "--table", "3", "--baseline", "random", "--out"])
         .arg(tmp.path().join("t3"))
         .arg("--config")
         .arg(&cfg_path)
-        .output()
-        .unwrap();
-    assert!(
-        t3.status.success(),
-        "{}",
-        String::from_utf8_lossy(&t3.stderr)
-    );
+        .succeeds();
     assert!(String::from_utf8_lossy(&t3.stdout).contains("original / identical"));
     // The oracle bounds the metrics: the right parts at the ground-truth poses.
-    let oracle = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+    let oracle = bin("fit-eval")
         .args(["--quiet", "--k", "1,2", "--baseline", "oracle", "--out"])
         .arg(tmp.path().join("oracle"))
         .arg("--config")
         .arg(&cfg_path)
-        .output()
-        .unwrap();
-    assert!(
-        oracle.status.success(),
-        "{}",
-        String::from_utf8_lossy(&oracle.stderr)
-    );
+        .succeeds();
     let table = String::from_utf8_lossy(&oracle.stdout);
     for row in [
         "| 1 | original | 100.00 | 0.0000 | 0.0000 | 100.00 |",
@@ -174,19 +152,13 @@ fn binaries_train_and_print_table_1() {
         assert!(table.contains(row), "missing {row:?} in\n{table}");
     }
     // Finished evaluations side by side.
-    let cmp = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+    let cmp = bin("fit-eval")
         .args(["--out"])
         .arg(tmp.path().join("cmp"))
         .arg("--compare")
         .arg(&out)
         .arg(tmp.path().join("oracle/table1-test.json"))
-        .output()
-        .unwrap();
-    assert!(
-        cmp.status.success(),
-        "{}",
-        String::from_utf8_lossy(&cmp.stderr)
-    );
+        .succeeds();
     let table = String::from_utf8_lossy(&cmp.stdout);
     assert!(
         table.contains("| run | k | toolkit |")
@@ -202,12 +174,10 @@ fn binaries_train_and_print_table_1() {
         1 + 4 + 4
     );
     // Bad input: a missing checkpoint is a one-line error naming it.
-    let bad = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+    let bad = bin("fit-eval")
         .args(["--quiet", "--checkpoint", "/nonexistent/ck", "--config"])
         .arg(&cfg_path)
-        .output()
-        .unwrap();
-    assert!(!bad.status.success());
+        .fails();
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(
         err.contains("/nonexistent/ck") && err.lines().count() == 1,
@@ -356,7 +326,7 @@ fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
 
 #[test]
 fn bench_step_prints_one_json_line() {
-    let out = Command::new(env!("CARGO_BIN_EXE_fit-train"))
+    let out = bin("fit-train")
         .args([
             "--bench-step",
             "--batch",
@@ -366,13 +336,7 @@ fn bench_step_prints_one_json_line() {
             "--points",
             "64",
         ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+        .succeeds();
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(text.lines().count(), 1, "{text}");
     let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
@@ -601,7 +565,7 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
     fit_data::mesh::write_obj_objects(&box_, &toolkit).unwrap();
 
     let complete = |assembly: &Path, toolkit: &Path, k: &str, out: &Path| {
-        Command::new(env!("CARGO_BIN_EXE_fit-complete"))
+        bin("fit-complete")
             .args(["--quiet", "--k", k, "--checkpoint"])
             .arg(&run)
             .arg("--assembly")
@@ -765,7 +729,7 @@ fn pose_only_run_with_known_parts_via_set() {
     let (_, text) = tiny(&prep, &out, "");
     let cfg_path = tmp.path().join("tiny.toml");
     std::fs::write(&cfg_path, text).unwrap();
-    let train = Command::new(env!("CARGO_BIN_EXE_fit-train"))
+    bin("fit-train")
         .args([
             "--quiet",
             "--set",
@@ -775,13 +739,7 @@ fn pose_only_run_with_known_parts_via_set() {
             "--config",
         ])
         .arg(&cfg_path)
-        .output()
-        .unwrap();
-    assert!(
-        train.status.success(),
-        "{}",
-        String::from_utf8_lossy(&train.stderr)
-    );
+        .succeeds();
     let recorded = Config::load(&out.join("config.toml")).unwrap();
     assert_eq!(recorded.loss.classification, 0.0);
     assert!(recorded.eval.known_parts);
@@ -800,20 +758,14 @@ fn pose_only_run_with_known_parts_via_set() {
     );
 
     let dump = tmp.path().join("pred.jsonl");
-    let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+    let eval = bin("fit-eval")
         .args(["--quiet", "--k", "1", "--toolkit", "original", "--config"])
         .arg(&cfg_path)
         .arg("--checkpoint")
         .arg(&out)
         .arg("--dump-predictions")
         .arg(&dump)
-        .output()
-        .unwrap();
-    assert!(
-        eval.status.success(),
-        "{}",
-        String::from_utf8_lossy(&eval.stderr)
-    );
+        .succeeds();
     let table = String::from_utf8_lossy(&eval.stdout);
     assert!(table.contains("| 1 | original | n/a |"), "{table}");
     // The selection is the oracle's: with the original toolkit that is the missing part itself.
@@ -827,12 +779,10 @@ fn pose_only_run_with_known_parts_via_set() {
         );
     }
     // A bad override is a one-line error naming it.
-    let bad = Command::new(env!("CARGO_BIN_EXE_fit-train"))
+    let bad = bin("fit-train")
         .args(["--quiet", "--set", "loss.symetry=0", "--config"])
         .arg(&cfg_path)
-        .output()
-        .unwrap();
-    assert!(!bad.status.success());
+        .fails();
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("symetry") && err.contains("--set"), "{err}");
 }
@@ -848,18 +798,12 @@ fn baselines_train_and_evaluate_through_the_same_binaries() {
     std::fs::write(&cfg_path, text).unwrap();
     for kind in ["global_feature", "complement", "dgl"] {
         let out = tmp.path().join(kind);
-        let train = Command::new(env!("CARGO_BIN_EXE_fit-train"))
+        bin("fit-train")
             .args(["--quiet", "--set", &format!("model.kind={kind}"), "--set"])
             .arg(format!("train.out={:?}", out.display().to_string()))
             .arg("--config")
             .arg(&cfg_path)
-            .output()
-            .unwrap();
-        assert!(
-            train.status.success(),
-            "{kind}: {}",
-            String::from_utf8_lossy(&train.stderr)
-        );
+            .succeeds();
         let rows = fit_train::run_log::read_rows(&out.join("metrics.csv"), usize::MAX);
         assert_eq!(rows.len(), 2, "{kind}");
         assert!(
@@ -878,18 +822,12 @@ fn baselines_train_and_evaluate_through_the_same_binaries() {
             fit_model::Network::Dgl(_) => "dgl",
         };
         assert_eq!(tag, kind);
-        let eval = Command::new(env!("CARGO_BIN_EXE_fit-eval"))
+        let eval = bin("fit-eval")
             .args(["--quiet", "--k", "1", "--toolkit", "original", "--config"])
             .arg(&cfg_path)
             .arg("--checkpoint")
             .arg(&out)
-            .output()
-            .unwrap();
-        assert!(
-            eval.status.success(),
-            "{kind}: {}",
-            String::from_utf8_lossy(&eval.stderr)
-        );
+            .succeeds();
         assert!(
             String::from_utf8_lossy(&eval.stdout).contains("| 1 | original |"),
             "{kind}"

@@ -79,16 +79,13 @@ impl AnchorTranslation {
             .div_scalar((HEAD_DIM as f64).sqrt()); // [B, H, C, G]
         let mask = given_pad.reshape([b, 1, 1, g]).expand([b, h, c, g]);
         let alpha = softmax(logits.mask_fill(mask, -1e9), 3);
-        let mapped = given_t
-            .reshape([b, 1, g, 3])
-            .expand([b, h, g, 3])
-            .matmul(
-                self.maps
-                    .val()
-                    .swap_dims(1, 2)
-                    .reshape([1, h, 3, 3])
-                    .expand([b, h, 3, 3]),
-            ); // [B, H, G, 3]
+        let mapped = given_t.reshape([b, 1, g, 3]).expand([b, h, g, 3]).matmul(
+            self.maps
+                .val()
+                .swap_dims(1, 2)
+                .reshape([1, h, 3, 3])
+                .expand([b, h, 3, 3]),
+        ); // [B, H, G, 3]
         alpha.matmul(mapped).sum_dim(1).reshape([b, c, 3])
     }
 }

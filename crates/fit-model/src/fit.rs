@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 
 pub use fit_data::batch::ClassScope;
 
-use crate::baselines::{Complement, DglStyle, GlobalFeature};
 use crate::anchor::AnchorTranslation;
+use crate::baselines::{Complement, DglStyle, GlobalFeature};
 use crate::decoder::Decoder;
 use crate::encoder::{Encoder, LayerShape, PoseInputs};
 use crate::heads::{Mlp3, pose_from_raw};

@@ -1,0 +1,46 @@
+//! Running the workspace's binaries in tests (after ripgrep's `tests/util.rs`): a command for
+//! each binary, and `succeeds` / `fails`, which run it and assert the exit status, showing the
+//! binary's stderr when the assertion fails.
+
+use std::process::{Command, Output};
+
+/// A command for one of the workspace's binaries (`fit-train`, `fit-eval`, `fit-complete`).
+pub fn bin(name: &str) -> Command {
+    Command::new(match name {
+        "fit-train" => env!("CARGO_BIN_EXE_fit-train"),
+        "fit-eval" => env!("CARGO_BIN_EXE_fit-eval"),
+        "fit-complete" => env!("CARGO_BIN_EXE_fit-complete"),
+        other => panic!("no binary {other} in this workspace"),
+    })
+}
+
+/// Runs a command and checks how it ended.
+pub trait RunExt {
+    /// Runs it, asserts a zero exit status (else panics with its stderr) and returns its output.
+    fn succeeds(&mut self) -> Output;
+    /// Runs it, asserts a non-zero exit status (else panics with its stdout) and returns its
+    /// output.
+    fn fails(&mut self) -> Output;
+}
+
+impl RunExt for Command {
+    fn succeeds(&mut self) -> Output {
+        let out = self.output().unwrap_or_else(|e| panic!("{self:?}: {e}"));
+        assert!(
+            out.status.success(),
+            "{self:?} failed:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out
+    }
+
+    fn fails(&mut self) -> Output {
+        let out = self.output().unwrap_or_else(|e| panic!("{self:?}: {e}"));
+        assert!(
+            !out.status.success(),
+            "{self:?} succeeded:\n{}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+        out
+    }
+}
