@@ -429,7 +429,7 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
     // A checkpoint written on the CPU ...
     let cpu = fit_train::device::parse("cpu").unwrap().autodiff();
     cpu.seed(7);
-    let trainee = fit_train::checkpoint::trainee(&cfg.model, &cfg.loss, 8, false, &cpu);
+    let trainee = fit_train::checkpoint::trainee(&cfg.model, &cfg.loss, 8, false, &cpu).unwrap();
     let run = tmp.path().join("run");
     std::fs::create_dir_all(fit_train::checkpoint::dir(&run)).unwrap();
     std::fs::write(run.join("config.toml"), &text).unwrap();

@@ -40,6 +40,11 @@ pub enum Translation {
     Anchored,
 }
 
+/// An invalid `[model]` configuration; the message names the field.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct ConfigError(pub String);
+
 /// Which model a config builds: FiT, or one of the paper's learned baselines (Table 2; see
 /// `docs/baselines.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -136,53 +141,69 @@ impl FitConfig {
     }
 
     /// Checks the configuration; the message names the offending field.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         if self.pointnet.is_empty() || self.pointnet.contains(&0) {
-            return Err(format!(
+            return Err(ConfigError(format!(
                 "model.pointnet must be non-empty positive widths, got {:?}",
                 self.pointnet
-            ));
+            )));
         }
         if self.heads == 0 || !self.d_model().is_multiple_of(self.heads) {
-            return Err(format!(
+            return Err(ConfigError(format!(
                 "model.heads = {} must divide the model width {} (pointnet[-1] + 2·position_dim)",
                 self.heads,
                 self.d_model()
-            ));
+            )));
         }
         if !(0.0..1.0).contains(&self.dropout) {
-            return Err(format!(
+            return Err(ConfigError(format!(
                 "model.dropout must be in [0, 1), got {}",
                 self.dropout
-            ));
+            )));
         }
         if self.ff_dim == 0 || self.head_hidden == 0 {
-            return Err("model.ff_dim and model.head_hidden must be positive".into());
-        }
-        if self.pose_mlp > 0 && self.pose_mlp < 8 {
-            return Err(format!(
-                "model.pose_mlp must be 0 (raw poses) or at least 8, got {}",
-                self.pose_mlp
+            return Err(ConfigError(
+                "model.ff_dim and model.head_hidden must be positive".into(),
             ));
         }
+        if self.pose_mlp > 0 && self.pose_mlp < 8 {
+            return Err(ConfigError(format!(
+                "model.pose_mlp must be 0 (raw poses) or at least 8, got {}",
+                self.pose_mlp
+            )));
+        }
         if self.pose_frequencies > 0 && self.pose_mlp == 0 {
-            return Err("model.pose_frequencies needs a pose MLP (model.pose_mlp ≥ 8)".into());
+            return Err(ConfigError(
+                "model.pose_frequencies needs a pose MLP (model.pose_mlp ≥ 8)".into(),
+            ));
         }
         if self.translation == Translation::Anchored && self.anchor_heads == 0 {
-            return Err("model.anchor_heads must be positive for translation = anchored".into());
+            return Err(ConfigError(
+                "model.anchor_heads must be positive for translation = anchored".into(),
+            ));
         }
         if self.kind == ModelKind::Dgl && self.graph_iterations == 0 {
-            return Err("model.graph_iterations must be positive for the dgl model".into());
+            return Err(ConfigError(
+                "model.graph_iterations must be positive for the dgl model".into(),
+            ));
         }
         Ok(())
     }
 
-    /// Builds the model the config names. Panics on an invalid configuration (call
-    /// [`FitConfig::validate`] first when the configuration comes from a user).
+    /// Builds the model the config names, or says which field is invalid.
+    pub fn try_init(&self, device: &Device) -> Result<Model, ConfigError> {
+        self.validate()?;
+        Ok(self.build(device))
+    }
+
+    /// Builds the model of a configuration known to be valid (tests, benchmarks). Panics on
+    /// an invalid one; configurations from users go through [`FitConfig::try_init`].
     pub fn init(&self, device: &Device) -> Model {
-        if let Err(e) = self.validate() {
-            panic!("invalid FiT configuration: {e}");
-        }
+        self.try_init(device)
+            .unwrap_or_else(|e| panic!("invalid FiT configuration: {e}"))
+    }
+
+    fn build(&self, device: &Device) -> Model {
         let net = match self.kind {
             ModelKind::Fit => Network::Fit(Fit::new(self, device)),
             ModelKind::GlobalFeature => Network::GlobalFeature(GlobalFeature::new(self, device)),

@@ -31,6 +31,6 @@ pub mod matcher;
 pub mod pointnet;
 pub mod position;
 
-pub use fit::{ClassScope, Fit, FitConfig, FitOutput, Model, ModelKind, Network};
+pub use fit::{ClassScope, ConfigError, Fit, FitConfig, FitOutput, Model, ModelKind, Network};
 pub use input::FitInput;
 pub use loss::{FitLoss, LossConfig};

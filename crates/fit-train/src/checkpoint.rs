@@ -220,20 +220,20 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
     })
 }
 
-/// The trainee as a fresh module (weights initialised on `device`).
+/// The trainee as a fresh module (weights initialised on `device`), or the invalid field.
 pub fn trainee(
     model: &FitConfig,
     loss: &LossConfig,
     val_batch: usize,
     known_parts: bool,
     device: &Device,
-) -> Trainee {
-    Trainee {
-        fit: model.init(device),
+) -> Result<Trainee, fit_model::ConfigError> {
+    Ok(Trainee {
+        fit: model.try_init(device)?,
         loss: loss.clone(),
         val_batch,
         known_parts,
-    }
+    })
 }
 
 /// Loads a resolved checkpoint's weights onto `device`.
@@ -241,7 +241,8 @@ pub fn load(resolved: &Resolved, device: &Device) -> Result<Model> {
     let path = &resolved.model_file;
     let record = ModuleRecord::load(path)
         .map_err(|e| anyhow!("{}: cannot read weights: {e:?}", path.display()))?;
-    let t = trainee(&resolved.model, &LossConfig::default(), 1, false, device);
+    let t = trainee(&resolved.model, &LossConfig::default(), 1, false, device)
+        .map_err(|e| anyhow!("{}: {e}", resolved.run.join("config.toml").display()))?;
     let t = t.try_load_record(record).map_err(|e| {
         anyhow!(
             "{}: the weights do not fit the model in {}: {e:?}",

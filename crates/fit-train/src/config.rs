@@ -249,7 +249,7 @@ impl Config {
 
     /// Checks values serde cannot.
     pub fn validate(&self) -> Result<(), String> {
-        self.model.validate()?;
+        self.model.validate().map_err(|e| e.to_string())?;
         let t = &self.train;
         if t.batch_size == 0 || t.epochs == 0 || t.k_max == 0 {
             return Err("train.batch_size, train.epochs and train.k_max must be positive".into());

@@ -154,7 +154,7 @@ pub fn train(
         cfg.eval.batch_size,
         cfg.eval.known_parts,
         &ad,
-    );
+    )?;
     let optim = AdamWConfig::new()
         .with_weight_decay(t.weight_decay as f32)
         .init();
