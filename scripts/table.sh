@@ -3,7 +3,7 @@
 # same fit-train binary, switches set with --set), evaluates each with fit-eval, and prints the
 # table (Markdown) with a CSV beside it, via `fit-eval --compare`.
 #
-#   scripts/table.sh TABLE [--config FILE] [--epochs N] [--out DIR] [--only a,b] [--set K=V]… [--force]
+#   scripts/table.sh TABLE [--config FILE] [--epochs N] [--seeds N] [--out DIR] [--only a,b] [--set K=V]… [--force]
 #
 #   TABLE      2   baselines: FiT against the references (random, oracle)         (k = 1, original)
 #              4   pose concatenation: none / encoder / memory / both              (k = 1, original)
@@ -15,6 +15,9 @@
 #   --config   base config (default configs/quickstart.toml; its procedural data is made and
 #              prepared first if missing, as scripts/quickstart.sh does)
 #   --epochs   train.epochs for every variant (default: the config's)
+#   --seeds    train every variant with train.seed = 0 … N−1 (runs VARIANT-seedS) and report
+#              mean ± sample std over the seeds (fit-eval --compare --over-seeds); the test
+#              samples (eval.seed) stay the same for every seed
 #   --out      where the runs and the table go (default runs/tables); finished variants (with
 #              an evaluation) are reused unless --force; interrupted ones are resumed
 #   --only     train and evaluate only these variants (names as printed)
@@ -26,14 +29,15 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 table="${1:-}"
-[ -n "$table" ] || { sed -n '2,22p' "$0" >&2; exit 2; }
+[ -n "$table" ] || { sed -n '2,25p' "$0" >&2; exit 2; }
 shift
-config=configs/quickstart.toml epochs="" out=runs/tables only="" force=0
+config=configs/quickstart.toml epochs="" seeds="" out=runs/tables only="" force=0
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --config) config="$2"; shift ;;
     --epochs) epochs="$2"; shift ;;
+    --seeds) seeds="$2"; shift ;;
     --out) out="$2"; shift ;;
     --only) only="$2"; shift ;;
     --set) extra+=(--set "$2"); shift ;;
@@ -78,9 +82,17 @@ dir="$out/table$table"
 mkdir -p "$dir"
 runs=()
 start=$(date +%s)
+# One run per variant, or one per variant and seed with --seeds.
+expanded=()
 for v in "${variants[@]}"; do
+  if [ -z "$seeds" ]; then expanded+=("$v"); continue; fi
+  for ((s = 0; s < seeds; s++)); do
+    expanded+=("${v%%|*}-seed$s|${v#*|} train.seed=$s")
+  done
+done
+for v in "${expanded[@]}"; do
   name="${v%%|*}" sets="${v#*|}"
-  if [ -n "$only" ] && ! [[ ",$only," == *",$name,"* ]]; then continue; fi
+  if [ -n "$only" ] && ! [[ ",$only," == *",${name%-seed*},"* || ",$only," == *",$name,"* ]]; then continue; fi
   run="$dir/$name"
   runs+=("$run")
   if [ "$force" = 0 ] && [ -f "$run/eval/table1-test.json" ]; then
@@ -104,5 +116,7 @@ for r in $refs; do
   "$bin/fit-eval" --quiet --config "$config" --baseline "$r" --k "$ks" --toolkit "$toolkits" --out "$dir/$r" >/dev/null
   runs+=("$dir/$r/table1-test.json")
 done
-"$bin/fit-eval" --compare "${runs[@]}" --out "$dir"
+over=()
+[ -n "$seeds" ] && over=(--over-seeds)
+"$bin/fit-eval" --compare "${runs[@]}" --out "$dir" "${over[@]}"
 echo "table $table: $(( $(date +%s) - start )) s; runs in $dir" >&2

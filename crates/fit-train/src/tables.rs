@@ -188,6 +188,133 @@ pub fn compare_csv(runs: &[(String, Vec<Row>)]) -> String {
     s
 }
 
+/// The variant a run name belongs to: `NAME-seedS` → `NAME` (other names are their own).
+pub fn variant_of(run: &str) -> &str {
+    match run.rsplit_once("-seed") {
+        Some((name, seed)) if !seed.is_empty() && seed.bytes().all(|b| b.is_ascii_digit()) => name,
+        _ => run,
+    }
+}
+
+/// Mean and sample standard deviation (0 for one value; NaN values are left out, and a
+/// column with none left is NaN).
+pub fn mean_std(values: &[f64]) -> (f64, f64) {
+    let v: Vec<f64> = values.iter().copied().filter(|x| !x.is_nan()).collect();
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = if v.len() > 1 {
+        v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (mean, var.sqrt())
+}
+
+/// One row of a table over seeds: a variant's (k, group) with each metric's mean and std.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SeedRow {
+    /// The variant (run names without `-seedS`).
+    pub variant: String,
+    /// Missing parts.
+    pub k: usize,
+    /// Toolkit or Table 3 group.
+    pub group: String,
+    /// Runs (seeds) averaged.
+    pub seeds: usize,
+    /// `(mean, std)` of MA, SCD, SCD added, PA, CA over the seeds.
+    pub metrics: [(f64, f64); 5],
+}
+
+/// Groups runs named `NAME-seedS` by `NAME` and summarises each (k, group) over the seeds.
+pub fn over_seeds(runs: &[(String, Vec<Row>)]) -> Vec<SeedRow> {
+    let mut out: Vec<SeedRow> = Vec::new();
+    let mut keys: Vec<(String, usize, String)> = Vec::new();
+    for (name, rows) in runs {
+        for r in rows {
+            let key = (variant_of(name).to_string(), r.k, r.group.clone());
+            if !keys.contains(&key) {
+                keys.push(key);
+            }
+        }
+    }
+    for (variant, k, group) in keys {
+        let rows: Vec<&Summary> = runs
+            .iter()
+            .filter(|(name, _)| variant_of(name) == variant)
+            .flat_map(|(_, rows)| rows.iter().filter(|r| r.k == k && r.group == group))
+            .map(|r| &r.summary)
+            .collect();
+        let col = |f: fn(&Summary) -> f64| mean_std(&rows.iter().map(|s| f(s)).collect::<Vec<_>>());
+        out.push(SeedRow {
+            variant,
+            k,
+            group,
+            seeds: rows.len(),
+            metrics: [
+                col(|s| s.ma),
+                col(|s| s.scd),
+                col(|s| s.scd_added),
+                col(|s| s.pa),
+                col(|s| s.ca),
+            ],
+        });
+    }
+    out.sort_by(|a, b| (a.k, &a.group).cmp(&(b.k, &b.group)));
+    out
+}
+
+/// [`over_seeds`] as Markdown: `mean ± std` (percentages but for the two SCD columns).
+pub fn over_seeds_markdown(rows: &[SeedRow]) -> String {
+    let mut s = header("| run | k | toolkit | seeds | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ |");
+    let pm = |(m, d): (f64, f64), pct: bool| {
+        if m.is_nan() {
+            "n/a".to_string()
+        } else if pct {
+            format!("{:.2} ± {:.2}", 100.0 * m, 100.0 * d)
+        } else {
+            format!("{m:.4} ± {d:.4}")
+        }
+    };
+    for r in rows {
+        let [ma, scd, scd_added, pa, ca] = r.metrics;
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            r.variant,
+            r.k,
+            r.group,
+            r.seeds,
+            pm(ma, true),
+            pm(scd, false),
+            pm(scd_added, false),
+            pm(pa, true),
+            pm(ca, true)
+        ));
+    }
+    s
+}
+
+/// CSV of [`over_seeds`]: mean and std columns.
+pub fn over_seeds_csv(rows: &[SeedRow]) -> String {
+    let mut s = String::from(
+        "run,k,group,seeds,ma,ma_std,scd,scd_std,scd_added,scd_added_std,pa,pa_std,ca,ca_std\n",
+    );
+    for r in rows {
+        let cols: Vec<String> = r.metrics.iter().map(|(m, d)| format!("{m},{d}")).collect();
+        s.push_str(&format!(
+            "{},{},{},{},{}\n",
+            r.variant,
+            r.k,
+            r.group,
+            r.seeds,
+            cols.join(",")
+        ));
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -228,5 +355,36 @@ mod tests {
             ]
         );
         assert_eq!(compare_csv(&runs).lines().count(), 4);
+    }
+
+    #[test]
+    fn seeds_are_grouped_by_variant_with_mean_and_sample_std() {
+        assert_eq!(variant_of("fit-seed2"), "fit");
+        assert_eq!(variant_of("fit-seedling"), "fit-seedling");
+        assert_eq!(variant_of("random"), "random");
+        let runs = vec![
+            ("fit-seed0".to_string(), vec![row(1, "original", 0.8)]),
+            ("fit-seed1".to_string(), vec![row(1, "original", 0.9)]),
+            ("fit-seed2".to_string(), vec![row(1, "original", 1.0)]),
+            ("random".to_string(), vec![row(1, "original", 0.2)]),
+        ];
+        let rows = over_seeds(&runs);
+        assert_eq!(rows.len(), 2);
+        let fit = rows.iter().find(|r| r.variant == "fit").unwrap();
+        assert_eq!(fit.seeds, 3);
+        // Mean 0.9, sample std of {0.8, 0.9, 1.0} = 0.1.
+        assert!((fit.metrics[0].0 - 0.9).abs() < 1e-12 && (fit.metrics[0].1 - 0.1).abs() < 1e-12);
+        // CA is NaN in every seed: n/a, not 0.
+        assert!(fit.metrics[4].0.is_nan());
+        let md = over_seeds_markdown(&rows);
+        assert!(
+            md.contains("| fit | 1 | original | 3 | 90.00 ± 10.00 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| random | 1 | original | 1 | 20.00 ± 0.00 |"),
+            "{md}"
+        );
+        assert_eq!(mean_std(&[f64::NAN, 2.0]), (2.0, 0.0));
     }
 }

@@ -26,6 +26,10 @@ struct Cli {
     /// folder (its eval/tableN-SPLIT.json, as --table and --split say) or such a JSON file.
     #[arg(long, num_args = 1.., value_name = "RUN")]
     compare: Vec<PathBuf>,
+    /// With --compare: runs named NAME-seedS are one variant NAME, reported as mean ± sample
+    /// standard deviation over its seeds.
+    #[arg(long, requires = "compare")]
+    over_seeds: bool,
     /// A run folder (its best epoch by validation MA) or a RUN/checkpoint/model-E.bpk file; not
     /// needed with --baseline.
     #[arg(long)]
@@ -106,16 +110,31 @@ fn compare(cli: &Cli) -> Result<()> {
         })?;
         runs.push((name, rows));
     }
+    let out = cli
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs/compare"));
+    if cli.over_seeds {
+        let rows = tables::over_seeds(&runs);
+        println!(
+            "Table {} — {} split, mean ± std over seeds\n\n{}",
+            cli.table,
+            cli.split,
+            tables::over_seeds_markdown(&rows)
+        );
+        let file = out.join(format!("seeds-{stem}.csv"));
+        fit_data::io::write_atomic(&file, |w| {
+            w.write_all(tables::over_seeds_csv(&rows).as_bytes())
+        })?;
+        eprintln!("wrote {}", file.display());
+        return Ok(());
+    }
     println!(
         "Table {} — {} split\n\n{}",
         cli.table,
         cli.split,
         tables::compare_markdown(&runs, cli.table == 3)
     );
-    let out = cli
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs/compare"));
     fit_data::io::write_atomic(&out.join(format!("compare-{stem}.csv")), |w| {
         w.write_all(tables::compare_csv(&runs).as_bytes())
     })?;
