@@ -23,6 +23,7 @@ pub mod canonical;
 pub mod chamfer;
 pub mod cli;
 pub mod error;
+pub mod frame;
 pub mod geometry;
 pub mod io;
 pub mod mesh;

@@ -5,6 +5,7 @@ use burn::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use fit_data::frame::{Frame, in_frame, pose_to_shape_frame};
 use fit_data::geometry::Pose;
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::{Sample, ToolkitKind, eval_samples};
@@ -109,6 +110,9 @@ pub struct EvalRun {
     pub limit: usize,
     /// The missing parts are known (see [`with_known_parts`]).
     pub known_parts: bool,
+    /// The frame the samples are shown in (see [`fit_data::frame`]); scores are always taken
+    /// in the prepared frame.
+    pub frame: Frame,
 }
 
 /// Table 6's "pose pred" setting, where the ground-truth missing parts are known: the
@@ -127,6 +131,29 @@ pub fn with_known_parts(
         .collect()
 }
 
+/// [`predict`] with the samples shown to the predictor in `frame`; the poses come back in the
+/// prepared (shape) frame.
+pub fn predict_in(
+    frame: Frame,
+    predictor: &Predictor,
+    shapes: &[PreparedShape],
+    samples: &[Sample],
+    batch_size: usize,
+) -> Vec<(Vec<f32>, Vec<Pose>)> {
+    if frame == Frame::Shape {
+        return predict(predictor, shapes, samples, batch_size);
+    }
+    let (local, moved, norms) = in_frame(shapes, samples, frame);
+    predict(predictor, &local, &moved, batch_size)
+        .into_iter()
+        .zip(&norms)
+        .map(|((scores, poses), n)| {
+            let poses = poses.iter().map(|p| pose_to_shape_frame(p, n)).collect();
+            (scores, poses)
+        })
+        .collect()
+}
+
 /// Predicts and scores samples. With `known_parts`, the selection is given
 /// ([`with_known_parts`]) and MA, which then measures nothing, is NaN ("n/a" in tables).
 pub fn predict_and_score(
@@ -136,8 +163,9 @@ pub fn predict_and_score(
     batch_size: usize,
     kind: ToolkitKind,
     known_parts: bool,
+    frame: Frame,
 ) -> Vec<SampleRecord> {
-    let mut preds = predict(predictor, shapes, samples, batch_size);
+    let mut preds = predict_in(frame, predictor, shapes, samples, batch_size);
     if known_parts {
         preds = with_known_parts(shapes, samples, preds);
     }
@@ -181,6 +209,7 @@ pub fn evaluate(
         batch_size,
         limit,
         known_parts,
+        frame,
     } = run;
     let samples = limited_samples(shapes, k, kind, seed, limit);
     progress.set_length(progress.length().unwrap_or(0) + samples.len() as u64);
@@ -193,6 +222,7 @@ pub fn evaluate(
             batch_size,
             kind,
             known_parts,
+            frame,
         ));
         progress.inc(chunk.len() as u64);
     }

@@ -122,6 +122,7 @@ impl InferenceStep for Trainee {
             self.val_batch,
             ToolkitKind::Original,
             self.known_parts,
+            fit_data::frame::Frame::Shape,
         );
         ValStepOutput {
             metrics: records.into_iter().map(|r| r.metrics).collect(),

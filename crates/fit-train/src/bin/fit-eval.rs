@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 
+use fit_data::frame::Frame;
 use fit_data::partnet::Split;
 use fit_data::prepared::Dataset;
 use fit_data::toolkit::ToolkitKind;
@@ -60,6 +61,12 @@ struct Cli {
     /// places, MA is n/a. Also on when the config or the checkpoint's run sets eval.known_parts.
     #[arg(long)]
     known_parts: bool,
+    /// The frame the model sees each sample in: `shape` (the prepared frame, the complete
+    /// shape's box; the paper's) or `given` (re-normalised by the given parts' box, as
+    /// fit-complete must normalise a user's assembly). Scores are taken in the prepared frame
+    /// either way; with `given` the tables are written as tableN-SPLIT-given.{json,csv}.
+    #[arg(long, default_value = "shape", value_parser = parse_frame)]
+    frame: Frame,
     /// Evaluate at most this many samples per setting (spread evenly); 0 = all.
     #[arg(long, default_value_t = 0)]
     max_samples: usize,
@@ -76,6 +83,14 @@ struct Cli {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+fn parse_frame(s: &str) -> Result<Frame, String> {
+    match s {
+        "shape" => Ok(Frame::Shape),
+        "given" => Ok(Frame::Given),
+        other => Err(format!("no frame '{other}' (shape or given)")),
+    }
 }
 
 /// `--compare`: the tables of finished evaluations side by side.
@@ -209,6 +224,7 @@ fn run(cli: Cli) -> Result<()> {
                 batch_size: cfg.eval.batch_size,
                 limit: cli.max_samples,
                 known_parts,
+                frame: cli.frame,
             };
             records.extend(evaluate(&predictor, &data.shapes, k, kind, run, &progress));
         }
@@ -237,7 +253,12 @@ fn run(cli: Cli) -> Result<()> {
             .unwrap_or_else(|_| PathBuf::from("runs/eval")),
         _ => PathBuf::from("runs/eval").join(cli.baseline.clone().unwrap_or_default()),
     });
-    let stem = format!("table{}-{}", cli.table, split.name());
+    let suffix = if cli.frame == Frame::Given {
+        "-given"
+    } else {
+        ""
+    };
+    let stem = format!("table{}-{}{suffix}", cli.table, split.name());
     fit_data::io::write_json(&out.join(format!("{stem}.json")), &rows)?;
     let csv = tables::csv(&rows);
     fit_data::io::write_atomic(&out.join(format!("{stem}.csv")), |w| {
