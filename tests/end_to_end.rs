@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use fit_data::partnet::Split;
 use fit_data::prepare::{PrepareOptions, prepare};
 use fit_data::prepared::PrepareSettings;
-use fit_train::checkpoint;
 use fit_train::config::Config;
-use fit_train::training::{RunOptions, parameters, train};
+use fit_train::train::checkpoint;
+use fit_train::train::engine::{RunOptions, parameters, train};
 
 mod util;
 use util::{RunExt, bin};
@@ -242,11 +242,11 @@ fn resumed_run_equals_uninterrupted_run() {
         // scd_added is not tracked per epoch (NaN on both sides, and NaN ≠ NaN).
         assert!(x.val.scd_added.is_nan() && y.val.scd_added.is_nan());
         let (xv, yv) = (
-            fit_train::metrics::Summary {
+            fit_train::eval::metrics::Summary {
                 scd_added: 0.0,
                 ..x.val
             },
-            fit_train::metrics::Summary {
+            fit_train::eval::metrics::Summary {
                 scd_added: 0.0,
                 ..y.val
             },
@@ -416,29 +416,30 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
     let prep = prepared(tmp.path());
     let (cfg, text) = tiny_no_dropout(&prep, &tmp.path().join("run"));
     let data = fit_data::prepared::Dataset::load(&prep, Split::Train).unwrap();
-    let plan = fit_train::loader::TrainPlan {
+    let plan = fit_train::train::loader::TrainPlan {
         batch_size: 4,
         k_max: 2,
         negatives: 6,
         seed: 3,
         classes: fit_data::batch::ClassScope::Joint,
     };
-    let samples = fit_train::loader::batch_samples(&data.shapes, &plan, 1, 0, &[0, 1, 2, 3]);
+    let samples = fit_train::train::loader::batch_samples(&data.shapes, &plan, 1, 0, &[0, 1, 2, 3]);
     let batch = Batch::collate(&data.shapes, &samples);
 
     // A checkpoint written on the CPU ...
     let cpu = fit_train::device::parse("cpu").unwrap().autodiff();
     cpu.seed(7);
-    let trainee = fit_train::checkpoint::trainee(&cfg.model, &cfg.loss, 8, false, &cpu).unwrap();
+    let trainee =
+        fit_train::train::checkpoint::trainee(&cfg.model, &cfg.loss, 8, false, &cpu).unwrap();
     let run = tmp.path().join("run");
-    std::fs::create_dir_all(fit_train::checkpoint::dir(&run)).unwrap();
+    std::fs::create_dir_all(fit_train::train::checkpoint::dir(&run)).unwrap();
     std::fs::write(run.join("config.toml"), &text).unwrap();
     trainee
         .clone()
         .into_record()
-        .save(fit_train::checkpoint::file(&run, "model", 1))
+        .save(fit_train::train::checkpoint::file(&run, "model", 1))
         .unwrap();
-    let resolved = fit_train::checkpoint::resolve(&run).unwrap();
+    let resolved = fit_train::train::checkpoint::resolve(&run).unwrap();
 
     // ... loads on wgpu; both take one step on the same batch with the same matching.
     let gpu = fit_train::device::parse("wgpu").unwrap().autodiff();
@@ -455,10 +456,14 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
         let fit = AdamWConfig::new().init().step(1e-3, fit, grads);
         (logits, poses, loss.terms, parameters(&fit.valid()))
     };
-    let (l_cpu, p_cpu, t_cpu, w_cpu) =
-        step(fit_train::checkpoint::load(&resolved, &cpu).unwrap(), &cpu);
-    let (l_gpu, p_gpu, t_gpu, w_gpu) =
-        step(fit_train::checkpoint::load(&resolved, &gpu).unwrap(), &gpu);
+    let (l_cpu, p_cpu, t_cpu, w_cpu) = step(
+        fit_train::train::checkpoint::load(&resolved, &cpu).unwrap(),
+        &cpu,
+    );
+    let (l_gpu, p_gpu, t_gpu, w_gpu) = step(
+        fit_train::train::checkpoint::load(&resolved, &gpu).unwrap(),
+        &gpu,
+    );
     let close = |what: &str, a: &[f32], b: &[f32], tol: f32| {
         assert_eq!(a.len(), b.len(), "{what}");
         let worst = a
@@ -538,7 +543,7 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
     )
     .unwrap();
     assert!(
-        fit_train::calibration::path(&run).is_file(),
+        fit_train::eval::calibration::path(&run).is_file(),
         "training writes the --k auto threshold"
     );
 
@@ -743,7 +748,7 @@ fn pose_only_run_with_known_parts_via_set() {
     let recorded = Config::load(&out.join("config.toml")).unwrap();
     assert_eq!(recorded.loss.classification, 0.0);
     assert!(recorded.eval.known_parts);
-    let rows = fit_train::run_log::read_rows(&out.join("metrics.csv"), usize::MAX);
+    let rows = fit_train::train::run_log::read_rows(&out.join("metrics.csv"), usize::MAX);
     assert_eq!(rows.len(), 2);
     assert!(
         rows.iter()
@@ -804,7 +809,7 @@ fn baselines_train_and_evaluate_through_the_same_binaries() {
             .arg("--config")
             .arg(&cfg_path)
             .succeeds();
-        let rows = fit_train::run_log::read_rows(&out.join("metrics.csv"), usize::MAX);
+        let rows = fit_train::train::run_log::read_rows(&out.join("metrics.csv"), usize::MAX);
         assert_eq!(rows.len(), 2, "{kind}");
         assert!(
             rows.iter().all(|r| r.loss.total.is_finite()

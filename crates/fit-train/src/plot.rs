@@ -8,7 +8,7 @@ use anyhow::Result;
 use fit_render::draw::{line, text};
 use image::{Rgb, RgbImage};
 
-use crate::run_log::EpochRow;
+use crate::train::run_log::EpochRow;
 
 const W: u32 = 1100;
 const H: u32 = 440;

@@ -106,9 +106,9 @@ fn picture(given: &[TriMesh], added: &[TriMesh]) -> fit_render::RgbImage {
 fn run(cli: Cli) -> Result<()> {
     let (device, name) =
         fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
-    let resolved = fit_train::checkpoint::resolve(&cli.checkpoint)?;
+    let resolved = fit_train::train::checkpoint::resolve(&cli.checkpoint)?;
     let k = match cli.k.as_str() {
-        "auto" => KChoice::Auto(fit_train::calibration::read(&resolved.run)?.threshold),
+        "auto" => KChoice::Auto(fit_train::eval::calibration::read(&resolved.run)?.threshold),
         n => match n.parse::<usize>() {
             Ok(n) if n > 0 => KChoice::Fixed(n),
             _ => bail!("--k {n}: expected a positive number or `auto`"),
@@ -116,7 +116,7 @@ fn run(cli: Cli) -> Result<()> {
     };
     let given = read_assembly(&cli.assembly)?;
     let toolkit = read_toolkit(&cli.toolkit)?;
-    let model = fit_train::checkpoint::load(&resolved, &device)?;
+    let model = fit_train::train::checkpoint::load(&resolved, &device)?;
     let settings = settings(&resolved.run, cli.points);
     if !cli.quiet {
         eprintln!(

@@ -13,8 +13,8 @@ use fit_data::partnet::Split;
 use fit_data::prepared::Dataset;
 use fit_data::toolkit::ToolkitKind;
 use fit_train::config::Config;
+use fit_train::eval::tables;
 use fit_train::eval::{EvalRun, Predictor, SampleRecord, evaluate};
-use fit_train::tables;
 
 /// Evaluate FiT (or a reference) on every missing-part combination and toolkit.
 #[derive(Parser)]
@@ -190,7 +190,7 @@ fn run(cli: Cli) -> Result<()> {
         (Some(b), _) if b == "oracle" => Predictor::Oracle,
         (Some(b), _) => bail!("unknown baseline '{b}' (expected random or oracle)"),
         (None, Some(ck)) => {
-            let resolved = fit_train::checkpoint::resolve(ck)?;
+            let resolved = fit_train::train::checkpoint::resolve(ck)?;
             if !cli.quiet {
                 eprintln!(
                     "checkpoint: {} (epoch {})",
@@ -199,7 +199,7 @@ fn run(cli: Cli) -> Result<()> {
                 );
             }
             known_parts |= resolved.known_parts;
-            loaded = fit_train::checkpoint::load(&resolved, &device)?;
+            loaded = fit_train::train::checkpoint::load(&resolved, &device)?;
             Predictor::Model(&loaded, &device)
         }
         (None, None) => bail!("give --checkpoint RUN (or --baseline random|oracle)"),
@@ -248,7 +248,7 @@ fn run(cli: Cli) -> Result<()> {
     };
     println!("{what}\n\n{}", tables::markdown(&rows, cli.table == 3));
     let out = cli.out.clone().unwrap_or_else(|| match &cli.checkpoint {
-        Some(ck) if cli.baseline.is_none() => fit_train::checkpoint::resolve(ck)
+        Some(ck) if cli.baseline.is_none() => fit_train::train::checkpoint::resolve(ck)
             .map(|r| r.run.join("eval"))
             .unwrap_or_else(|_| PathBuf::from("runs/eval")),
         _ => PathBuf::from("runs/eval").join(cli.baseline.clone().unwrap_or_default()),
@@ -280,7 +280,7 @@ fn run(cli: Cli) -> Result<()> {
         let n = cli.render.min(records.len());
         for i in 0..n {
             let r = &records[i * records.len() / n];
-            let Some(img) = fit_train::render::render_sample(&shapes, r, 360) else {
+            let Some(img) = fit_train::eval::pictures::render_sample(&shapes, r, 360) else {
                 continue;
             };
             let path = dir.join(format!(

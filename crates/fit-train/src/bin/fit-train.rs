@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 
 use fit_train::config::Config;
-use fit_train::training::{RunOptions, train};
+use fit_train::train::engine::{RunOptions, train};
 
 /// Train FiT on prepared data.
 #[derive(Parser)]
@@ -107,9 +107,9 @@ fn run(cli: Cli) -> Result<()> {
         },
     )?;
     if let Some(last) = report.epochs.last() {
-        let best = fit_train::checkpoint::best(&report.out)
+        let best = fit_train::train::checkpoint::best(&report.out)
             .map(|e| {
-                fit_train::checkpoint::file(&report.out, "model", e)
+                fit_train::train::checkpoint::file(&report.out, "model", e)
                     .display()
                     .to_string()
             })

@@ -14,9 +14,9 @@ use fit_model::loss::LossTerms;
 use fit_model::matcher::match_output;
 use fit_model::{FitInput, LossConfig, Model};
 
+use crate::eval::metrics::SampleMetrics;
 use crate::eval::{Predictor, predict_and_score};
-use crate::loader::{TrainItem, ValItem};
-use crate::metrics::SampleMetrics;
+use crate::train::loader::{TrainItem, ValItem};
 
 /// The model being trained and how its loss is computed. Checkpoints store this module, so
 /// their parameter names start with `fit.`.

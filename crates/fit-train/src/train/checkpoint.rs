@@ -21,7 +21,7 @@ use burn::train::checkpoint::{Checkpoint, Checkpointer, CheckpointerError};
 use fit_model::{FitConfig, LossConfig, Model};
 
 use crate::config::Config;
-use crate::trainee::Trainee;
+use crate::train::trainee::Trainee;
 
 /// The checkpoint folder of a run.
 pub fn dir(run: &Path) -> PathBuf {
@@ -135,7 +135,7 @@ pub fn clear_after(run: &Path, epoch: usize) -> std::io::Result<()> {
             }
         }
     }
-    match std::fs::remove_file(crate::calibration::path(run)) {
+    match std::fs::remove_file(crate::eval::calibration::path(run)) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
         _ => Ok(()),
     }
@@ -146,7 +146,7 @@ pub fn clear_after(run: &Path, epoch: usize) -> std::io::Result<()> {
 /// ties (burn-train's rule); the newest when the CSV has no usable rows.
 pub fn best(run: &Path) -> Option<usize> {
     let epochs = model_epochs(run);
-    let rows: Vec<_> = crate::run_log::read_rows(&run.join("metrics.csv"), usize::MAX)
+    let rows: Vec<_> = crate::train::run_log::read_rows(&run.join("metrics.csv"), usize::MAX)
         .into_iter()
         .filter(|r| epochs.contains(&r.epoch))
         .collect();

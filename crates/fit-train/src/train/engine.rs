@@ -1,17 +1,17 @@
 //! The training engine behind `fit-train`, on burn-train's learner: AdamW over shuffled
 //! batches of assemblies, each with k ~ U{1..k_max} missing parts and a training toolkit
 //! (10 − k own parts + m2 from the other assemblies of the batch); bipartite matching; the
-//! weighted loss ([`crate::trainee`]); validation (k = 1, original toolkit) after every epoch;
-//! `metrics.csv` and `curves.png` ([`crate::run_log`]); checkpoints of the model, optimiser and
+//! weighted loss ([`crate::train::trainee`]); validation (k = 1, original toolkit) after every epoch;
+//! `metrics.csv` and `curves.png` ([`crate::train::run_log`]); checkpoints of the model, optimiser and
 //! scheduler every epoch, keeping the last and the best by validation MA
-//! ([`crate::checkpoint`]).
+//! ([`crate::train::checkpoint`]).
 //!
 //! Determinism: initialisation is seeded by `seed`; each epoch's shuffle, each batch's samples
-//! and its dropout are seeded by `(seed, epoch, batch)` ([`crate::loader`]), so a run resumed
+//! and its dropout are seeded by `(seed, epoch, batch)` ([`crate::train::loader`]), so a run resumed
 //! from its last checkpoint continues exactly as the uninterrupted run would.
 //!
 //! Several devices: burn-train's multi-device strategy; each device takes its share of every
-//! batch and the gradients are summed on the first device (see [`crate::loader`]).
+//! batch and the gradients are summed on the first device (see [`crate::train::loader`]).
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -34,14 +34,14 @@ use fit_data::prepared::Dataset;
 use fit_data::toolkit::ToolkitKind;
 use fit_model::Model;
 
-use crate::calibration;
-use crate::checkpoint::{self, AtomicCheckpointer};
 use crate::config::Config;
+use crate::eval::calibration;
 use crate::eval::limited_samples;
-use crate::loader::{TrainLoader, TrainPlan, ValLoader};
-use crate::renderer::BarRenderer;
-use crate::run_log::{EpochRow, RunLog, read_rows, write_rows};
-use crate::run_metrics::*;
+use crate::train::checkpoint::{self, AtomicCheckpointer};
+use crate::train::loader::{TrainLoader, TrainPlan, ValLoader};
+use crate::train::progress::BarRenderer;
+use crate::train::run_log::{EpochRow, RunLog, read_rows, write_rows};
+use crate::train::run_metrics::*;
 
 /// Options of a run besides the config.
 #[derive(Debug, Clone)]

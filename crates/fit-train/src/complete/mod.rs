@@ -22,8 +22,8 @@ use fit_data::prepared::PrepareSettings;
 use fit_data::toolkit::{Candidate, Sample};
 use fit_model::Model;
 
+use crate::eval::metrics::select_top_k;
 use crate::eval::{Predictor, predict};
-use crate::metrics::select_top_k;
 
 /// Most parts an assembly may have (the paper's filter).
 pub const MAX_PARTS: usize = 20;

@@ -13,7 +13,7 @@ use burn::train::metric::{
     NumericEntry, SerializedEntry,
 };
 
-use crate::trainee::{TrainStepOutput, ValStepOutput};
+use crate::train::trainee::{TrainStepOutput, ValStepOutput};
 
 /// A weighted value: `value` averaged over `count` units.
 #[derive(Debug, Clone, Copy)]
@@ -186,7 +186,7 @@ val_adaptor!(ValCa, |m| m.ca);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::metrics::SampleMetrics;
+    use crate::eval::metrics::SampleMetrics;
     use burn::data::dataloader::Progress;
 
     fn meta() -> MetricMetadata {

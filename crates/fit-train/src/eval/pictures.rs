@@ -28,7 +28,7 @@ pub fn selected_correct(shapes: &HashMap<&str, &PreparedShape>, r: &SampleRecord
         .map(|&j| &r.toolkit[j])
         .map(|c| (c.shape == r.shape).then(|| own.geo_part_ids[c.part]))
         .collect();
-    crate::metrics::cover(&missing, &chosen)
+    crate::eval::metrics::cover(&missing, &chosen)
 }
 
 fn cloud(points: &[[f32; 3]], pose: &Pose, colour: Rgb<u8>) -> Item {
@@ -85,7 +85,7 @@ pub fn render_sample(
 mod tests {
     use super::*;
     use crate::eval::CandidateRecord;
-    use crate::metrics::SampleMetrics;
+    use crate::eval::metrics::SampleMetrics;
 
     fn shape(id: &str, classes: &[i64]) -> PreparedShape {
         let n = classes.len();

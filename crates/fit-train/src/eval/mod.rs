@@ -1,5 +1,13 @@
 //! Evaluation: every missing-part combination (≤ 500 per assembly when k > 2) with the original
-//! and blended toolkits, scored by [`crate::metrics`].
+//! and blended toolkits, scored by [`metrics`]. Submodules: [`metrics`] (MA, SCD, PA, CA per
+//! sample), [`tables`] (Table 1 / 3), [`references`] (random and oracle), [`calibration`] (the
+//! `--k auto` threshold), [`pictures`] (`--render`).
+
+pub mod calibration;
+pub mod metrics;
+pub mod pictures;
+pub mod references;
+pub mod tables;
 
 use burn::prelude::*;
 use rayon::prelude::*;
@@ -11,7 +19,7 @@ use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::{Sample, ToolkitKind, eval_samples};
 use fit_model::{FitInput, Model};
 
-use crate::metrics::{SampleMetrics, score_sample};
+use crate::eval::metrics::{SampleMetrics, score_sample};
 
 /// What produces scores and poses.
 pub enum Predictor<'a> {
@@ -19,7 +27,7 @@ pub enum Predictor<'a> {
     Model(&'a Model, &'a Device),
     /// The random-selection reference: seeded uniform scores, identity poses at the origin.
     Random(u64),
-    /// The oracle: the right parts at the ground-truth poses ([`crate::baselines::oracle`]).
+    /// The oracle: the right parts at the ground-truth poses ([`crate::eval::references::oracle`]).
     Oracle,
 }
 
@@ -31,8 +39,8 @@ pub fn predict(
     batch_size: usize,
 ) -> Vec<(Vec<f32>, Vec<Pose>)> {
     match predictor {
-        Predictor::Random(seed) => crate::baselines::random(*seed, samples),
-        Predictor::Oracle => crate::baselines::oracle(shapes, samples),
+        Predictor::Random(seed) => crate::eval::references::random(*seed, samples),
+        Predictor::Oracle => crate::eval::references::oracle(shapes, samples),
         Predictor::Model(model, device) => {
             let mut out = Vec::with_capacity(samples.len());
             for chunk in samples.chunks(batch_size.max(1)) {
@@ -123,7 +131,7 @@ pub fn with_known_parts(
     samples: &[Sample],
     preds: Vec<(Vec<f32>, Vec<Pose>)>,
 ) -> Vec<(Vec<f32>, Vec<Pose>)> {
-    let oracle = crate::baselines::oracle(shapes, samples);
+    let oracle = crate::eval::references::oracle(shapes, samples);
     preds
         .into_iter()
         .zip(oracle)

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::eval::SampleRecord;
-use crate::metrics::{Summary, summarise};
+use crate::eval::metrics::{Summary, summarise};
 
 /// One table row.
 #[derive(Debug, Clone, Serialize, Deserialize)]
