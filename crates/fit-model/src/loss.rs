@@ -120,137 +120,227 @@ pub fn bce_with_logits(logits: Tensor<2>, labels: Tensor<2>, weights: Tensor<2>)
     (per * weights).sum() / total
 }
 
+/// The matched candidates of a batch, gathered once for the pose terms.
+struct Matched {
+    /// `[B·K, 7]` predicted poses of the matched candidates.
+    pred: Tensor<2>,
+    /// `[B·K, 7]` the missing parts' ground-truth poses.
+    gt: Tensor<2>,
+    /// `[B·K]` 1 for a real missing slot.
+    w: Tensor<1>,
+    /// `[B·K, n, 3]` the matched candidates' canonical clouds.
+    cand_pts: Tensor<3>,
+    /// Real missing parts in the batch (at least 1).
+    n_missing: f32,
+}
+
+/// Which candidate each missing slot is matched to, and the labels of L_c.
+struct Assignment {
+    /// `[B·C]` 1 for a matched candidate.
+    labels: Vec<f32>,
+    /// `[B·K]` flat candidate index of each missing slot (a real candidate for padding).
+    index: Vec<i64>,
+    /// `[B·K]` 1 for a real missing slot.
+    w_missing: Vec<f32>,
+}
+
+fn assignment(batch: &Batch, matches: &[Vec<usize>]) -> Assignment {
+    let (b, c, k) = (batch.size, batch.max_candidates, batch.max_missing);
+    let mut labels = vec![0.0f32; b * c];
+    let mut index = vec![0i64; b * k];
+    let mut w_missing = vec![0.0f32; b * k];
+    for (bi, m) in matches.iter().enumerate() {
+        let real: Vec<usize> = (0..k)
+            .filter(|&i| batch.missing_mask[bi * k + i] > 0.5)
+            .collect();
+        for (slot, &cand) in real.iter().zip(m) {
+            labels[bi * c + cand] = 1.0;
+            index[bi * k + slot] = (bi * c + cand) as i64;
+            w_missing[bi * k + slot] = 1.0;
+        }
+        for i in 0..k {
+            if w_missing[bi * k + i] == 0.0 {
+                index[bi * k + i] = (bi * c) as i64;
+            }
+        }
+    }
+    Assignment {
+        labels,
+        index,
+        w_missing,
+    }
+}
+
+fn gather_matched(out: &FitOutput, batch: &Batch, a: &Assignment) -> Matched {
+    let device = out.logits.device();
+    let (b, c, k, n) = (
+        batch.size,
+        batch.max_candidates,
+        batch.max_missing,
+        batch.points,
+    );
+    let idx = Tensor::<1, Int>::from_data(TensorData::new(a.index.clone(), [b * k]), &device);
+    let pred = out.poses.clone().reshape([b * c, 7]).select(0, idx);
+    let gt = float(&batch.missing_poses, [b * k, 7], &device);
+    let w = float(&a.w_missing, [b * k], &device);
+    // The matched candidates' clouds, gathered on the host: only B·K clouds go to the device.
+    let matched: Vec<f32> = a
+        .index
+        .iter()
+        .flat_map(|&i| &batch.cand_points[i as usize * n * 3..(i as usize + 1) * n * 3])
+        .copied()
+        .collect();
+    Matched {
+        pred,
+        gt,
+        w,
+        cand_pts: float(&matched, [b * k, n, 3], &device),
+        n_missing: a.w_missing.iter().sum::<f32>().max(1.0),
+    }
+}
+
+/// L_c (Eq. 4): BCE of every real candidate's score against its label.
+fn loss_labels(out: &FitOutput, batch: &Batch, labels: &[f32]) -> Tensor<1> {
+    let device = out.logits.device();
+    let (b, c) = (batch.size, batch.max_candidates);
+    bce_with_logits(
+        out.logits.clone(),
+        float(labels, [b, c], &device),
+        float(&batch.cand_mask, [b, c], &device),
+    )
+}
+
+/// L_t (Eq. 6): squared L2 of the matched candidates' translations, mean over missing parts.
+fn loss_translation(m: &Matched) -> Tensor<1> {
+    let bk = m.pred.dims()[0];
+    let dt = (m.pred.clone().slice([0..bk, 0..3]) - m.gt.clone().slice([0..bk, 0..3]))
+        .square()
+        .sum_dim(1)
+        .reshape([bk]);
+    (dt * m.w.clone()).sum().div_scalar(m.n_missing)
+}
+
+/// L_r (Eq. 7): Chamfer of the candidate's points under the predicted and true rotations.
+fn loss_rotation(m: &Matched) -> Tensor<1> {
+    let [bk, n, _] = m.cand_pts.dims();
+    let r_pred = quaternion_to_matrix(normalize_quaternion(m.pred.clone().slice([0..bk, 3..7])));
+    let r_gt = quaternion_to_matrix(normalize_quaternion(m.gt.clone().slice([0..bk, 3..7])));
+    // Nearest neighbours by k-d tree here too: the dense [B·K, n, n] matrix and its backward
+    // were ~7 % of a paper-sized step.
+    let all = vec![true; bk * n];
+    let cd = chamfer_nn(
+        rotate(m.cand_pts.clone(), r_pred),
+        &all,
+        rotate(m.cand_pts.clone(), r_gt),
+        &all,
+    );
+    (cd * m.w.clone()).sum().div_scalar(m.n_missing)
+}
+
+/// The completed assemblies (given parts at ground truth + matched candidates at their
+/// predicted poses), `[B, (G + K)·n, 3]`, the given parts alone, and the mask of real points.
+fn completed(m: &Matched, batch: &Batch) -> (Tensor<3>, Tensor<3>, Vec<bool>) {
+    let device = m.pred.device();
+    let (b, g, k, n) = (batch.size, batch.max_given, batch.max_missing, batch.points);
+    let given = float(&batch.given_points, [b, g * n, 3], &device);
+    let placed = apply_pose(m.cand_pts.clone(), m.pred.clone()).reshape([b, k * n, 3]);
+    let completed = Tensor::cat(vec![given.clone(), placed], 1);
+    let valid: Vec<bool> = (0..b)
+        .flat_map(|bi| {
+            let gv = (0..g)
+                .flat_map(move |i| std::iter::repeat_n(batch.given_mask[bi * g + i] > 0.5, n));
+            let mv = (0..k)
+                .flat_map(move |i| std::iter::repeat_n(batch.missing_mask[bi * k + i] > 0.5, n));
+            gv.chain(mv).collect::<Vec<_>>()
+        })
+        .collect();
+    (completed, given, valid)
+}
+
+/// L_s (Eq. 8): Chamfer between the completed and the ground-truth assembly, mean over samples.
+fn loss_shape(
+    m: &Matched,
+    batch: &Batch,
+    completed: Tensor<3>,
+    given: Tensor<3>,
+    valid: &[bool],
+) -> Tensor<1> {
+    let (b, k, n) = (batch.size, batch.max_missing, batch.points);
+    let device = m.pred.device();
+    let truth = apply_pose(
+        float(&batch.missing_points, [b * k, n, 3], &device),
+        m.gt.clone(),
+    )
+    .reshape([b, k * n, 3]);
+    let truth = Tensor::cat(vec![given, truth], 1);
+    chamfer_nn(completed, valid, truth, valid)
+        .sum()
+        .div_scalar(b as f64)
+}
+
+/// L_sym (Eq. 5): Chamfer between the completed assembly and its mirror image across the
+/// shape's ground-truth symmetry plane, mean over samples.
+fn loss_symmetry(batch: &Batch, completed: Tensor<3>, valid: &[bool]) -> Tensor<1> {
+    let device = completed.device();
+    let b = batch.size;
+    let mirrored = mirror(completed.clone(), float(&batch.sym_plane, [b, 4], &device));
+    chamfer_nn(completed, valid, mirrored, valid)
+        .sum()
+        .div_scalar(b as f64)
+}
+
 impl LossConfig {
     /// Computes the loss for a batch. `matches[b][i]` is the candidate slot matched to the
-    /// `i`-th real missing part of sample `b` (from [`crate::matcher::match_batch`]).
+    /// `i`-th real missing part of sample `b` (from [`crate::matcher::match_batch`]): the
+    /// weighted sum of [`loss_labels`], [`loss_translation`], [`loss_rotation`],
+    /// [`loss_shape`] and [`loss_symmetry`], each computed only when its weight is positive.
     pub fn forward(&self, out: &FitOutput, batch: &Batch, matches: &[Vec<usize>]) -> FitLoss {
         let device = out.logits.device();
-        let (b, g, c, k, n) = (
-            batch.size,
-            batch.max_given,
-            batch.max_candidates,
-            batch.max_missing,
-            batch.points,
-        );
-
-        // Labels and the gather index of each missing slot's matched candidate.
-        let mut labels = vec![0.0f32; b * c];
-        let mut index = vec![0i64; b * k];
-        let mut w_missing = vec![0.0f32; b * k];
-        for (bi, m) in matches.iter().enumerate() {
-            let real: Vec<usize> = (0..k)
-                .filter(|&i| batch.missing_mask[bi * k + i] > 0.5)
-                .collect();
-            for (slot, &cand) in real.iter().zip(m) {
-                labels[bi * c + cand] = 1.0;
-                index[bi * k + slot] = (bi * c + cand) as i64;
-                w_missing[bi * k + slot] = 1.0;
-            }
-            for i in 0..k {
-                if w_missing[bi * k + i] == 0.0 {
-                    index[bi * k + i] = (bi * c) as i64;
-                }
-            }
-        }
+        let mut a = assignment(batch, matches);
         if self.labels == Labels::AllCorrect {
-            labels.clone_from(&batch.cand_correct);
+            a.labels.clone_from(&batch.cand_correct);
         }
-        let n_missing: f32 = w_missing.iter().sum::<f32>().max(1.0);
-        let zero = || Tensor::<1>::zeros([1], &device);
-        let mut total = zero();
+        let mut total = Tensor::<1>::zeros([1], &device);
         let mut terms = LossTerms::default();
-
+        let mut add = |weight: f64, l: Tensor<1>, slot: &mut f64| {
+            *slot = scalar(&l);
+            total = total.clone() + l.mul_scalar(weight);
+        };
         if self.classification > 0.0 {
-            let l = bce_with_logits(
-                out.logits.clone(),
-                float(&labels, [b, c], &device),
-                float(&batch.cand_mask, [b, c], &device),
+            add(
+                self.classification,
+                loss_labels(out, batch, &a.labels),
+                &mut terms.classification,
             );
-            terms.classification = scalar(&l);
-            total = total + l.mul_scalar(self.classification);
         }
-
         let need_pose = self.translation > 0.0
             || self.rotation > 0.0
             || self.shape > 0.0
             || self.symmetry > 0.0;
         if need_pose {
-            let idx = Tensor::<1, Int>::from_data(TensorData::new(index.clone(), [b * k]), &device);
-            let pred = out.poses.clone().reshape([b * c, 7]).select(0, idx); // [B·K, 7]
-            let gt = float(&batch.missing_poses, [b * k, 7], &device);
-            let w = float(&w_missing, [b * k], &device);
-            // The matched candidates' clouds, gathered on the host: only B·K clouds go to the device.
-            let matched: Vec<f32> = index
-                .iter()
-                .flat_map(|&i| &batch.cand_points[i as usize * n * 3..(i as usize + 1) * n * 3])
-                .copied()
-                .collect();
-            let cand_pts = float(&matched, [b * k, n, 3], &device);
-
+            let m = gather_matched(out, batch, &a);
             if self.translation > 0.0 {
-                let dt = (pred.clone().slice([0..b * k, 0..3])
-                    - gt.clone().slice([0..b * k, 0..3]))
-                .square()
-                .sum_dim(1)
-                .reshape([b * k]);
-                let l = (dt * w.clone()).sum().div_scalar(n_missing);
-                terms.translation = scalar(&l);
-                total = total + l.mul_scalar(self.translation);
+                add(
+                    self.translation,
+                    loss_translation(&m),
+                    &mut terms.translation,
+                );
             }
             if self.rotation > 0.0 {
-                let r_pred = quaternion_to_matrix(normalize_quaternion(
-                    pred.clone().slice([0..b * k, 3..7]),
-                ));
-                let r_gt =
-                    quaternion_to_matrix(normalize_quaternion(gt.clone().slice([0..b * k, 3..7])));
-                // Nearest neighbours by k-d tree here too: the dense [B·K, n, n] matrix and its
-                // backward were ~7 % of a paper-sized step.
-                let all = vec![true; b * k * n];
-                let cd = chamfer_nn(
-                    rotate(cand_pts.clone(), r_pred),
-                    &all,
-                    rotate(cand_pts.clone(), r_gt),
-                    &all,
-                );
-                let l = (cd * w).sum().div_scalar(n_missing);
-                terms.rotation = scalar(&l);
-                total = total + l.mul_scalar(self.rotation);
+                add(self.rotation, loss_rotation(&m), &mut terms.rotation);
             }
             if self.shape > 0.0 || self.symmetry > 0.0 {
-                let given = float(&batch.given_points, [b, g * n, 3], &device);
-                let placed = apply_pose(cand_pts, pred).reshape([b, k * n, 3]);
-                let completed = Tensor::cat(vec![given.clone(), placed], 1);
-                let valid: Vec<bool> = (0..b)
-                    .flat_map(|bi| {
-                        let gv = (0..g).flat_map(move |i| {
-                            std::iter::repeat_n(batch.given_mask[bi * g + i] > 0.5, n)
-                        });
-                        let mv = (0..k).flat_map(move |i| {
-                            std::iter::repeat_n(batch.missing_mask[bi * k + i] > 0.5, n)
-                        });
-                        gv.chain(mv).collect::<Vec<_>>()
-                    })
-                    .collect();
-                let bs = b as f64;
+                let (done, given, valid) = completed(&m, batch);
                 if self.shape > 0.0 {
-                    let truth =
-                        apply_pose(float(&batch.missing_points, [b * k, n, 3], &device), gt)
-                            .reshape([b, k * n, 3]);
-                    let truth = Tensor::cat(vec![given, truth], 1);
-                    let l = chamfer_nn(completed.clone(), &valid, truth, &valid)
-                        .sum()
-                        .div_scalar(bs);
-                    terms.shape = scalar(&l);
-                    total = total + l.mul_scalar(self.shape);
+                    let l = loss_shape(&m, batch, done.clone(), given, &valid);
+                    add(self.shape, l, &mut terms.shape);
                 }
                 if self.symmetry > 0.0 {
-                    let mirrored =
-                        mirror(completed.clone(), float(&batch.sym_plane, [b, 4], &device));
-                    let l = chamfer_nn(completed, &valid, mirrored, &valid)
-                        .sum()
-                        .div_scalar(bs);
-                    terms.symmetry = scalar(&l);
-                    total = total + l.mul_scalar(self.symmetry);
+                    add(
+                        self.symmetry,
+                        loss_symmetry(batch, done, &valid),
+                        &mut terms.symmetry,
+                    );
                 }
             }
         }
