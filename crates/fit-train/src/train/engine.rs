@@ -80,63 +80,10 @@ pub fn train(
         bail!("no device to train on")
     };
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    let mut train_data =
-        Dataset::load(&cfg.data.prep, Split::Train).context("loading the training split")?;
-    let val_data =
-        Dataset::load(&cfg.data.prep, Split::Val).context("loading the validation split")?;
-    if t.max_train_shapes > 0 {
-        train_data.shapes.truncate(t.max_train_shapes);
-    }
-    if train_data.shapes.is_empty() {
-        bail!(
-            "{}: the training split has no shapes",
-            cfg.data.prep.display()
-        );
-    }
-    // burn 0.22 implements DDP's all-reduce for CUDA (and remote) devices only; elsewhere it
-    // panics mid-launch.
-    if opts.ddp && devices.len() > 1 && !devices.iter().all(|d| format!("{d:?}").contains("Cuda")) {
-        bail!(
-            "--ddp: burn 0.22 runs DDP's all-reduce on CUDA devices only; without --ddp the multi-device strategy trains on {devices:?}"
-        );
-    }
-    if t.batch_size < devices.len() {
-        bail!(
-            "train.batch_size = {} is smaller than the {} devices it is split across",
-            t.batch_size,
-            devices.len()
-        );
-    }
+    let (train_data, val_data) = load_splits(cfg)?;
+    check_devices(t.batch_size, devices, opts.ddp)?;
 
-    let resumed = if opts.resume {
-        checkpoint::latest_complete(&out)
-    } else {
-        None
-    };
-    if let Some(epoch) = resumed {
-        let saved = Config::load(&out.join("config.toml"))
-            .with_context(|| format!("{}: cannot resume", out.display()))?;
-        if saved.model != cfg.model {
-            bail!(
-                "{}: the run was trained with a different [model]; resume with the config it was trained with",
-                out.join("config.toml").display()
-            );
-        }
-        checkpoint::check_resumable(&out, epoch, &cfg.model, device)?;
-    }
-    let done = resumed.unwrap_or(0);
-    checkpoint::clear_after(&out, done)
-        .with_context(|| format!("clearing {} after epoch {done}", out.display()))?;
-    let csv_path = out.join("metrics.csv");
-    let rows = if done > 0 {
-        read_rows(&csv_path, done)
-    } else {
-        Vec::new()
-    };
-    fit_data::io::write_atomic(&out.join("config.toml"), |w| {
-        w.write_all(config_text.as_bytes())
-    })?;
-    write_rows(&csv_path, &rows).with_context(|| format!("writing {}", csv_path.display()))?;
+    let (done, rows) = run_folder(cfg, config_text, opts.resume, device)?;
     let last = if opts.stop_after > 0 {
         t.epochs.min(done + opts.stop_after)
     } else {
@@ -192,25 +139,7 @@ pub fn train(
     let run_log = RunLog::new(&out, rows, n_val);
     let (rows, log_error) = (run_log.rows(), run_log.error.clone());
     let ckpt_dir = checkpoint::dir(&out);
-    let keep = ComposedCheckpointingStrategy::builder()
-        .add(KeepLastNCheckpoints::new(1))
-        .add(if cfg.eval.known_parts {
-            // No MA with the parts known: the best epoch is the one with the best PA.
-            MetricCheckpointingStrategy::new(
-                &MeanMetric::<ValPa>::default(),
-                Aggregate::Mean,
-                Direction::Highest,
-                MetricSplit::Valid,
-            )
-        } else {
-            MetricCheckpointingStrategy::new(
-                &MeanMetric::<ValMa>::default(),
-                Aggregate::Mean,
-                Direction::Highest,
-                MetricSplit::Valid,
-            )
-        })
-        .build();
+    let keep = best_and_last(cfg.eval.known_parts);
     let strategy: TrainingStrategy<_> = if devices.len() == 1 {
         ExecutionStrategy::SingleDevice(ad.clone()).into()
     } else if opts.ddp {
@@ -259,47 +188,8 @@ pub fn train(
     let result = training.launch(learner);
 
     let rows = rows.lock().unwrap_or_else(|e| e.into_inner()).clone();
-    if let Some(e) = result.error {
-        bail!("training stopped: {e}");
-    }
-    if let Some(e) = log_error.lock().unwrap_or_else(|e| e.into_inner()).take() {
-        bail!("{e}");
-    }
-    if let Some(stop) = result.interrupted {
-        let reason = stop.reason.unwrap_or_else(|| "interrupted".into());
-        let kept = match checkpoint::latest_complete(&out) {
-            Some(e) => format!(
-                "the last good checkpoint (epoch {e}) is kept in {}",
-                checkpoint::dir(&out).display()
-            ),
-            None => "no checkpoint was written yet".into(),
-        };
-        bail!("{reason}; training stopped, {kept}");
-    }
-    // The --k auto threshold of fit-complete, from the best checkpoint.
-    if let Some(best) = checkpoint::best(&out) {
-        let resolved = checkpoint::Resolved {
-            run: out.clone(),
-            epoch: best,
-            model_file: checkpoint::file(&out, "model", best),
-            model: cfg.model.clone(),
-            known_parts: cfg.eval.known_parts,
-        };
-        let fit = checkpoint::load(&resolved, device)?;
-        let cal = calibration::calibrate(
-            &fit,
-            device,
-            &val_shapes,
-            calibration::CalibrationRun {
-                k_max: t.k_max,
-                seed: cfg.eval.seed,
-                limit: t.val_samples,
-                batch_size: cfg.eval.batch_size,
-                epoch: best,
-            },
-        );
-        fit_data::io::write_json(&calibration::path(&out), &cal)?;
-    }
+    finished(result, &log_error, &out)?;
+    calibrate_best(cfg, &out, device, &val_shapes)?;
     Ok(RunReport { epochs: rows, out })
 }
 
@@ -321,4 +211,170 @@ pub fn parameters(model: &Model) -> Vec<f32> {
     let mut c = Collect(Vec::new());
     model.visit(&mut c);
     c.0
+}
+
+/// The training and validation splits of `cfg.data.prep` (the training split truncated to
+/// `train.max_train_shapes`); an empty training split is an error naming the folder.
+fn load_splits(cfg: &Config) -> Result<(Dataset, Dataset)> {
+    let t = &cfg.train;
+    let mut train_data =
+        Dataset::load(&cfg.data.prep, Split::Train).context("loading the training split")?;
+    let val_data =
+        Dataset::load(&cfg.data.prep, Split::Val).context("loading the validation split")?;
+    if t.max_train_shapes > 0 {
+        train_data.shapes.truncate(t.max_train_shapes);
+    }
+    if train_data.shapes.is_empty() {
+        bail!(
+            "{}: the training split has no shapes",
+            cfg.data.prep.display()
+        );
+    }
+    Ok((train_data, val_data))
+}
+
+/// Whether a batch of `batch_size` can be trained on `devices` (with DDP when `ddp`).
+fn check_devices(batch_size: usize, devices: &[Device], ddp: bool) -> Result<()> {
+    // burn 0.22 implements DDP's all-reduce for CUDA (and remote) devices only; elsewhere it
+    // panics mid-launch.
+    if ddp && devices.len() > 1 && !devices.iter().all(|d| format!("{d:?}").contains("Cuda")) {
+        bail!(
+            "--ddp: burn 0.22 runs DDP's all-reduce on CUDA devices only; without --ddp the multi-device strategy trains on {devices:?}"
+        );
+    }
+    if batch_size < devices.len() {
+        bail!(
+            "train.batch_size = {} is smaller than the {} devices it is split across",
+            batch_size,
+            devices.len()
+        );
+    }
+    Ok(())
+}
+
+/// Sets up the run folder: checks a resumed run against its recorded config, clears what an
+/// earlier run left after the resumed epoch, writes `config.toml` and the kept rows of
+/// `metrics.csv`. Returns the epochs already done and their rows.
+fn run_folder(
+    cfg: &Config,
+    config_text: &str,
+    resume: bool,
+    device: &Device,
+) -> Result<(usize, Vec<EpochRow>)> {
+    let out = &cfg.train.out;
+    let resumed = if resume {
+        checkpoint::latest_complete(out)
+    } else {
+        None
+    };
+    if let Some(epoch) = resumed {
+        let saved = Config::load(&out.join("config.toml"))
+            .with_context(|| format!("{}: cannot resume", out.display()))?;
+        if saved.model != cfg.model {
+            bail!(
+                "{}: the run was trained with a different [model]; resume with the config it was trained with",
+                out.join("config.toml").display()
+            );
+        }
+        checkpoint::check_resumable(out, epoch, &cfg.model, device)?;
+    }
+    let done = resumed.unwrap_or(0);
+    checkpoint::clear_after(out, done)
+        .with_context(|| format!("clearing {} after epoch {done}", out.display()))?;
+    let csv_path = out.join("metrics.csv");
+    let rows = if done > 0 {
+        read_rows(&csv_path, done)
+    } else {
+        Vec::new()
+    };
+    fit_data::io::write_atomic(&out.join("config.toml"), |w| {
+        w.write_all(config_text.as_bytes())
+    })?;
+    write_rows(&csv_path, &rows).with_context(|| format!("writing {}", csv_path.display()))?;
+    Ok((done, rows))
+}
+
+/// Keep the last checkpoint and the best by validation MA (by PA when the parts are known).
+fn best_and_last(known_parts: bool) -> ComposedCheckpointingStrategy {
+    ComposedCheckpointingStrategy::builder()
+        .add(KeepLastNCheckpoints::new(1))
+        .add(if known_parts {
+            // No MA with the parts known: the best epoch is the one with the best PA.
+            MetricCheckpointingStrategy::new(
+                &MeanMetric::<ValPa>::default(),
+                Aggregate::Mean,
+                Direction::Highest,
+                MetricSplit::Valid,
+            )
+        } else {
+            MetricCheckpointingStrategy::new(
+                &MeanMetric::<ValMa>::default(),
+                Aggregate::Mean,
+                Direction::Highest,
+                MetricSplit::Valid,
+            )
+        })
+        .build()
+}
+
+/// How a launched run ended: an error, a logger failure or an interruption (a non-finite
+/// loss) become errors saying which checkpoint is kept.
+fn finished<M>(
+    result: burn::train::LearningResult<M>,
+    log_error: &std::sync::Mutex<Option<String>>,
+    out: &std::path::Path,
+) -> Result<()> {
+    if let Some(e) = result.error {
+        bail!("training stopped: {e}");
+    }
+    if let Some(e) = log_error.lock().unwrap_or_else(|e| e.into_inner()).take() {
+        bail!("{e}");
+    }
+    if let Some(stop) = result.interrupted {
+        let reason = stop.reason.unwrap_or_else(|| "interrupted".into());
+        let kept = match checkpoint::latest_complete(out) {
+            Some(e) => format!(
+                "the last good checkpoint (epoch {e}) is kept in {}",
+                checkpoint::dir(out).display()
+            ),
+            None => "no checkpoint was written yet".into(),
+        };
+        bail!("{reason}; training stopped, {kept}");
+    }
+    Ok(())
+}
+
+/// Calibrates the `--k auto` threshold of fit-complete on the best checkpoint.
+fn calibrate_best(
+    cfg: &Config,
+    out: &std::path::Path,
+    device: &Device,
+    val_shapes: &[fit_data::prepared::PreparedShape],
+) -> Result<()> {
+    let t = &cfg.train;
+    // The --k auto threshold of fit-complete, from the best checkpoint.
+    if let Some(best) = checkpoint::best(out) {
+        let resolved = checkpoint::Resolved {
+            run: out.to_path_buf(),
+            epoch: best,
+            model_file: checkpoint::file(out, "model", best),
+            model: cfg.model.clone(),
+            known_parts: cfg.eval.known_parts,
+        };
+        let fit = checkpoint::load(&resolved, device)?;
+        let cal = calibration::calibrate(
+            &fit,
+            device,
+            val_shapes,
+            calibration::CalibrationRun {
+                k_max: t.k_max,
+                seed: cfg.eval.seed,
+                limit: t.val_samples,
+                batch_size: cfg.eval.batch_size,
+                epoch: best,
+            },
+        );
+        fit_data::io::write_json(&calibration::path(out), &cal)?;
+    }
+    Ok(())
 }
