@@ -112,29 +112,8 @@ pub fn train(
     let learner = Learner::new(model, optim, scheduler);
 
     let interrupter = Interrupter::new();
-    let plan = TrainPlan {
-        batch_size: t.batch_size,
-        k_max: t.k_max,
-        negatives: t.negatives,
-        seed: t.seed,
-        classes: cfg.model.class_scope,
-    };
-    let train_loader = TrainLoader::new(
-        Arc::new(train_data.shapes),
-        plan,
-        done + 1,
-        interrupter.clone(),
-    );
-    let val_samples = limited_samples(
-        &val_data.shapes,
-        1,
-        ToolkitKind::Original,
-        cfg.eval.seed,
-        t.val_samples,
-    );
-    let n_val = val_samples.len();
-    let val_shapes = Arc::new(val_data.shapes);
-    let val_loader = ValLoader::new(val_shapes.clone(), val_samples, cfg.eval.batch_size);
+    let (train_loader, val_loader, val_shapes, n_val) =
+        loaders(cfg, train_data, val_data, done, &interrupter);
 
     let run_log = RunLog::new(&out, rows, n_val);
     let (rows, log_error) = (run_log.rows(), run_log.error.clone());
@@ -377,4 +356,45 @@ fn calibrate_best(
         fit_data::io::write_json(&calibration::path(out), &cal)?;
     }
     Ok(())
+}
+
+/// The training loader (from epoch `done + 1`) and the validation loader (k = 1, original
+/// toolkit, at most `train.val_samples`), with the validation shapes and sample count.
+fn loaders(
+    cfg: &Config,
+    train_data: Dataset,
+    val_data: Dataset,
+    done: usize,
+    interrupter: &Interrupter,
+) -> (
+    TrainLoader,
+    ValLoader,
+    Arc<Vec<fit_data::prepared::PreparedShape>>,
+    usize,
+) {
+    let t = &cfg.train;
+    let plan = TrainPlan {
+        batch_size: t.batch_size,
+        k_max: t.k_max,
+        negatives: t.negatives,
+        seed: t.seed,
+        classes: cfg.model.class_scope,
+    };
+    let train_loader = TrainLoader::new(
+        Arc::new(train_data.shapes),
+        plan,
+        done + 1,
+        interrupter.clone(),
+    );
+    let val_samples = limited_samples(
+        &val_data.shapes,
+        1,
+        ToolkitKind::Original,
+        cfg.eval.seed,
+        t.val_samples,
+    );
+    let n_val = val_samples.len();
+    let val_shapes = Arc::new(val_data.shapes);
+    let val_loader = ValLoader::new(val_shapes.clone(), val_samples, cfg.eval.batch_size);
+    (train_loader, val_loader, val_shapes, n_val)
 }
