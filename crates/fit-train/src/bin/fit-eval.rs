@@ -157,10 +157,34 @@ fn compare(cli: &Cli) -> Result<()> {
     Ok(())
 }
 
-fn run(cli: Cli) -> Result<()> {
-    if !cli.compare.is_empty() {
-        return compare(&cli);
-    }
+/// Where the predictions come from.
+enum Source {
+    /// `--baseline random`.
+    Random,
+    /// `--baseline oracle`.
+    Oracle,
+    /// `--checkpoint`: a resolved run and epoch.
+    Checkpoint(fit_train::train::checkpoint::Resolved),
+}
+
+/// What one evaluation does, validated from the raw arguments before anything runs.
+struct Plan {
+    cfg: Config,
+    split: Split,
+    ks: Vec<usize>,
+    kinds: Vec<ToolkitKind>,
+    source: Source,
+    known_parts: bool,
+    /// Folder of the tables (and the pictures by default).
+    out: PathBuf,
+    /// `tableN-SPLIT[-given]`.
+    stem: String,
+    /// The title line of the printed table.
+    title: String,
+}
+
+/// Raw arguments → a validated plan (stage one).
+fn plan(cli: &Cli) -> Result<Plan> {
     let cfg = Config::load(
         cli.config
             .as_ref()
@@ -179,18 +203,77 @@ fn run(cli: Cli) -> Result<()> {
         );
     }
     let ks = if cli.table == 3 { vec![2] } else { ks };
+    let mut known_parts = cli.known_parts || cfg.eval.known_parts;
+    let source = match (&cli.baseline, &cli.checkpoint) {
+        (Some(b), _) if b == "random" => Source::Random,
+        (Some(b), _) if b == "oracle" => Source::Oracle,
+        (Some(b), _) => bail!("unknown baseline '{b}' (expected random or oracle)"),
+        (None, Some(ck)) => {
+            let resolved = fit_train::train::checkpoint::resolve(ck)?;
+            known_parts |= resolved.known_parts;
+            Source::Checkpoint(resolved)
+        }
+        (None, None) => bail!("give --checkpoint RUN (or --baseline random|oracle)"),
+    };
+    let out = cli
+        .out
+        .clone()
+        .unwrap_or_else(|| match (&source, &cli.baseline) {
+            (Source::Checkpoint(r), _) => r.run.join("eval"),
+            (_, b) => PathBuf::from("runs/eval").join(b.clone().unwrap_or_default()),
+        });
+    let suffix = if cli.frame == Frame::Given {
+        "-given"
+    } else {
+        ""
+    };
+    let stem = format!("table{}-{}{suffix}", cli.table, split.name());
+    let title = match (&cli.baseline, cli.table) {
+        (Some(b), t) => format!("Table {t} — baseline {b}, {} split", split.name()),
+        (None, t) => format!(
+            "Table {t} — {}, {} split",
+            cli.checkpoint
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            split.name()
+        ),
+    };
+    Ok(Plan {
+        cfg,
+        split,
+        ks,
+        kinds,
+        source,
+        known_parts,
+        out,
+        stem,
+        title,
+    })
+}
+
+/// Runs a plan: evaluates, prints the table and writes what was asked (stage two).
+fn execute(cli: &Cli, plan: Plan) -> Result<()> {
+    let Plan {
+        cfg,
+        split,
+        ks,
+        kinds,
+        source,
+        known_parts,
+        out,
+        stem,
+        title,
+    } = plan;
     let data = Dataset::load(&cfg.data.prep, split)
         .with_context(|| format!("loading the {} split", split.name()))?;
     let (device, name) =
         fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let loaded;
-    let mut known_parts = cli.known_parts || cfg.eval.known_parts;
-    let predictor = match (&cli.baseline, &cli.checkpoint) {
-        (Some(b), _) if b == "random" => Predictor::Random(cfg.eval.seed),
-        (Some(b), _) if b == "oracle" => Predictor::Oracle,
-        (Some(b), _) => bail!("unknown baseline '{b}' (expected random or oracle)"),
-        (None, Some(ck)) => {
-            let resolved = fit_train::train::checkpoint::resolve(ck)?;
+    let predictor = match &source {
+        Source::Random => Predictor::Random(cfg.eval.seed),
+        Source::Oracle => Predictor::Oracle,
+        Source::Checkpoint(resolved) => {
             if !cli.quiet {
                 eprintln!(
                     "checkpoint: {} (epoch {})",
@@ -198,11 +281,9 @@ fn run(cli: Cli) -> Result<()> {
                     resolved.epoch
                 );
             }
-            known_parts |= resolved.known_parts;
-            loaded = fit_train::train::checkpoint::load(&resolved, &device)?;
+            loaded = fit_train::train::checkpoint::load(resolved, &device)?;
             Predictor::Model(&loaded, &device)
         }
-        (None, None) => bail!("give --checkpoint RUN (or --baseline random|oracle)"),
     };
     if !cli.quiet {
         eprintln!(
@@ -235,30 +316,7 @@ fn run(cli: Cli) -> Result<()> {
     } else {
         tables::table1(&records)
     };
-    let what = match (&cli.baseline, cli.table) {
-        (Some(b), t) => format!("Table {t} — baseline {b}, {} split", split.name()),
-        (None, t) => format!(
-            "Table {t} — {}, {} split",
-            cli.checkpoint
-                .as_ref()
-                .map(|p| p.display().to_string())
-                .unwrap_or_default(),
-            split.name()
-        ),
-    };
-    println!("{what}\n\n{}", tables::markdown(&rows, cli.table == 3));
-    let out = cli.out.clone().unwrap_or_else(|| match &cli.checkpoint {
-        Some(ck) if cli.baseline.is_none() => fit_train::train::checkpoint::resolve(ck)
-            .map(|r| r.run.join("eval"))
-            .unwrap_or_else(|_| PathBuf::from("runs/eval")),
-        _ => PathBuf::from("runs/eval").join(cli.baseline.clone().unwrap_or_default()),
-    });
-    let suffix = if cli.frame == Frame::Given {
-        "-given"
-    } else {
-        ""
-    };
-    let stem = format!("table{}-{}{suffix}", cli.table, split.name());
+    println!("{title}\n\n{}", tables::markdown(&rows, cli.table == 3));
     fit_data::io::write_json(&out.join(format!("{stem}.json")), &rows)?;
     let csv = tables::csv(&rows);
     fit_data::io::write_atomic(&out.join(format!("{stem}.csv")), |w| {
@@ -275,26 +333,45 @@ fn run(cli: Cli) -> Result<()> {
     }
     if cli.render > 0 && !records.is_empty() {
         let dir = cli.render_dir.clone().unwrap_or_else(|| out.join("render"));
-        let shapes: std::collections::HashMap<&str, &fit_data::PreparedShape> =
-            data.shapes.iter().map(|s| (s.id.as_str(), s)).collect();
-        let n = cli.render.min(records.len());
-        for i in 0..n {
-            let r = &records[i * records.len() / n];
-            let Some(img) = fit_train::eval::pictures::render_sample(&shapes, r, 360) else {
-                continue;
-            };
-            let path = dir.join(format!(
-                "{:03}-{}-k{}-{}.png",
-                i, r.shape, r.k, r.toolkit_kind
-            ));
-            fit_data::io::write_atomic(&path, |w| {
-                w.write_all(&fit_render::png_bytes(&img).map_err(std::io::Error::other)?)
-            })?;
-        }
-        eprintln!("drew {n} samples in {}", dir.display());
+        draw(&data.shapes, &records, cli.render, &dir)?;
     }
     eprintln!("wrote {}/{stem}.{{json,csv}}", out.display());
     Ok(())
+}
+
+/// `--render N`: N evaluated samples spread over the run, as PNGs in `dir`.
+fn draw(
+    shapes: &[fit_data::PreparedShape],
+    records: &[SampleRecord],
+    count: usize,
+    dir: &std::path::Path,
+) -> Result<()> {
+    let by_id: std::collections::HashMap<&str, &fit_data::PreparedShape> =
+        shapes.iter().map(|s| (s.id.as_str(), s)).collect();
+    let n = count.min(records.len());
+    for i in 0..n {
+        let r = &records[i * records.len() / n];
+        let Some(img) = fit_train::eval::pictures::render_sample(&by_id, r, 360) else {
+            continue;
+        };
+        let path = dir.join(format!(
+            "{:03}-{}-k{}-{}.png",
+            i, r.shape, r.k, r.toolkit_kind
+        ));
+        fit_data::io::write_atomic(&path, |w| {
+            w.write_all(&fit_render::png_bytes(&img).map_err(std::io::Error::other)?)
+        })?;
+    }
+    eprintln!("drew {n} samples in {}", dir.display());
+    Ok(())
+}
+
+fn run(cli: Cli) -> Result<()> {
+    if !cli.compare.is_empty() {
+        return compare(&cli);
+    }
+    let plan = plan(&cli)?;
+    execute(&cli, plan)
 }
 
 fn main() -> ExitCode {
