@@ -21,6 +21,7 @@
 pub mod batch;
 pub mod canonical;
 pub mod chamfer;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod error;
 pub mod frame;
@@ -31,6 +32,7 @@ pub mod nn;
 pub mod partnet;
 pub mod prepare;
 pub mod prepared;
+#[cfg(feature = "cli")]
 pub mod preview;
 pub mod relations;
 pub mod sampling;

@@ -255,9 +255,10 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
             .collect()
     };
 
-    let todo = candidates.iter().filter(|c| c.leaves.is_ok()).count();
+    // The bar comes with the `cli` feature (the application side); without it, no output.
+    #[cfg(feature = "cli")]
     let bar = crate::cli::progress_bar(
-        todo as u64,
+        candidates.iter().filter(|c| c.leaves.is_ok()).count() as u64,
         opts.progress,
         "prepare [{bar:40}] {pos}/{len} shapes ({per_sec}, eta {eta})",
     );
@@ -295,10 +296,12 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
                     Err(skip) => Err(skip),
                 }
             };
+            #[cfg(feature = "cli")]
             bar.inc(1);
             Ok(outcome)
         })
         .collect::<Result<Vec<_>>>()?;
+    #[cfg(feature = "cli")]
     bar.finish_and_clear();
 
     for split in Split::ALL {
