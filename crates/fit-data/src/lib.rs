@@ -12,12 +12,16 @@
 //! - [`prepare`]: the preparation pipeline behind `fit-data prepare`.
 //! - [`synth`]: procedural chairs, tables and lamps written in PartNet's layout.
 //! - [`toolkit`]: missing-part combinations and the original / blended / training toolkits.
-//! - [`batch`]: padded, masked batches for the model.
-//! - [`preview`]: contact sheets of generated shapes (`fit-data synth --preview`).
+//! - [`batch`]: padded, masked batches for the model (part-aware class scope).
+//! - [`frame`]: the given-parts frame a user's assembly is normalised in.
+//! - [`assignment`]: minimum-cost assignment (Kuhn–Munkres), for the matcher and the metrics.
+//! - `preview`, `cli` (feature `cli`, on by default): contact sheets of generated shapes
+//!   (`fit-data synth --preview`), and the binaries' exit codes and progress bars.
 //!
 //! Nothing in this crate depends on a deep-learning framework: batches are plain
 //! `Vec<f32>` buffers with their shapes, which the model crate turns into tensors.
 
+pub mod assignment;
 pub mod batch;
 pub mod canonical;
 pub mod chamfer;

@@ -14,7 +14,7 @@
 //! - [`input`]: fit-data batches as tensors.
 //! - [`geometry`]: quaternions, poses and mirrors as differentiable tensor ops.
 //! - [`chamfer`]: part-level (dense) and shape-level (nearest neighbours + gather) Chamfer.
-//! - [`matcher`]: bipartite part matching (Kuhn–Munkres from `pathfinding`).
+//! - [`matcher`]: bipartite part matching (Kuhn–Munkres: `fit_data::assignment`).
 //! - [`loss`]: L_c, L_t, L_r, L_s, L_sym and their weighted sum.
 
 pub mod anchor;

@@ -1,5 +1,5 @@
 //! Bipartite part matching (paper Eq. 2): each missing part is assigned one distinct
-//! candidate by Kuhn–Munkres (from `pathfinding`) over a Chamfer cost; matched candidates get
+//! candidate by Kuhn–Munkres (`fit_data::assignment`, from `pathfinding`) over a Chamfer cost; matched candidates get
 //! label 1 in L_c and carry the pose losses, all others 0.
 //!
 //! As in DETR, which the paper follows, the cost looks at the current prediction: it is the
@@ -11,37 +11,12 @@
 //! compared on their first `points` points (the stored clouds are in farthest-point order, so
 //! a prefix is itself a farthest-point subsample).
 
-use pathfinding::kuhn_munkres::kuhn_munkres_min;
-use pathfinding::matrix::Matrix;
 use rayon::prelude::*;
 
+use fit_data::assignment::hungarian_min;
 use fit_data::batch::Batch;
 use fit_data::chamfer::chamfer_dense;
 use fit_data::geometry::Pose;
-
-/// Costs are scaled to integers for Kuhn–Munkres (which needs an exact, ordered weight type).
-const COST_SCALE: f64 = 1e9;
-
-/// Minimum-cost assignment of every row to a distinct column (`rows ≤ columns`): returns the
-/// column of each row. Ties go to the assignment Kuhn–Munkres finds first (deterministic).
-pub fn hungarian_min(cost: &[Vec<f64>]) -> Vec<usize> {
-    if cost.is_empty() {
-        return Vec::new();
-    }
-    let cols = cost[0].len();
-    assert!(
-        cost.len() <= cols,
-        "more rows ({}) than columns ({cols})",
-        cost.len()
-    );
-    let m = Matrix::from_rows(cost.iter().map(|r| {
-        r.iter()
-            .map(|c| (c * COST_SCALE).round() as i64)
-            .collect::<Vec<_>>()
-    }))
-    .expect("rectangular cost matrix");
-    kuhn_munkres_min(&m).1
-}
 
 /// [`match_batch`] with the poses of a model output.
 pub fn match_output(batch: &Batch, out: &crate::FitOutput, points: usize) -> Vec<Vec<usize>> {
@@ -117,48 +92,4 @@ pub fn match_batch(batch: &Batch, poses: &[f32], points: usize) -> Vec<Vec<usize
                 .collect()
         })
         .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use rand::{RngExt, SeedableRng};
-    use rand_chacha::ChaCha8Rng;
-
-    fn brute_force(cost: &[Vec<f64>]) -> f64 {
-        fn go(cost: &[Vec<f64>], row: usize, used: &mut Vec<bool>) -> f64 {
-            if row == cost.len() {
-                return 0.0;
-            }
-            let mut best = f64::INFINITY;
-            for c in 0..cost[0].len() {
-                if !used[c] {
-                    used[c] = true;
-                    best = best.min(cost[row][c] + go(cost, row + 1, used));
-                    used[c] = false;
-                }
-            }
-            best
-        }
-        go(cost, 0, &mut vec![false; cost[0].len()])
-    }
-
-    #[test]
-    fn hungarian_equals_permutation_search() {
-        let mut rng = ChaCha8Rng::seed_from_u64(9);
-        for trial in 0..200 {
-            let rows = rng.random_range(1..=5);
-            let cols = rng.random_range(rows..=7);
-            let cost: Vec<Vec<f64>> = (0..rows)
-                .map(|_| (0..cols).map(|_| rng.random::<f64>()).collect())
-                .collect();
-            let a = hungarian_min(&cost);
-            let mut distinct = a.clone();
-            distinct.sort();
-            distinct.dedup();
-            assert_eq!(distinct.len(), rows, "trial {trial}: columns reused");
-            let total: f64 = a.iter().enumerate().map(|(r, &c)| cost[r][c]).sum();
-            assert!((total - brute_force(&cost)).abs() < 1e-6, "trial {trial}");
-        }
-    }
 }

@@ -134,7 +134,7 @@ pub fn score_sample(
         .iter()
         .map(|t| placed.iter().map(|p| chamfer(t, p)).collect())
         .collect();
-    let pairing = fit_model::matcher::hungarian_min(&cost);
+    let pairing = fit_data::assignment::hungarian_min(&cost);
     let pa = pairing
         .iter()
         .enumerate()
