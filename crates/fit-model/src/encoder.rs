@@ -21,8 +21,9 @@ pub struct LayerShape {
     /// Pre-norm layers (`x + f(norm(x))`, a final norm after the stack) instead of the
     /// original transformer's post-norm (`norm(x + f(x))`).
     pub norm_first: bool,
-    /// Width of the pose as concatenated: 7 for the raw `[t, q]`, more when a pose MLP embeds it.
-    pub pose_dim: usize,
+    /// Width of the pose MLP that embeds the poses before they are concatenated; 0 for the raw
+    /// 7-d `[t, q]`.
+    pub pose_mlp: usize,
     /// Fourier octaves of the translation fed to the pose MLP (see [`PoseMlp`]).
     pub pose_frequencies: usize,
 }
@@ -44,8 +45,13 @@ impl LayerShape {
     pub(crate) fn dropout(&self) -> Dropout {
         DropoutConfig::new(self.dropout).init()
     }
+    /// Width of the pose as concatenated: 7 for the raw `[t, q]`, else the pose MLP's.
+    pub(crate) fn pose_dim(&self) -> usize {
+        if self.pose_mlp > 0 { self.pose_mlp } else { 7 }
+    }
+
     pub(crate) fn pose_projection(&self, device: &Device) -> Linear {
-        LinearConfig::new(self.d_model + self.pose_dim, self.d_model).init(device)
+        LinearConfig::new(self.d_model + self.pose_dim(), self.d_model).init(device)
     }
 
     /// The final norm of a pre-norm stack (`None` for post-norm).
@@ -186,7 +192,7 @@ pub struct PoseInputs {
 
 impl Encoder {
     /// Builds `layers` layers.
-    /// Builds `layers` layers; with `shape.pose_dim > 7` the poses go through a [`PoseMlp`]
+    /// Builds `layers` layers; with `shape.pose_mlp > 0` the poses go through a [`PoseMlp`]
     /// of that width first.
     pub fn new(shape: &LayerShape, layers: usize, poses: PoseInputs, device: &Device) -> Encoder {
         let any = poses.layers || poses.memory;
@@ -195,8 +201,8 @@ impl Encoder {
                 .map(|_| EncoderLayer::new(shape, poses.layers, device))
                 .collect(),
             memory_pose: poses.memory.then(|| shape.pose_projection(device)),
-            pose_mlp: (any && shape.pose_dim != 7)
-                .then(|| PoseMlp::new(shape.pose_dim, shape.pose_frequencies, device)),
+            pose_mlp: (any && shape.pose_mlp > 0)
+                .then(|| PoseMlp::new(shape.pose_mlp, shape.pose_frequencies, device)),
             final_norm: shape.final_norm(device),
         }
     }

@@ -310,7 +310,7 @@ impl Fit {
             d_ff: cfg.ff_dim,
             dropout: cfg.dropout,
             norm_first: cfg.norm_first,
-            pose_dim: if cfg.pose_mlp > 0 { cfg.pose_mlp } else { 7 },
+            pose_mlp: cfg.pose_mlp,
             pose_frequencies: cfg.pose_frequencies,
         };
         let (layers, memory) = match cfg.pose_concat {

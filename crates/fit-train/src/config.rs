@@ -87,11 +87,7 @@ impl TrainConfig {
     /// warm-up, then constant or cosine (burn's own schedulers, in sequence).
     pub fn scheduler(&self, total: usize) -> Result<ModuleLrScheduler, String> {
         let lr = self.learning_rate;
-        let w = if self.warmup_steps <= 1 {
-            0
-        } else {
-            self.warmup_steps
-        };
+        let w = self.effective_warmup();
         let after = match self.lr_schedule {
             LrSchedule::Constant => LrSchedulerConfig::Constant(lr),
             LrSchedule::Cosine => LrSchedulerConfig::Cosine(CosineAnnealingLrSchedulerConfig::new(
@@ -113,17 +109,21 @@ impl TrainConfig {
             .init()
     }
 
+    /// Warm-up steps in effect: a warm-up of one step is the full rate at step 1, i.e. none.
+    fn effective_warmup(&self) -> usize {
+        if self.warmup_steps <= 1 {
+            0
+        } else {
+            self.warmup_steps
+        }
+    }
+
     /// The learning rate of 1-based optimiser step `step` of a run of `total` steps: the
     /// linear warm-up, then the schedule (constant, or cosine from the end of the warm-up to 0
     /// at `total`).
     pub fn learning_rate_at(&self, step: usize, total: usize) -> f64 {
         let base = self.learning_rate;
-        // A warm-up of one step is the full rate at step 1: no warm-up.
-        let w = if self.warmup_steps <= 1 {
-            0
-        } else {
-            self.warmup_steps
-        };
+        let w = self.effective_warmup();
         if step <= w {
             return base * step as f64 / w as f64;
         }
