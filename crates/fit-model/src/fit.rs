@@ -38,6 +38,10 @@ pub enum Translation {
     /// The pose head's offset added to an attention-weighted, linearly mapped mix of the given
     /// parts' translations ([`crate::anchor`]).
     Anchored,
+    /// As `Anchored`, with half of the heads sigmoid-gated sums instead of softmax means, so
+    /// a missing member of a symmetric group can be placed as minus the sum of the given
+    /// members ([`crate::anchor`]).
+    Relational,
 }
 
 /// An invalid `[model]` configuration; the message names the field.
@@ -100,9 +104,10 @@ pub struct FitConfig {
     pub pose_mlp: usize,
     /// Fourier octaves of the translation at the pose MLP's input (0: none; needs `pose_mlp`).
     pub pose_frequencies: usize,
-    /// Translation parameterisation: `direct` (the paper) or `anchored` (see `anchor.rs`).
+    /// Translation parameterisation: `direct` (the paper), `anchored` or `relational` (see
+    /// `anchor.rs`).
     pub translation: Translation,
-    /// Heads of the anchoring attention (`translation = "anchored"`).
+    /// Heads of the anchoring attention (`translation = "anchored"` or `"relational"`).
     pub anchor_heads: usize,
     /// Over which parts the part-aware classes are computed: `joint` (given parts and
     /// toolkit together) or `separate` (each set alone; see `docs/model.md`).
@@ -177,9 +182,10 @@ impl FitConfig {
                 "model.pose_frequencies needs a pose MLP (model.pose_mlp ≥ 8)".into(),
             ));
         }
-        if self.translation == Translation::Anchored && self.anchor_heads == 0 {
+        if self.translation != Translation::Direct && self.anchor_heads == 0 {
             return Err(ConfigError(
-                "model.anchor_heads must be positive for translation = anchored".into(),
+                "model.anchor_heads must be positive for translation = anchored or relational"
+                    .into(),
             ));
         }
         if self.kind == ModelKind::Dgl && self.graph_iterations == 0 {
@@ -340,8 +346,14 @@ impl Fit {
             pose_head: Mlp3::new(shape.d_model, cfg.head_hidden, 7, device),
             position: (cfg.position_dim > 0)
                 .then(|| PartPositionEncoding::new(cfg.position_dim, device)),
-            anchor: (cfg.translation == Translation::Anchored)
-                .then(|| AnchorTranslation::new(shape.d_model, cfg.anchor_heads, device)),
+            anchor: (cfg.translation != Translation::Direct).then(|| {
+                AnchorTranslation::new(
+                    shape.d_model,
+                    cfg.anchor_heads,
+                    cfg.translation == Translation::Relational,
+                    device,
+                )
+            }),
         }
     }
 
