@@ -173,6 +173,32 @@ fn binaries_train_and_print_table_1() {
             .count(),
         1 + 4 + 4
     );
+    // Bad k values fail naming the value, and the table already written stays as it was.
+    let table_file = out.join("eval/table1-test.json");
+    let before = std::fs::read_to_string(&table_file).unwrap();
+    let eval_with = |extra: &[&str]| {
+        let mut c = bin("fit-eval");
+        c.args(["--quiet", "--checkpoint"]).arg(&out).args(extra);
+        c
+    };
+    let stderr = |o: std::process::Output| String::from_utf8_lossy(&o.stderr).to_string();
+    let zero = stderr(eval_with(&["--k", "0"]).fails());
+    assert!(zero.contains("--k 0"), "{zero}");
+    let many = stderr(eval_with(&["--k", "25"]).fails());
+    assert!(
+        many.contains("no test shape has more than 25 parts"),
+        "{many}"
+    );
+    // Other settings do not replace the earlier table without --force; without --config the
+    // run's own config (data and evaluation settings) is used.
+    let other = stderr(eval_with(&["--k", "1", "--toolkit", "original"]).fails());
+    assert!(other.contains("--force"), "{other}");
+    assert_eq!(std::fs::read_to_string(&table_file).unwrap(), before);
+    eval_with(&["--k", "1,2"]).succeeds();
+    eval_with(&["--k", "1", "--toolkit", "original", "--force"]).succeeds();
+    let replaced: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&table_file).unwrap()).unwrap();
+    assert_eq!(replaced.as_array().unwrap().len(), 1);
     // Bad input: a missing checkpoint is a one-line error naming it.
     let bad = bin("fit-eval")
         .args(["--quiet", "--checkpoint", "/nonexistent/ck", "--config"])

@@ -61,6 +61,13 @@ pub enum MeshProblem {
     /// A coordinate is NaN or infinite.
     #[error("mesh has a non-finite (NaN or infinite) coordinate")]
     NonFinite,
+    /// Coordinates so large that the bounding box's extent overflows f32, so the shape cannot
+    /// be normalised; the value is the largest |coordinate|, formatted.
+    #[error(
+        "mesh coordinates are too large (up to {0}): the bounding box overflows f32, so the \
+         shape cannot be normalised; rescale the mesh"
+    )]
+    TooLarge(String),
     /// All faces have zero area, so no surface can be sampled.
     #[error("mesh is degenerate (zero surface area)")]
     Degenerate,

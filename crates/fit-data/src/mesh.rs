@@ -67,6 +67,14 @@ impl TriMesh {
         }
         // Relative to the bounding box, so that a millimetre-scale mesh is not called degenerate.
         let (lo, hi) = crate::geometry::bbox(&self.vertices);
+        if (0..3).any(|a| !(hi[a] - lo[a]).is_finite()) {
+            let largest = self
+                .vertices
+                .iter()
+                .flatten()
+                .fold(0.0f32, |m, c| m.max(c.abs()));
+            return Err(MeshProblem::TooLarge(format!("{largest:e}")));
+        }
         let diag2: f64 = (0..3).map(|a| ((hi[a] - lo[a]) as f64).powi(2)).sum();
         let area = self.area();
         if area.is_nan() || area <= 1e-12 * diag2.max(1e-30) {

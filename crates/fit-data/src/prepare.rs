@@ -42,6 +42,8 @@ pub enum SkipReason {
     NanMesh,
     /// A part has zero surface area or broken face indices.
     DegeneratePart,
+    /// A mesh's coordinates are too large to normalise in f32.
+    TooLargeMesh,
     /// Not more than `min_parts_exclusive` parts.
     TooFewParts,
     /// More than `max_parts` parts.
@@ -59,6 +61,7 @@ impl SkipReason {
             SkipReason::EmptyMesh => "empty_mesh",
             SkipReason::NanMesh => "nan_mesh",
             SkipReason::DegeneratePart => "degenerate_part",
+            SkipReason::TooLargeMesh => "too_large_mesh",
             SkipReason::TooFewParts => "too_few_parts",
             SkipReason::TooManyParts => "too_many_parts",
         }
@@ -70,6 +73,7 @@ impl SkipReason {
             MeshProblem::Unreadable(_) => SkipReason::UnreadableMesh,
             MeshProblem::Empty => SkipReason::EmptyMesh,
             MeshProblem::NonFinite => SkipReason::NanMesh,
+            MeshProblem::TooLarge(_) => SkipReason::TooLargeMesh,
             MeshProblem::Degenerate | MeshProblem::BadIndex(_) => SkipReason::DegeneratePart,
         }
     }
@@ -165,7 +169,8 @@ pub struct PrepareReport {
     pub classes: usize,
 }
 
-struct Candidate {
+/// One shape folder of the listing, with its hierarchy read (or why it cannot be).
+struct ShapeInput {
     id: String,
     dir: PathBuf,
     split: Split,
@@ -181,7 +186,7 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
 
     // Phase 1 (cheap): hierarchies and part counts.
     let s = &opts.settings;
-    let candidates: Vec<Candidate> = listing
+    let candidates: Vec<ShapeInput> = listing
         .into_par_iter()
         .map(|(id, dir, split)| {
             let leaves = if !dir.is_dir() {
@@ -220,7 +225,7 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
                     }
                 }
             };
-            Candidate {
+            ShapeInput {
                 id,
                 dir,
                 split,
@@ -272,8 +277,12 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
             };
             let out_dir = opts.out.join(c.split.name());
             let file = format!("{}.npz", c.id);
+            // Unreadable inputs have no fingerprint: the shape is prepared (and skipped with
+            // the reason) instead of served from an earlier run.
+            let source = source_fingerprint(&c.dir, leaves).unwrap_or(0);
             let outcome = if let Some(prev) = reusable
                 .get(&c.id)
+                .filter(|prev| source != 0 && prev.source == source)
                 .filter(|_| out_dir.join(&file).is_file())
             {
                 Ok((prev.clone(), true))
@@ -289,6 +298,7 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
                                 num_parts: leaves.len(),
                                 labels,
                                 sym_residual: residual,
+                                source,
                             },
                             false,
                         ))
@@ -374,6 +384,7 @@ fn discover(
     }
     let entries = std::fs::read_dir(&opts.partnet).map_err(|e| DataError::io(&opts.partnet, e))?;
     let mut ids = Vec::new();
+    let mut others: BTreeMap<String, usize> = BTreeMap::new();
     for entry in entries {
         let entry = entry.map_err(|e| DataError::io(&opts.partnet, e))?;
         let dir = entry.path();
@@ -384,9 +395,21 @@ fn discover(
             Ok(meta) if meta.model_cat.to_lowercase() == category => {
                 ids.push(entry.file_name().to_string_lossy().into_owned())
             }
-            Ok(_) => {}
+            Ok(meta) => *others.entry(meta.model_cat.to_lowercase()).or_default() += 1,
             Err(e) => report.unreadable_meta.push(e.to_string()),
         }
+    }
+    if ids.is_empty() {
+        let found: Vec<String> = others.iter().map(|(c, n)| format!("{c} ({n})")).collect();
+        return Err(DataError::Invalid(format!(
+            "{}: no shape of category '{category}'; categories found: {}",
+            opts.partnet.display(),
+            if found.is_empty() {
+                "none (no folder with a readable meta.json)".to_string()
+            } else {
+                found.join(", ")
+            }
+        )));
     }
     ids.sort();
     ids.shuffle(&mut ChaCha8Rng::seed_from_u64(opts.settings.seed));
@@ -407,6 +430,24 @@ fn discover(
             (id.clone(), opts.partnet.join(&id), split)
         })
         .collect())
+}
+
+/// A content hash of a shape's inputs: its hierarchy JSON and the bytes of every mesh its
+/// leaves name, in order. An edited, replaced or broken file changes it, so a preparation
+/// never reuses a shape whose source changed. `None` when a file cannot be read.
+pub fn source_fingerprint(dir: &Path, leaves: &[Leaf]) -> Option<u64> {
+    let hierarchy = partnet::HIERARCHY_FILES
+        .iter()
+        .map(|f| dir.join(f))
+        .find(|p| p.is_file())?;
+    let mut files = vec![std::fs::read(hierarchy).ok()?];
+    for leaf in leaves {
+        for obj in &leaf.objs {
+            files.push(std::fs::read(dir.join("objs").join(format!("{obj}.obj"))).ok()?);
+        }
+    }
+    let parts: Vec<&[u8]> = files.iter().map(Vec::as_slice).collect();
+    Some(stable_hash(&parts).max(1))
 }
 
 /// A stable 64-bit hash (FNV-1a) so seeds do not depend on the platform or the Rust version.
@@ -447,7 +488,12 @@ pub fn load_leaf(dir: &Path, leaf: &Leaf) -> std::result::Result<TriMesh, Skip> 
         })?;
         // An empty or NaN file is a problem of that file, even when other objs of the part are fine.
         match m.validate() {
-            Err(p @ (MeshProblem::Empty | MeshProblem::NonFinite | MeshProblem::BadIndex(_))) => {
+            Err(
+                p @ (MeshProblem::Empty
+                | MeshProblem::NonFinite
+                | MeshProblem::TooLarge(_)
+                | MeshProblem::BadIndex(_)),
+            ) => {
                 return Err(Skip::new(
                     SkipReason::of_mesh(&p),
                     format!("{}: part '{}': {p}", path.display(), leaf.label),

@@ -214,6 +214,11 @@ pub struct ManifestShape {
     pub labels: Vec<String>,
     /// Chamfer residual of the shape's symmetry plane.
     pub sym_residual: f64,
+    /// Content hash of the shape's inputs (hierarchy JSON and every mesh it names, see
+    /// [`crate::prepare::source_fingerprint`]); a shape is reused only when it matches. 0 in
+    /// manifests written before the fingerprint existed, which never match.
+    #[serde(default)]
+    pub source: u64,
 }
 
 /// A shape that was left out, and why.

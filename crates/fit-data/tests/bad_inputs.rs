@@ -37,7 +37,7 @@ fn first_obj(shape: &Path) -> std::path::PathBuf {
 fn each_bad_shape_is_skipped_with_its_reason_and_file() {
     let tmp = tempfile::tempdir().unwrap();
     let pn = tmp.path().join("partnet");
-    // 20 shapes: 14 train, 4 val, 2 test; damage train shapes 0..8.
+    // 20 shapes: 14 train, 4 val, 2 test; damage train shapes 0..=9.
     let splits = fit_data::synth::generate("chair", 20, 4, &pn).unwrap();
     let ids = &splits[0];
     let dir = |i: usize| pn.join(&ids[i]);
@@ -69,10 +69,12 @@ fn each_bad_shape_is_skipped_with_its_reason_and_file() {
     std::fs::remove_dir_all(dir(7)).unwrap();
     let garbage = first_obj(&dir(8));
     std::fs::write(&garbage, "v 1 2\nf 1 2 3 4 5\n").unwrap();
+    let huge = first_obj(&dir(9));
+    std::fs::write(&huge, "v -3e38 0 0\nv 3e38 0 0\nv 0 3e38 0\nf 1 2 3\n").unwrap();
 
     let report = run(&pn, &tmp.path().join("prep")).unwrap();
     let train = &report.splits[&Split::Train];
-    assert_eq!(train.prepared, 14 - 9);
+    assert_eq!(train.prepared, 14 - 10);
     let manifest = Manifest::read(&tmp.path().join("prep"), Split::Train).unwrap();
     let detail = |i: usize| {
         manifest
@@ -114,6 +116,11 @@ fn each_bad_shape_is_skipped_with_its_reason_and_file() {
             8,
             "unreadable_mesh",
             garbage.file_name().unwrap().to_string_lossy().into_owned(),
+        ),
+        (
+            9,
+            "too_large_mesh",
+            huge.file_name().unwrap().to_string_lossy().into_owned(),
         ),
     ];
     for (i, reason, file) in expect {

@@ -145,6 +145,83 @@ fn preparation_is_deterministic_idempotent_and_forceable() {
             .sum::<usize>(),
         5
     );
+    // An edited mesh makes its shape stale: that shape alone is prepared again, and a mesh
+    // broken after the first run is a skip, not a reuse.
+    let shapes: Vec<(Split, String)> = Split::ALL
+        .iter()
+        .flat_map(|&sp| {
+            Manifest::read(&a, sp)
+                .unwrap()
+                .shapes
+                .into_iter()
+                .map(move |s| (sp, s.id))
+        })
+        .collect();
+    let obj_of = |id: &str| {
+        let mut objs: Vec<_> = std::fs::read_dir(pn.join(id).join("objs"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        objs.sort();
+        objs[0].clone()
+    };
+    let (edited_split, edited) = shapes[0].clone();
+    let npz = a.join(edited_split.name()).join(format!("{edited}.npz"));
+    let old_npz = std::fs::read(&npz).unwrap();
+    let obj = obj_of(&edited);
+    let scaled: String = std::fs::read_to_string(&obj)
+        .unwrap()
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(xyz) => {
+                let v: Vec<f32> = xyz.split_whitespace().map(|c| c.parse().unwrap()).collect();
+                format!("v {} {} {}\n", 3.0 * v[0], 3.0 * v[1], 3.0 * v[2])
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    std::fs::write(&obj, scaled).unwrap();
+    let edited_run = prepare(&options(&pn, &a).with_category("lamp")).unwrap();
+    assert_eq!(
+        edited_run
+            .splits
+            .values()
+            .map(|r| r.prepared)
+            .sum::<usize>(),
+        1
+    );
+    assert_eq!(
+        edited_run.splits.values().map(|r| r.reused).sum::<usize>(),
+        4
+    );
+    assert_ne!(
+        std::fs::read(&npz).unwrap(),
+        old_npz,
+        "the edited shape was not prepared again"
+    );
+    let broken = shapes[1].1.clone();
+    let intact = std::fs::read(obj_of(&broken)).unwrap();
+    std::fs::write(obj_of(&broken), "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let broken_run = prepare(&options(&pn, &a).with_category("lamp")).unwrap();
+    assert_eq!(
+        broken_run.splits.values().map(|r| r.reused).sum::<usize>(),
+        4
+    );
+    let skipped: Vec<String> = Split::ALL
+        .iter()
+        .flat_map(|&sp| Manifest::read(&a, sp).unwrap().skipped)
+        .map(|s| s.id)
+        .collect();
+    assert_eq!(skipped, vec![broken.clone()]);
+    std::fs::write(obj_of(&broken), intact).unwrap();
+    // A category with no shapes is an error listing the categories found.
+    let none = prepare(&options(&pn, &a).with_category("sofa"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        none.contains("no shape of category 'sofa'") && none.contains("lamp (5)"),
+        "{none}"
+    );
     // Other settings make earlier files stale: they are prepared again.
     let mut other = options(&pn, &a).with_category("lamp");
     other.settings.seed = 9;

@@ -127,9 +127,15 @@ mod tests {
     /// Three given parts (the last one padding, at a far-away translation) and two candidates.
     fn inputs(device: &Device) -> (Tensor<3>, Tensor<3>, Tensor<3>, Tensor<2, Bool>) {
         let d = 8;
-        let q = tensor(&(0..2 * d).map(|i| i as f32 * 0.1).collect::<Vec<_>>(), [1, 2, d], device);
+        let q = tensor(
+            &(0..2 * d).map(|i| i as f32 * 0.1).collect::<Vec<_>>(),
+            [1, 2, d],
+            device,
+        );
         let memory = tensor(
-            &(0..3 * d).map(|i| (i as f32 * 0.37).sin()).collect::<Vec<_>>(),
+            &(0..3 * d)
+                .map(|i| (i as f32 * 0.37).sin())
+                .collect::<Vec<_>>(),
             [1, 3, d],
             device,
         );
@@ -165,7 +171,10 @@ mod tests {
                     .enumerate()
                 {
                     let v = cand[axis];
-                    assert!(v >= lo - 1e-5 && v <= hi + 1e-5, "gated {gated}: {v} ∉ [{lo}, {hi}]");
+                    assert!(
+                        v >= lo - 1e-5 && v <= hi + 1e-5,
+                        "gated {gated}: {v} ∉ [{lo}, {hi}]"
+                    );
                 }
             }
         }
@@ -180,7 +189,11 @@ mod tests {
         let zeros = |shape: [usize; 2]| Tensor::<2>::zeros(shape, &device);
         for linear in [&mut anchor.query, &mut anchor.key] {
             linear.weight = Param::from_tensor(zeros([8, 2 * HEAD_DIM]));
-            linear.bias = Some(Param::from_tensor(Tensor::<1>::full([2 * HEAD_DIM], 3.0, &device)));
+            linear.bias = Some(Param::from_tensor(Tensor::<1>::full(
+                [2 * HEAD_DIM],
+                3.0,
+                &device,
+            )));
         }
         let mut maps = vec![0.0f32; 18];
         maps[9] = -1.0;

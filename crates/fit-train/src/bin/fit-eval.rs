@@ -1,6 +1,10 @@
 //! `fit-eval --config configs/chair.toml --checkpoint runs/chair` (a run folder: its best
 //! epoch; or a `RUN/checkpoint/model-E.bpk` file)
 //! prints the paper's Table 1 (or Table 3) and writes it as JSON and CSV.
+//!
+//! Without `--config`, a checkpoint is evaluated on the data and with the evaluation settings
+//! of its own run (`RUN/config.toml`). An earlier table with other settings (other k or
+//! toolkits) is never replaced silently: fit-eval refuses and names both, unless `--force`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -20,8 +24,9 @@ use fit_train::eval::{EvalRun, Predictor, SampleRecord, evaluate};
 #[derive(Parser)]
 #[command(name = "fit-eval", version, about)]
 struct Cli {
-    /// TOML configuration (data location, evaluation defaults).
-    #[arg(long, required_unless_present = "compare")]
+    /// TOML configuration (data location, evaluation defaults) [default with --checkpoint:
+    /// the run's own RUN/config.toml].
+    #[arg(long, required_unless_present_any = ["compare", "checkpoint"])]
     config: Option<PathBuf>,
     /// Instead of evaluating: put finished evaluations side by side, one table. Each is a run
     /// folder (its eval/tableN-SPLIT.json, as --table and --split say) or such a JSON file.
@@ -83,6 +88,9 @@ struct Cli {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Replace an earlier table of other settings (other k or toolkits) in the output folder.
+    #[arg(long)]
+    force: bool,
 }
 
 fn parse_frame(s: &str) -> Result<Frame, String> {
@@ -185,13 +193,16 @@ struct Plan {
 
 /// Raw arguments → a validated plan (stage one).
 fn plan(cli: &Cli) -> Result<Plan> {
-    let cfg = Config::load(
-        cli.config
-            .as_ref()
-            .expect("clap requires --config without --compare"),
-    )?;
+    let resolved = match &cli.checkpoint {
+        Some(ck) if cli.baseline.is_none() => Some(fit_train::train::checkpoint::resolve(ck)?),
+        _ => None,
+    };
+    let cfg = load_config(cli, resolved.as_ref())?;
     let split: Split = cli.split.parse()?;
     let ks = cli.k.clone().unwrap_or_else(|| cfg.eval.ks.clone());
+    if let Some(&bad) = ks.iter().find(|&&k| k == 0) {
+        bail!("--k {bad}: k is the number of missing parts and must be at least 1");
+    }
     let kinds: Vec<ToolkitKind> = match &cli.toolkit {
         Some(list) => list.iter().map(|t| t.parse()).collect::<Result<_, _>>()?,
         None => cfg.eval.toolkit_kinds().map_err(anyhow::Error::msg)?,
@@ -208,8 +219,8 @@ fn plan(cli: &Cli) -> Result<Plan> {
         (Some(b), _) if b == "random" => Source::Random,
         (Some(b), _) if b == "oracle" => Source::Oracle,
         (Some(b), _) => bail!("unknown baseline '{b}' (expected random or oracle)"),
-        (None, Some(ck)) => {
-            let resolved = fit_train::train::checkpoint::resolve(ck)?;
+        (None, Some(_)) => {
+            let resolved = resolved.expect("resolved above for a checkpoint without baseline");
             known_parts |= resolved.known_parts;
             Source::Checkpoint(resolved)
         }
@@ -252,6 +263,77 @@ fn plan(cli: &Cli) -> Result<Plan> {
     })
 }
 
+/// The evaluation's configuration: `--config`, or the checkpoint's run's own. When both are
+/// there and their data differ, both locations are printed: the numbers are of `--config`'s.
+fn load_config(
+    cli: &Cli,
+    resolved: Option<&fit_train::train::checkpoint::Resolved>,
+) -> Result<Config> {
+    let run_config = resolved.map(|r| r.run.join("config.toml"));
+    let Some(path) = cli.config.as_ref().or(run_config.as_ref()) else {
+        bail!("give --config (or --checkpoint RUN, whose RUN/config.toml is then used)");
+    };
+    let cfg = Config::load(path)?;
+    if let (Some(_), Some(run_path)) = (&cli.config, &run_config)
+        && let Ok(trained) = Config::load(run_path)
+        && trained.data.prep != cfg.data.prep
+    {
+        eprintln!(
+            "note: evaluating on {} (data.prep of {}); the run was trained on {} ({})",
+            cfg.data.prep.display(),
+            path.display(),
+            trained.data.prep.display(),
+            run_path.display()
+        );
+    }
+    Ok(cfg)
+}
+
+/// Fails when a k leaves no sample in the split: every sample needs k missing parts and at
+/// least one given part.
+fn check_ks(ks: &[usize], data: &Dataset, split: Split) -> Result<()> {
+    let largest = data.shapes.iter().map(|s| s.num_parts()).max().unwrap_or(0);
+    if let Some(&k) = ks.iter().find(|&&k| k >= largest) {
+        bail!(
+            "--k {k}: no {} shape has more than {k} parts (the largest has {largest}), so no \
+             assembly can miss {k} and keep a given part",
+            split.name()
+        );
+    }
+    Ok(())
+}
+
+/// Refuses to replace an earlier table of other settings (its rows' k × toolkit) unless
+/// `--force`; the same settings are a re-evaluation and replace it.
+fn check_overwrite(file: &std::path::Path, rows: &[tables::Row], force: bool) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(file) else {
+        return Ok(());
+    };
+    let Ok(old) = serde_json::from_str::<Vec<tables::Row>>(&text) else {
+        bail!(
+            "{} exists and is not a fit-eval table; move it away or pick another --out",
+            file.display()
+        );
+    };
+    let settings = |rows: &[tables::Row]| {
+        let mut v: Vec<String> = rows.iter().map(tables::Row::setting).collect();
+        v.sort();
+        v.dedup();
+        v
+    };
+    let (was, now) = (settings(&old), settings(rows));
+    if was != now && !force {
+        bail!(
+            "{} holds another evaluation ({}); this one is {}: pass --force to replace it, or \
+             --out DIR to write elsewhere",
+            file.display(),
+            was.join(", "),
+            now.join(", ")
+        );
+    }
+    Ok(())
+}
+
 /// Runs a plan: evaluates, prints the table and writes what was asked (stage two).
 fn execute(cli: &Cli, plan: Plan) -> Result<()> {
     let Plan {
@@ -267,6 +349,7 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
     } = plan;
     let data = Dataset::load(&cfg.data.prep, split)
         .with_context(|| format!("loading the {} split", split.name()))?;
+    check_ks(&ks, &data, split)?;
     let (device, name) =
         fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let loaded;
@@ -317,7 +400,9 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
         tables::table1(&records)
     };
     println!("{title}\n\n{}", tables::markdown(&rows, cli.table == 3));
-    fit_data::io::write_json(&out.join(format!("{stem}.json")), &rows)?;
+    let table_file = out.join(format!("{stem}.json"));
+    check_overwrite(&table_file, &rows, cli.force)?;
+    fit_data::io::write_json(&table_file, &rows)?;
     let csv = tables::csv(&rows);
     fit_data::io::write_atomic(&out.join(format!("{stem}.csv")), |w| {
         w.write_all(csv.as_bytes())

@@ -20,6 +20,17 @@ pub struct Row {
     pub summary: Summary,
 }
 
+impl Row {
+    /// The setting this row was evaluated with, e.g. `k = 1 original (260 samples)`: two
+    /// tables with the same settings are evaluations of the same samples.
+    pub fn setting(&self) -> String {
+        format!(
+            "k = {} {} ({} samples)",
+            self.k, self.group, self.summary.samples
+        )
+    }
+}
+
 /// Table 1 rows.
 pub fn table1(records: &[SampleRecord]) -> Vec<Row> {
     let mut keys: Vec<(usize, &str)> = records.iter().map(|r| (r.k, r.toolkit_kind)).collect();
