@@ -658,6 +658,79 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
         );
     }
 
+    // The same assembly and box written Z-up (as Blender exports): with `--up z` the same
+    // parts are chosen with the same scores, and completed.obj is the Y-up result turned into
+    // the Z-up frame; the motion in completion.json maps the Z-up candidate onto it.
+    use fit_data::axes::UpAxis;
+    let z_up = |parts: &[(String, fit_data::mesh::TriMesh)]| -> Vec<_> {
+        parts
+            .iter()
+            .map(|(n, m)| (n.clone(), m.map_vertices(|p| UpAxis::Z.from_training(p))))
+            .collect()
+    };
+    let (assembly_z, box_z) = (dir.join("partial-z.obj"), dir.join("parts-z.obj"));
+    let toolkit_z = z_up(&toolkit);
+    fit_data::mesh::write_obj_objects(&assembly_z, &z_up(&partial)).unwrap();
+    fit_data::mesh::write_obj_objects(&box_z, &toolkit_z).unwrap();
+    let out_z = dir.join("done-z");
+    bin("fit-complete")
+        .args(["--quiet", "--k", "1", "--up", "z", "--checkpoint"])
+        .arg(&run)
+        .arg("--assembly")
+        .arg(&assembly_z)
+        .arg("--toolkit")
+        .arg(&box_z)
+        .arg("--out")
+        .arg(&out_z)
+        .succeeds();
+    let read = |out: &Path| {
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("completion.json")).unwrap())
+                .unwrap();
+        let objects = fit_data::mesh::load_obj_objects(&out.join("completed.obj")).unwrap();
+        (report, objects)
+    };
+    let (report_y, objects_y) = read(&dir.join("done-1"));
+    let (report_z, objects_z) = read(&out_z);
+    assert_eq!(
+        report_y["chosen"][0]["candidate"],
+        report_z["chosen"][0]["candidate"]
+    );
+    for (a, b) in report_y["scores"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(report_z["scores"].as_array().unwrap())
+    {
+        assert!(
+            (a.as_f64().unwrap() - b.as_f64().unwrap()).abs() < 1e-4,
+            "{a} vs {b}"
+        );
+    }
+    let added_y = &objects_y.last().unwrap().1;
+    let added_z = &objects_z.last().unwrap().1;
+    for (y, z) in added_y.vertices.iter().zip(&added_z.vertices) {
+        let turned = UpAxis::Z.from_training(y);
+        assert!(
+            (0..3).all(|i| (turned[i] - z[i]).abs() < 0.05),
+            "{turned:?} vs {z:?} (mm)"
+        );
+    }
+    let chosen = report_z["chosen"][0]["candidate"].as_u64().unwrap() as usize;
+    let pose: Vec<f32> = report_z["chosen"][0]["pose"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap() as f32)
+        .collect();
+    let moved = fit_data::geometry::Pose::from_array(&pose).apply(&toolkit_z[chosen].1.vertices);
+    for (m, z) in moved.iter().zip(&added_z.vertices) {
+        assert!(
+            (0..3).all(|i| (m[i] - z[i]).abs() < 0.05),
+            "{m:?} vs {z:?} (mm)"
+        );
+    }
+
     // Bad input: one line naming the file (and the part).
     let write = |name: &str, text: &str| {
         let p = dir.join(name);

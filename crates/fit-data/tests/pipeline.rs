@@ -265,3 +265,31 @@ fn seeded_split_is_used_without_split_files() {
         .collect();
     assert_eq!(sizes, vec![7, 2, 1]);
 }
+
+#[test]
+fn synth_up_z_writes_the_same_shapes_turned() {
+    use fit_data::axes::UpAxis;
+    let tmp = tempfile::tempdir().unwrap();
+    let (y, z) = (tmp.path().join("y"), tmp.path().join("z"));
+    let ids = fit_data::synth::generate("table", 3, 5, &y).unwrap();
+    fit_data::synth::generate_up("table", 3, 5, &z, UpAxis::Z).unwrap();
+    let id = &ids[0][0];
+    let mut objs: Vec<_> = std::fs::read_dir(y.join(id).join("objs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    objs.sort();
+    assert!(!objs.is_empty());
+    for name in objs {
+        let a = fit_data::mesh::load_obj(&y.join(id).join("objs").join(&name)).unwrap();
+        let b = fit_data::mesh::load_obj(&z.join(id).join("objs").join(&name)).unwrap();
+        assert_eq!(a.faces, b.faces);
+        for (p, q) in a.vertices.iter().zip(&b.vertices) {
+            assert_eq!(UpAxis::Z.from_training(p), *q, "{name:?}");
+        }
+        // Z-up: the table's extent along z is its height, along y its depth.
+        let (lo, hi) = fit_data::geometry::bbox(&b.vertices);
+        let (la, ha) = fit_data::geometry::bbox(&a.vertices);
+        assert!(((hi[2] - lo[2]) - (ha[1] - la[1])).abs() < 1e-6);
+    }
+}

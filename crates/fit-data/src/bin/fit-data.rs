@@ -37,6 +37,11 @@ enum Command {
         /// Also draw a contact sheet of the first 16 generated shapes to this PNG.
         #[arg(long)]
         preview: Option<PathBuf>,
+        /// Up axis of the written meshes: y (PartNet's and the training frame's), -y, z, -z,
+        /// x, -x. Other than y, the files are test data for a user's models in that
+        /// convention (train on y).
+        #[arg(long, default_value = "y")]
+        up: fit_data::axes::UpAxis,
     },
     /// Prepare a PartNet-layout folder: sampled, canonicalised parts as .npz per shape.
     Prepare {
@@ -92,8 +97,9 @@ fn run(cli: Cli) -> Result<()> {
             seed,
             out,
             preview,
+            up,
         } => {
-            let splits = fit_data::synth::generate(&category, count, seed, &out)?;
+            let splits = fit_data::synth::generate_up(&category, count, seed, &out, up)?;
             if let Some(png) = preview {
                 let mut ids: Vec<String> = splits.iter().flatten().cloned().collect();
                 ids.sort();

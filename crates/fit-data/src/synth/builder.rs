@@ -132,11 +132,19 @@ impl Spec {
     }
 }
 
-/// Writes one shape in PartNet's layout under `dir/<anno_id>/`.
-pub fn write_shape(dir: &Path, anno_id: &str, category: &str, root: Spec) -> Result<()> {
+/// Writes one shape in PartNet's layout under `dir/<anno_id>/`, its meshes turned from the
+/// generator's +Y-up frame into a frame whose up axis is `up`.
+pub fn write_shape(
+    dir: &Path,
+    anno_id: &str,
+    category: &str,
+    root: Spec,
+    up: crate::axes::UpAxis,
+) -> Result<()> {
     let shape_dir = dir.join(anno_id);
     let (node, objs) = root.finish();
     for (name, mesh) in &objs {
+        let mesh = mesh.map_vertices(|p| up.from_training(p));
         mesh.write_obj(&shape_dir.join("objs").join(format!("{name}.obj")), name)?;
     }
     crate::io::write_json(&shape_dir.join("result_after_merging.json"), &vec![node])?;

@@ -53,8 +53,21 @@ pub fn anno_id(category: &str, index: usize) -> String {
 }
 
 /// Writes `count` shapes of `category` under `out` plus the split files (70/20/10 in index
-/// order, at least one shape per split when `count >= 3`). Returns the ids per split.
+/// order, at least one shape per split when `count >= 3`). Returns the ids per split. The
+/// meshes are +Y up, PartNet's convention; [`generate_up`] writes them with another up axis.
 pub fn generate(category: &str, count: usize, seed: u64, out: &Path) -> Result<[Vec<String>; 3]> {
+    generate_up(category, count, seed, out, crate::axes::UpAxis::Y)
+}
+
+/// [`generate`] with the meshes written in a frame whose up axis is `up` (test data for a
+/// user's Z-up models: the same shapes, turned).
+pub fn generate_up(
+    category: &str,
+    count: usize,
+    seed: u64,
+    out: &Path,
+    up: crate::axes::UpAxis,
+) -> Result<[Vec<String>; 3]> {
     let category = category.to_lowercase();
     if !CATEGORIES.contains(&category.as_str()) {
         return Err(DataError::Invalid(format!(
@@ -73,6 +86,7 @@ pub fn generate(category: &str, count: usize, seed: u64, out: &Path) -> Result<[
             &anno_id(&category, i),
             &category,
             build(&category, i, seed)?,
+            up,
         )
     })?;
     let n_val = if count >= 3 {

@@ -13,7 +13,7 @@ use serde::Serialize;
 use fit_data::mesh::{TriMesh, write_obj_objects};
 use fit_data::prepared::{Manifest, PrepareSettings};
 use fit_render::{Item, Rgb, Scene};
-use fit_train::complete::{Completion, KChoice, complete, read_assembly, read_toolkit};
+use fit_train::complete::{Completion, KChoice, Request, complete, read_assembly, read_toolkit};
 
 /// Complete an assembly with a trained FiT model.
 #[derive(Parser)]
@@ -37,6 +37,11 @@ struct Cli {
     /// Points per part [default: the run's prepared data, else 1000].
     #[arg(long)]
     points: Option<usize>,
+    /// The up axis of the user's meshes: y (the training data's, PartNet's), -y, z (Blender's
+    /// default export, many CAD tools), -z, x, -x. The meshes are turned into the training
+    /// frame and the result turned back: completed.obj and the poses are in the user's frame.
+    #[arg(long, default_value = "y")]
+    up: fit_data::axes::UpAxis,
     /// Device (cpu, ndarray, wgpu, …); default: BURN_DEVICE, else cpu.
     #[arg(long)]
     device: Option<String>,
@@ -130,11 +135,14 @@ fn run(cli: Cli) -> Result<()> {
     let done = complete(
         &model,
         &device,
-        &given,
-        &toolkit,
-        k,
-        &settings,
-        &cli.toolkit,
+        &Request {
+            given: &given,
+            toolkit: &toolkit,
+            k,
+            settings: &settings,
+            toolkit_path: &cli.toolkit,
+            up: cli.up,
+        },
     )?;
 
     std::fs::create_dir_all(&cli.out).map_err(|e| anyhow::anyhow!("{}: {e}", cli.out.display()))?;

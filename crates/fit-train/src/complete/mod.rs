@@ -14,6 +14,7 @@ use burn::prelude::Device;
 use nalgebra::Vector3;
 use serde::Serialize;
 
+use fit_data::axes::UpAxis;
 use fit_data::canonical::Normalisation;
 use fit_data::geometry::{Pose, to_point, to_vec};
 use fit_data::mesh::{TriMesh, load_obj_objects};
@@ -193,8 +194,61 @@ pub fn read_toolkit(path: &Path) -> anyhow::Result<Vec<Part>> {
     Ok(parts)
 }
 
-/// Completes `given` from `toolkit` with the model on `device`.
-pub fn complete(
+/// What to complete, and how.
+#[derive(Debug, Clone)]
+pub struct Request<'a> {
+    /// The incomplete assembly's parts, posed, in the user's frame and units.
+    pub given: &'a [Part],
+    /// The loose candidate parts, same units.
+    pub toolkit: &'a [Part],
+    /// How many to add.
+    pub k: KChoice,
+    /// Sampling settings (the run's preparation's).
+    pub settings: &'a PrepareSettings,
+    /// The toolkit's file, for messages.
+    pub toolkit_path: &'a Path,
+    /// The user's up axis: the meshes are turned into the training frame (+Y up) before
+    /// preparation and the result turned back.
+    pub up: UpAxis,
+}
+
+/// Completes the request's assembly with the model on `device`; the placed meshes and the
+/// motions are in the user's frame (their up axis and units).
+pub fn complete(model: &Model, device: &Device, request: &Request) -> anyhow::Result<Completion> {
+    let Request {
+        given,
+        toolkit,
+        k,
+        settings,
+        toolkit_path,
+        up,
+    } = request.clone();
+    let turned = |parts: &[Part]| -> Vec<Part> {
+        parts
+            .iter()
+            .map(|p| Part {
+                name: p.name.clone(),
+                mesh: p.mesh.map_vertices(|v| up.to_training(v)),
+            })
+            .collect()
+    };
+    let (given, toolkit) = (turned(given), turned(toolkit));
+    let mut done =
+        complete_in_training_frame(model, device, &given, &toolkit, k, settings, toolkit_path)?;
+    // Back to the user's frame: M_user = Uᵀ · M · U for the turn U, placed meshes likewise.
+    let u = up.matrix();
+    for c in &mut done.chosen {
+        c.placed = c.placed.map_vertices(|v| up.from_training(v));
+        let m = Pose::from_array(&c.pose);
+        let t = m.t;
+        let t = u.transpose() * Vector3::new(t[0] as f64, t[1] as f64, t[2] as f64);
+        c.pose = Pose::from_rotation(&(u.transpose() * m.rotation() * u), t).to_array();
+    }
+    Ok(done)
+}
+
+/// [`complete`] for meshes already in the training frame.
+fn complete_in_training_frame(
     model: &Model,
     device: &Device,
     given: &[Part],
