@@ -196,6 +196,17 @@ fn binaries_train_and_print_table_1() {
     assert_eq!(std::fs::read_to_string(&table_file).unwrap(), before);
     eval_with(&["--k", "1,2"]).succeeds();
     eval_with(&["--k", "1", "--toolkit", "original", "--force"]).succeeds();
+    // A --config with other data than the run's: both locations are printed.
+    let elsewhere = tmp.path().join("elsewhere.toml");
+    let moved = std::fs::read_to_string(&cfg_path)
+        .unwrap()
+        .replace(&prep.display().to_string(), "no/such/prep");
+    std::fs::write(&elsewhere, moved).unwrap();
+    let both = stderr(eval_with(&["--config", elsewhere.to_str().unwrap()]).fails());
+    assert!(
+        both.contains("no/such/prep") && both.contains("the run was trained on"),
+        "{both}"
+    );
     let replaced: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&table_file).unwrap()).unwrap();
     assert_eq!(replaced.as_array().unwrap().len(), 1);
