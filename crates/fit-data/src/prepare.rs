@@ -177,54 +177,17 @@ struct ShapeInput {
     leaves: std::result::Result<Vec<Leaf>, Skip>,
 }
 
-/// Runs the preparation.
+/// Runs the preparation: read every listed shape's hierarchy (phase 1, cheap), prepare or
+/// reuse each readable shape (phase 2), write one manifest per split.
 pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
     opts.settings.check()?;
     let category = opts.category.to_lowercase();
     let mut report = PrepareReport::default();
     let listing = discover(opts, &category, &mut report)?;
-
-    // Phase 1 (cheap): hierarchies and part counts.
-    let s = &opts.settings;
-    let candidates: Vec<ShapeInput> = listing
+    let inputs: Vec<ShapeInput> = listing
         .into_par_iter()
         .map(|(id, dir, split)| {
-            let leaves = if !dir.is_dir() {
-                Err(Skip::new(
-                    SkipReason::MissingShape,
-                    format!("{}: shape folder does not exist", dir.display()),
-                ))
-            } else {
-                match partnet::read_hierarchy(&dir) {
-                    Err(e) => Err(Skip::new(SkipReason::UnreadableJson, e)),
-                    Ok(roots) => {
-                        let leaves = partnet::leaves(&roots);
-                        if leaves.len() <= s.min_parts_exclusive {
-                            Err(Skip::new(
-                                SkipReason::TooFewParts,
-                                format!(
-                                    "{}: {} parts, need more than {}",
-                                    dir.display(),
-                                    leaves.len(),
-                                    s.min_parts_exclusive
-                                ),
-                            ))
-                        } else if leaves.len() > s.max_parts {
-                            Err(Skip::new(
-                                SkipReason::TooManyParts,
-                                format!(
-                                    "{}: {} parts, at most {} allowed",
-                                    dir.display(),
-                                    leaves.len(),
-                                    s.max_parts
-                                ),
-                            ))
-                        } else {
-                            Ok(leaves)
-                        }
-                    }
-                }
-            };
+            let leaves = read_leaves(&dir, &opts.settings);
             ShapeInput {
                 id,
                 dir,
@@ -233,7 +196,7 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
             }
         })
         .collect();
-    let vocabulary: Vec<String> = candidates
+    let vocabulary: Vec<String> = inputs
         .iter()
         .filter_map(|c| c.leaves.as_ref().ok())
         .flatten()
@@ -242,125 +205,205 @@ pub fn prepare(opts: &PrepareOptions) -> Result<PrepareReport> {
         .into_iter()
         .collect();
     report.classes = vocabulary.len();
+    let reusable = if opts.force {
+        HashMap::new()
+    } else {
+        reusable_shapes(opts, &category, &vocabulary)
+    };
+    let outcomes = prepare_all(opts, &inputs, &vocabulary, &reusable)?;
+    for split in Split::ALL {
+        let rep = write_manifest(opts, split, &category, &vocabulary, &inputs, &outcomes)?;
+        report.splits.insert(split, rep);
+    }
+    Ok(report)
+}
+
+/// A shape's parts (the leaves of its hierarchy), or why it is skipped.
+fn read_leaves(dir: &Path, s: &PrepareSettings) -> std::result::Result<Vec<Leaf>, Skip> {
+    if !dir.is_dir() {
+        return Err(Skip::new(
+            SkipReason::MissingShape,
+            format!("{}: shape folder does not exist", dir.display()),
+        ));
+    }
+    let roots =
+        partnet::read_hierarchy(dir).map_err(|e| Skip::new(SkipReason::UnreadableJson, e))?;
+    let leaves = partnet::leaves(&roots);
+    if leaves.len() <= s.min_parts_exclusive {
+        return Err(Skip::new(
+            SkipReason::TooFewParts,
+            format!(
+                "{}: {} parts, need more than {}",
+                dir.display(),
+                leaves.len(),
+                s.min_parts_exclusive
+            ),
+        ));
+    }
+    if leaves.len() > s.max_parts {
+        return Err(Skip::new(
+            SkipReason::TooManyParts,
+            format!(
+                "{}: {} parts, at most {} allowed",
+                dir.display(),
+                leaves.len(),
+                s.max_parts
+            ),
+        ));
+    }
+    Ok(leaves)
+}
+
+/// Shapes of earlier manifests in the output folder whose settings, vocabulary and category
+/// match: candidates for reuse (each still checked against its source fingerprint).
+fn reusable_shapes(
+    opts: &PrepareOptions,
+    category: &str,
+    vocabulary: &[String],
+) -> HashMap<String, ManifestShape> {
+    Split::ALL
+        .iter()
+        .filter_map(|&sp| Manifest::read(&opts.out, sp).ok())
+        .filter(|m| {
+            m.settings == opts.settings && m.classes == vocabulary && m.category == category
+        })
+        .flat_map(|m| m.shapes.into_iter().map(|sh| (sh.id.clone(), sh)))
+        .collect()
+}
+
+/// What became of one shape: its manifest line and whether it was reused, or its skip.
+type Outcome = std::result::Result<(ManifestShape, bool), Skip>;
+
+/// Phase 2: every readable shape prepared (or reused when its fingerprint matches). A skip is
+/// about the input shape; a failure to write the output stops the run.
+fn prepare_all(
+    opts: &PrepareOptions,
+    inputs: &[ShapeInput],
+    vocabulary: &[String],
+    reusable: &HashMap<String, ManifestShape>,
+) -> Result<Vec<Outcome>> {
     let class_of: HashMap<&str, i64> = vocabulary
         .iter()
         .enumerate()
         .map(|(i, l)| (l.as_str(), i as i64))
         .collect();
-
-    // Earlier manifests whose settings and vocabulary match allow reuse.
-    let reusable: HashMap<String, ManifestShape> = if opts.force {
-        HashMap::new()
-    } else {
-        Split::ALL
-            .iter()
-            .filter_map(|&sp| Manifest::read(&opts.out, sp).ok())
-            .filter(|m| m.settings == *s && m.classes == vocabulary && m.category == category)
-            .flat_map(|m| m.shapes.into_iter().map(|sh| (sh.id.clone(), sh)))
-            .collect()
-    };
-
     // The bar comes with the `cli` feature (the application side); without it, no output.
     #[cfg(feature = "cli")]
     let bar = crate::cli::progress_bar(
-        candidates.iter().filter(|c| c.leaves.is_ok()).count() as u64,
+        inputs.iter().filter(|c| c.leaves.is_ok()).count() as u64,
         opts.progress,
         "prepare [{bar:40}] {pos}/{len} shapes ({per_sec}, eta {eta})",
     );
-    type Outcome = std::result::Result<(ManifestShape, bool), Skip>;
-    // A skip is about the input shape; a failure to write the output stops the run.
-    let outcomes: Vec<Outcome> = candidates
+    let outcomes = inputs
         .par_iter()
         .map(|c| -> Result<Outcome> {
             let Ok(leaves) = c.leaves.as_ref() else {
                 return Ok(Err(c.leaves.clone().unwrap_err()));
             };
-            let out_dir = opts.out.join(c.split.name());
-            let file = format!("{}.npz", c.id);
-            // Unreadable inputs have no fingerprint: the shape is prepared (and skipped with
-            // the reason) instead of served from an earlier run.
-            let source = source_fingerprint(&c.dir, leaves).unwrap_or(0);
-            let outcome = if let Some(prev) = reusable
-                .get(&c.id)
-                .filter(|prev| source != 0 && prev.source == source)
-                .filter(|_| out_dir.join(&file).is_file())
-            {
-                Ok((prev.clone(), true))
-            } else {
-                match prepare_shape(&c.id, &c.dir, leaves, s, &class_of) {
-                    Ok((shape, residual)) => {
-                        shape.write_npz(&out_dir.join(&file))?;
-                        let labels = leaves.iter().map(|l| l.label.clone()).collect();
-                        Ok((
-                            ManifestShape {
-                                id: c.id.clone(),
-                                file,
-                                num_parts: leaves.len(),
-                                labels,
-                                sym_residual: residual,
-                                source,
-                            },
-                            false,
-                        ))
-                    }
-                    Err(skip) => Err(skip),
-                }
-            };
+            let outcome = prepare_or_reuse(opts, c, leaves, &class_of, reusable);
             #[cfg(feature = "cli")]
             bar.inc(1);
-            Ok(outcome)
+            outcome
         })
         .collect::<Result<Vec<_>>>()?;
     #[cfg(feature = "cli")]
     bar.finish_and_clear();
+    Ok(outcomes)
+}
 
-    for split in Split::ALL {
-        let mut manifest = Manifest {
-            format_version: crate::FORMAT_VERSION,
-            category: category.clone(),
-            split,
-            classes: vocabulary.clone(),
-            normalisation:
-                "bbox centre at the origin, bbox diagonal 1 (p' = (p - c) / s, see `normalisation`)"
-                    .into(),
-            settings: s.clone(),
-            shapes: Vec::new(),
-            skip_counts: BTreeMap::new(),
-            skipped: Vec::new(),
-        };
-        let mut rep = SplitReport::default();
-        for (c, o) in candidates
-            .iter()
-            .zip(&outcomes)
-            .filter(|(c, _)| c.split == split)
-        {
-            match o {
-                Ok((shape, reused)) => {
-                    if *reused {
-                        rep.reused += 1
-                    } else {
-                        rep.prepared += 1
-                    }
-                    manifest.shapes.push(shape.clone());
+/// One readable shape: reused when an earlier manifest has it with the same source
+/// fingerprint and its file is there, else prepared and written.
+fn prepare_or_reuse(
+    opts: &PrepareOptions,
+    c: &ShapeInput,
+    leaves: &[Leaf],
+    class_of: &HashMap<&str, i64>,
+    reusable: &HashMap<String, ManifestShape>,
+) -> Result<Outcome> {
+    let out_dir = opts.out.join(c.split.name());
+    let file = format!("{}.npz", c.id);
+    // Unreadable inputs have no fingerprint: the shape is prepared (and skipped with the
+    // reason) instead of served from an earlier run.
+    let source = source_fingerprint(&c.dir, leaves).unwrap_or(0);
+    if let Some(prev) = reusable
+        .get(&c.id)
+        .filter(|prev| source != 0 && prev.source == source)
+        .filter(|_| out_dir.join(&file).is_file())
+    {
+        return Ok(Ok((prev.clone(), true)));
+    }
+    match prepare_shape(&c.id, &c.dir, leaves, &opts.settings, class_of) {
+        Ok((shape, residual)) => {
+            shape.write_npz(&out_dir.join(&file))?;
+            Ok(Ok((
+                ManifestShape {
+                    id: c.id.clone(),
+                    file,
+                    num_parts: leaves.len(),
+                    labels: leaves.iter().map(|l| l.label.clone()).collect(),
+                    sym_residual: residual,
+                    source,
+                },
+                false,
+            )))
+        }
+        Err(skip) => Ok(Err(skip)),
+    }
+}
+
+/// Writes one split's manifest (its shapes, and its skips counted by reason).
+fn write_manifest(
+    opts: &PrepareOptions,
+    split: Split,
+    category: &str,
+    vocabulary: &[String],
+    inputs: &[ShapeInput],
+    outcomes: &[Outcome],
+) -> Result<SplitReport> {
+    let mut manifest = Manifest {
+        format_version: crate::FORMAT_VERSION,
+        category: category.to_string(),
+        split,
+        classes: vocabulary.to_vec(),
+        normalisation:
+            "bbox centre at the origin, bbox diagonal 1 (p' = (p - c) / s, see `normalisation`)"
+                .into(),
+        settings: opts.settings.clone(),
+        shapes: Vec::new(),
+        skip_counts: BTreeMap::new(),
+        skipped: Vec::new(),
+    };
+    let mut rep = SplitReport::default();
+    for (c, o) in inputs
+        .iter()
+        .zip(outcomes)
+        .filter(|(c, _)| c.split == split)
+    {
+        match o {
+            Ok((shape, reused)) => {
+                if *reused {
+                    rep.reused += 1
+                } else {
+                    rep.prepared += 1
                 }
-                Err(skip) => {
-                    *manifest
-                        .skip_counts
-                        .entry(skip.reason.key().to_string())
-                        .or_default() += 1;
-                    manifest.skipped.push(SkippedShape {
-                        id: c.id.clone(),
-                        reason: skip.reason.key().into(),
-                        detail: skip.detail.clone(),
-                    });
-                }
+                manifest.shapes.push(shape.clone());
+            }
+            Err(skip) => {
+                *manifest
+                    .skip_counts
+                    .entry(skip.reason.key().to_string())
+                    .or_default() += 1;
+                manifest.skipped.push(SkippedShape {
+                    id: c.id.clone(),
+                    reason: skip.reason.key().into(),
+                    detail: skip.detail.clone(),
+                });
             }
         }
-        rep.skip_counts = manifest.skip_counts.clone();
-        crate::io::write_json(&Manifest::path(&opts.out, split), &manifest)?;
-        report.splits.insert(split, rep);
     }
-    Ok(report)
+    rep.skip_counts = manifest.skip_counts.clone();
+    crate::io::write_json(&Manifest::path(&opts.out, split), &manifest)?;
+    Ok(rep)
 }
 
 /// The shapes of the category with their split: from the split files when present, else a
