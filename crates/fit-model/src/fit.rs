@@ -112,6 +112,10 @@ pub struct FitConfig {
     /// Over which parts the part-aware classes are computed: `joint` (given parts and
     /// toolkit together) or `separate` (each set alone; see `docs/model.md`).
     pub class_scope: ClassScope,
+    /// Pose-aware refinement layers after the decoder (0: none, the paper): each candidate's
+    /// query is re-embedded with its predicted pose and passes this many more decoder layers,
+    /// whose output gives the score and a translation correction (see [`Refinement`]).
+    pub refine_layers: usize,
 }
 
 impl Default for FitConfig {
@@ -135,6 +139,7 @@ impl Default for FitConfig {
             pose_frequencies: 0,
             translation: Translation::Direct,
             anchor_heads: 4,
+            refine_layers: 0,
         }
     }
 }
@@ -277,6 +282,54 @@ impl Model {
     }
 }
 
+/// Pose-aware refinement (`model.refine_layers`, not in the paper; after DETR's iterative box
+/// refinement): the decoder's query of each candidate is concatenated with its predicted pose
+/// (detached, as Deformable DETR detaches its reference boxes) and projected back, then passes
+/// more decoder layers over the same memory. Cross-attention can now compare where a candidate
+/// is going with where the given parts are — a leg placed at an occupied corner, or a part
+/// whose size does not fit the place — which the first pass, blind to its own prediction,
+/// cannot. The refined query gives the score and a translation correction (a head whose
+/// output starts at 0).
+#[derive(Module, Debug)]
+pub struct Refinement {
+    pose_in: burn::nn::Linear,
+    decoder: Decoder,
+    delta_t: Mlp3,
+}
+
+impl Refinement {
+    fn new(shape: &LayerShape, cfg: &FitConfig, device: &Device) -> Refinement {
+        Refinement {
+            pose_in: burn::nn::LinearConfig::new(shape.d_model + 7, shape.d_model).init(device),
+            decoder: Decoder::new(shape, cfg.refine_layers, cfg.decoder_self_attention, device),
+            delta_t: Mlp3::zero_output(shape.d_model, cfg.head_hidden, 3, device),
+        }
+    }
+
+    /// The refined queries and the refined poses.
+    ///
+    /// # Shapes
+    /// - q: `[B, C, d]`, poses: `[B, C, 7]`, q_pad: `[B, C]`, memory: `[B, G, d]`,
+    ///   memory_pad: `[B, G]` → (`[B, C, d]`, `[B, C, 7]`)
+    fn forward(
+        &self,
+        q: Tensor<3>,
+        poses: Tensor<3>,
+        q_pad: Tensor<2, Bool>,
+        memory: Tensor<3>,
+        memory_pad: Tensor<2, Bool>,
+    ) -> (Tensor<3>, Tensor<3>) {
+        let [b, c, _] = q.dims();
+        let q = self
+            .pose_in
+            .forward(Tensor::cat(vec![q, poses.clone().detach()], 2));
+        let q = self.decoder.forward(q, q_pad, memory, memory_pad);
+        let t = poses.clone().slice([0..b, 0..c, 0..3]) + self.delta_t.forward(q.clone());
+        let rot = poses.slice([0..b, 0..c, 3..7]);
+        (q, Tensor::cat(vec![t, rot], 2))
+    }
+}
+
 /// FiT (paper Fig. 1).
 #[derive(Module, Debug)]
 pub struct Fit {
@@ -287,6 +340,7 @@ pub struct Fit {
     pose_head: Mlp3,
     position: Option<PartPositionEncoding>,
     anchor: Option<AnchorTranslation>,
+    refine: Option<Refinement>,
 }
 
 /// The model's predictions.
@@ -354,6 +408,7 @@ impl Fit {
                     device,
                 )
             }),
+            refine: (cfg.refine_layers > 0).then(|| Refinement::new(&shape, cfg, device)),
         }
     }
 
@@ -403,20 +458,84 @@ impl Fit {
             input.given_pad.clone(),
         );
         let [b, c, _] = q.dims();
-        let logits = self.score_head.forward(q.clone()).reshape([b, c]);
         let mut poses = pose_from_raw(self.pose_head.forward(q.clone()));
         if let Some(anchor) = &self.anchor {
             let [_, g, _] = memory.dims();
             let given_t = input.given_poses.clone().slice([0..b, 0..g, 0..3]);
-            let t = anchor.forward(q, memory.clone(), given_t, input.given_pad.clone());
+            let t = anchor.forward(q.clone(), memory.clone(), given_t, input.given_pad.clone());
             let offset = poses.clone().slice([0..b, 0..c, 0..3]);
             let rot = poses.slice([0..b, 0..c, 3..7]);
             poses = Tensor::cat(vec![offset + t, rot], 2);
         }
+        let q = match &self.refine {
+            Some(refine) => {
+                let (q, refined) = refine.forward(
+                    q,
+                    poses,
+                    input.cand_pad.clone(),
+                    memory.clone(),
+                    input.given_pad.clone(),
+                );
+                poses = refined;
+                q
+            }
+            None => q,
+        };
+        let logits = self.score_head.forward(q).reshape([b, c]);
         FitOutput {
             logits,
             poses,
             memory,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_untrained_refinement_keeps_the_poses_and_rescores() {
+        let device = Device::default();
+        let cfg = FitConfig {
+            pointnet: vec![8, 16],
+            position_dim: 4,
+            heads: 2,
+            ff_dim: 16,
+            head_hidden: 16,
+            dropout: 0.0,
+            refine_layers: 1,
+            ..FitConfig::default()
+        };
+        let shape = LayerShape {
+            d_model: cfg.d_model(),
+            heads: cfg.heads,
+            d_ff: cfg.ff_dim,
+            dropout: 0.0,
+            norm_first: false,
+            pose_mlp: 0,
+            pose_frequencies: 0,
+        };
+        let refine = Refinement::new(&shape, &cfg, &device);
+        let d = cfg.d_model();
+        let q = Tensor::<3>::random([2, 3, d], burn::tensor::Distribution::Default, &device);
+        let memory = Tensor::<3>::random([2, 4, d], burn::tensor::Distribution::Default, &device);
+        let poses = Tensor::<3>::random([2, 3, 7], burn::tensor::Distribution::Default, &device);
+        let no_pad = |n: usize| {
+            Tensor::<2, Bool>::from_data(
+                burn::tensor::TensorData::new(vec![false; 2 * n], [2, n]),
+                &device,
+            )
+        };
+        let (refined_q, refined) =
+            refine.forward(q.clone(), poses.clone(), no_pad(3), memory, no_pad(4));
+        assert_eq!(refined_q.dims(), [2, 3, d]);
+        let (a, b): (Vec<f32>, Vec<f32>) = (
+            refined.into_data().try_to_vec().unwrap(),
+            poses.into_data().try_to_vec().unwrap(),
+        );
+        assert_eq!(a, b, "the translation correction starts at zero");
+        let moved: f32 = (refined_q - q).abs().sum().into_scalar();
+        assert!(moved > 1e-3, "the refined query is a new query");
     }
 }

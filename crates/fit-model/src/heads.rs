@@ -24,6 +24,18 @@ impl Mlp3 {
         }
     }
 
+    /// As [`Mlp3::new`] with the output layer at zero: an untrained head outputs 0 (a
+    /// refinement that starts as "no change").
+    pub fn zero_output(input: usize, hidden: usize, output: usize, device: &Device) -> Mlp3 {
+        let mut mlp = Mlp3::new(input, hidden, output, device);
+        mlp.l3.weight = burn::module::Param::from_tensor(Tensor::zeros([hidden, output], device));
+        mlp.l3.bias = Some(burn::module::Param::from_tensor(Tensor::zeros(
+            [output],
+            device,
+        )));
+        mlp
+    }
+
     /// # Shapes
     /// - x: `[B, C, input]` → `[B, C, output]`
     pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
