@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 
 use fit_data::partnet::Split;
 use fit_data::prepare::{PrepareOptions, prepare};
@@ -21,67 +21,9 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Write procedural assemblies in PartNet's release layout.
-    Synth {
-        /// chair, table or lamp.
-        #[arg(long)]
-        category: String,
-        /// Number of shapes.
-        #[arg(long, default_value_t = 100)]
-        count: usize,
-        /// Seed; the same seed gives the same files.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Output folder (PartNet root).
-        #[arg(long)]
-        out: PathBuf,
-        /// Also draw a contact sheet of the first 16 generated shapes to this PNG.
-        #[arg(long)]
-        preview: Option<PathBuf>,
-        /// Up axis of the written meshes: y (PartNet's and the training frame's), -y, z, -z,
-        /// x, -x. Other than y, the files are test data for a user's models in that
-        /// convention (train on y).
-        #[arg(long, default_value = "y")]
-        up: fit_data::axes::UpAxis,
-    },
+    Synth(SynthArgs),
     /// Prepare a PartNet-layout folder: sampled, canonicalised parts as .npz per shape.
-    Prepare {
-        /// PartNet root (folders <anno_id>/ with result_after_merging.json, objs/, meta.json).
-        #[arg(long)]
-        partnet: PathBuf,
-        /// Category (chair, table, lamp, ... as in meta.json's model_cat, any case).
-        #[arg(long)]
-        category: String,
-        /// Output folder.
-        #[arg(long)]
-        out: PathBuf,
-        /// Split files folder [default: PARTNET/train_val_test_split].
-        #[arg(long)]
-        splits: Option<PathBuf>,
-        /// Points per part after farthest point sampling.
-        #[arg(long, default_value_t = fit_data::DEFAULT_POINTS_PER_PART)]
-        points: usize,
-        /// Dense surface samples per part before FPS [default: 10 × points].
-        #[arg(long)]
-        dense_points: Option<usize>,
-        /// Keep shapes with more than this many parts (the paper's k in (k, 20]).
-        #[arg(long, default_value_t = 1)]
-        k_max: usize,
-        /// Keep shapes with at most this many parts.
-        #[arg(long, default_value_t = fit_data::MAX_PARTS)]
-        max_parts: usize,
-        /// Parts closer than this (normalised units) are in contact.
-        #[arg(long, default_value_t = fit_data::relations::DEFAULT_CONTACT_THRESHOLD)]
-        contact_threshold: f32,
-        /// Seed of sampling and of the fallback 70/20/10 split.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
-        /// Recompute shapes that are already prepared.
-        #[arg(long)]
-        force: bool,
-        /// No progress bar.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Prepare(PrepareArgs),
     /// Print statistics of a prepared folder.
     Stats {
         /// Prepared folder.
@@ -89,113 +31,168 @@ enum Command {
     },
 }
 
+/// `fit-data synth`.
+#[derive(Args)]
+struct SynthArgs {
+    /// chair, table or lamp.
+    #[arg(long)]
+    category: String,
+    /// Number of shapes.
+    #[arg(long, default_value_t = 100)]
+    count: usize,
+    /// Seed; the same seed gives the same files.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder (PartNet root).
+    #[arg(long)]
+    out: PathBuf,
+    /// Also draw a contact sheet of the first 16 generated shapes to this PNG.
+    #[arg(long)]
+    preview: Option<PathBuf>,
+    /// Up axis of the written meshes: y (PartNet's and the training frame's), -y, z, -z,
+    /// x, -x. Other than y, the files are test data for a user's models in that
+    /// convention (train on y).
+    #[arg(long, default_value = "y")]
+    up: fit_data::axes::UpAxis,
+}
+
+/// `fit-data prepare`.
+#[derive(Args)]
+struct PrepareArgs {
+    /// PartNet root (folders <anno_id>/ with result_after_merging.json, objs/, meta.json).
+    #[arg(long)]
+    partnet: PathBuf,
+    /// Category (chair, table, lamp, ... as in meta.json's model_cat, any case).
+    #[arg(long)]
+    category: String,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// Split files folder [default: PARTNET/train_val_test_split].
+    #[arg(long)]
+    splits: Option<PathBuf>,
+    /// Points per part after farthest point sampling.
+    #[arg(long, default_value_t = fit_data::DEFAULT_POINTS_PER_PART)]
+    points: usize,
+    /// Dense surface samples per part before FPS [default: 10 × points].
+    #[arg(long)]
+    dense_points: Option<usize>,
+    /// Keep shapes with more than this many parts (the paper's k in (k, 20]).
+    #[arg(long, default_value_t = 1)]
+    k_max: usize,
+    /// Keep shapes with at most this many parts.
+    #[arg(long, default_value_t = fit_data::MAX_PARTS)]
+    max_parts: usize,
+    /// Parts closer than this (normalised units) are in contact.
+    #[arg(long, default_value_t = fit_data::relations::DEFAULT_CONTACT_THRESHOLD)]
+    contact_threshold: f32,
+    /// Seed of sampling and of the fallback 70/20/10 split.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Recompute shapes that are already prepared.
+    #[arg(long)]
+    force: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Synth {
-            category,
-            count,
-            seed,
-            out,
-            preview,
-            up,
-        } => {
-            let splits = fit_data::synth::generate_up(&category, count, seed, &out, up)?;
-            if let Some(png) = preview {
-                let mut ids: Vec<String> = splits.iter().flatten().cloned().collect();
-                ids.sort();
-                ids.truncate(16);
-                let sheet = fit_data::preview::contact_sheet(&out, &ids, 4, 240)?;
-                let bytes = fit_render::png_bytes(&sheet)
-                    .map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
-                fit_data::io::write_atomic(&png, |w| w.write_all(&bytes))?;
-                println!("drew {} shapes in {}", ids.len(), png.display());
+        Command::Synth(args) => synth(args),
+        Command::Prepare(args) => prepare_folder(args),
+        Command::Stats { prep } => stats(&prep),
+    }
+}
+
+fn synth(a: SynthArgs) -> Result<()> {
+    let splits = fit_data::synth::generate_up(&a.category, a.count, a.seed, &a.out, a.up)?;
+    if let Some(png) = a.preview {
+        let mut ids: Vec<String> = splits.iter().flatten().cloned().collect();
+        ids.sort();
+        ids.truncate(16);
+        let sheet = fit_data::preview::contact_sheet(&a.out, &ids, 4, 240)?;
+        let bytes =
+            fit_render::png_bytes(&sheet).map_err(|e| anyhow::anyhow!("{}: {e}", png.display()))?;
+        fit_data::io::write_atomic(&png, |w| w.write_all(&bytes))?;
+        println!("drew {} shapes in {}", ids.len(), png.display());
+    }
+    println!(
+        "wrote {} {} shapes to {} (train {}, val {}, test {})",
+        a.count,
+        a.category,
+        a.out.display(),
+        splits[0].len(),
+        splits[1].len(),
+        splits[2].len()
+    );
+    Ok(())
+}
+
+fn prepare_folder(a: PrepareArgs) -> Result<()> {
+    let settings = PrepareSettings {
+        points_per_part: a.points,
+        dense_points: a.dense_points.unwrap_or(10 * a.points),
+        min_parts_exclusive: a.k_max,
+        max_parts: a.max_parts,
+        contact_threshold: a.contact_threshold,
+        seed: a.seed,
+        ..PrepareSettings::defaults()
+    };
+    let opts = PrepareOptions {
+        partnet: a.partnet.clone(),
+        category: a.category.clone(),
+        out: a.out.clone(),
+        split_dir: a.splits,
+        settings,
+        force: a.force,
+        progress: !a.quiet,
+    };
+    let report = prepare(&opts)
+        .with_context(|| format!("preparing {} from {}", a.category, a.partnet.display()))?;
+    for (split, r) in &report.splits {
+        let skipped: usize = r.skip_counts.values().sum();
+        let reasons: Vec<String> = r
+            .skip_counts
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
+        println!(
+            "{:>5}: {} prepared, {} reused, {} skipped{}",
+            split.name(),
+            r.prepared,
+            r.reused,
+            skipped,
+            if reasons.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", reasons.join(", "))
             }
-            println!(
-                "wrote {count} {category} shapes to {} (train {}, val {}, test {})",
-                out.display(),
-                splits[0].len(),
-                splits[1].len(),
-                splits[2].len()
-            );
-        }
-        Command::Prepare {
-            partnet,
-            category,
-            out,
-            splits,
-            points,
-            dense_points,
-            k_max,
-            max_parts,
-            contact_threshold,
-            seed,
-            force,
-            quiet,
-        } => {
-            let settings = PrepareSettings {
-                points_per_part: points,
-                dense_points: dense_points.unwrap_or(10 * points),
-                min_parts_exclusive: k_max,
-                max_parts,
-                contact_threshold,
-                seed,
-                ..PrepareSettings::defaults()
-            };
-            let opts = PrepareOptions {
-                partnet: partnet.clone(),
-                category: category.clone(),
-                out: out.clone(),
-                split_dir: splits,
-                settings,
-                force,
-                progress: !quiet,
-            };
-            let report = prepare(&opts)
-                .with_context(|| format!("preparing {category} from {}", partnet.display()))?;
-            for (split, r) in &report.splits {
-                let skipped: usize = r.skip_counts.values().sum();
-                let reasons: Vec<String> = r
-                    .skip_counts
-                    .iter()
-                    .map(|(k, v)| format!("{k} {v}"))
-                    .collect();
-                println!(
-                    "{:>5}: {} prepared, {} reused, {} skipped{}",
-                    split.name(),
-                    r.prepared,
-                    r.reused,
-                    skipped,
-                    if reasons.is_empty() {
-                        String::new()
-                    } else {
-                        format!(" ({})", reasons.join(", "))
-                    }
-                );
+        );
+    }
+    for line in &report.unreadable_meta {
+        eprintln!("skipped folder: {line}");
+    }
+    println!(
+        "{} semantic classes; output in {}",
+        report.classes,
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn stats(prep: &std::path::Path) -> Result<()> {
+    let mut stdout = std::io::stdout().lock();
+    for split in Split::ALL {
+        let data = Dataset::load(prep, split)
+            .with_context(|| format!("loading the {} split of {}", split.name(), prep.display()))?;
+        let text = fit_data::stats::render(&fit_data::stats::split_stats(&data));
+        // A closed pipe (`| head`) ends the output quietly instead of panicking.
+        if let Err(e) = std::io::Write::write_all(&mut stdout, text.as_bytes()) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                return Ok(());
             }
-            for line in &report.unreadable_meta {
-                eprintln!("skipped folder: {line}");
-            }
-            println!(
-                "{} semantic classes; output in {}",
-                report.classes,
-                out.display()
-            );
-        }
-        Command::Stats { prep } => {
-            let mut stdout = std::io::stdout().lock();
-            for split in Split::ALL {
-                let data = Dataset::load(&prep, split).with_context(|| {
-                    format!("loading the {} split of {}", split.name(), prep.display())
-                })?;
-                let text = fit_data::stats::render(&fit_data::stats::split_stats(&data));
-                // A closed pipe (`| head`) ends the output quietly instead of panicking.
-                if let Err(e) = std::io::Write::write_all(&mut stdout, text.as_bytes()) {
-                    if e.kind() == std::io::ErrorKind::BrokenPipe {
-                        return Ok(());
-                    }
-                    return Err(e.into());
-                }
-            }
+            return Err(e.into());
         }
     }
     Ok(())
