@@ -66,6 +66,26 @@ pub struct RunReport {
     pub out: PathBuf,
 }
 
+/// One device, several devices with the optimiser on the first, or DDP (NCCL, CUDA only).
+fn strategy(ad: &Device, devices: &[Device], ddp: bool) -> ExecutionStrategy {
+    if devices.len() == 1 {
+        ExecutionStrategy::SingleDevice(ad.clone())
+    } else if ddp {
+        // Sum: each shard's loss is already weighted by its share of the batch.
+        ExecutionStrategy::ddp(
+            devices.iter().map(|d| d.clone().autodiff()).collect(),
+            DistributedConfig {
+                all_reduce_op: ReduceOperation::Sum,
+            },
+        )
+    } else {
+        ExecutionStrategy::MultiDevice(
+            devices.iter().map(|d| d.clone().autodiff()).collect(),
+            MultiDeviceOptim::OptimMainDevice,
+        )
+    }
+}
+
 /// Trains as the config says on `devices` (one, or several for data parallelism), writing
 /// into `cfg.train.out`.
 pub fn train(
@@ -119,24 +139,7 @@ pub fn train(
     let (rows, log_error) = (run_log.rows(), run_log.error.clone());
     let ckpt_dir = checkpoint::dir(&out);
     let keep = best_and_last(cfg.eval.known_parts);
-    let strategy: TrainingStrategy<_> = if devices.len() == 1 {
-        ExecutionStrategy::SingleDevice(ad.clone()).into()
-    } else if opts.ddp {
-        // Sum: each shard's loss is already weighted by its share of the batch.
-        ExecutionStrategy::ddp(
-            devices.iter().map(|d| d.clone().autodiff()).collect(),
-            DistributedConfig {
-                all_reduce_op: ReduceOperation::Sum,
-            },
-        )
-        .into()
-    } else {
-        ExecutionStrategy::MultiDevice(
-            devices.iter().map(|d| d.clone().autodiff()).collect(),
-            MultiDeviceOptim::OptimMainDevice,
-        )
-        .into()
-    };
+    let strategy: TrainingStrategy<_> = strategy(&ad, devices, opts.ddp).into();
     let mut training = SupervisedTraining::new(&out, Arc::new(train_loader), Arc::new(val_loader))
         .with_interrupter(interrupter.clone())
         .with_training_strategy(strategy)
