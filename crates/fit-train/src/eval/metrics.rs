@@ -89,6 +89,51 @@ pub fn cover(missing: &[i64], selected: &[Option<i64>]) -> Vec<bool> {
         .collect()
 }
 
+/// CA: the share of the contact pairs that involve a missing part whose two contact points
+/// meet (within [`CONTACT_THRESHOLD`]) when each part is at its pose — a missing part at the
+/// predicted pose of the candidate paired with it, a given part at its ground truth. `None`
+/// when no such pair exists.
+fn connectivity_accuracy(
+    shape: &PreparedShape,
+    sample: &Sample,
+    poses: &[Pose],
+    selected: &[usize],
+    pairing: &[usize],
+) -> Option<f64> {
+    let missing_slot: HashMap<usize, usize> = sample
+        .missing
+        .iter()
+        .enumerate()
+        .map(|(i, &m)| (m, i))
+        .collect();
+    let pose_of = |part: usize| -> Pose {
+        match missing_slot.get(&part) {
+            Some(&i) => poses[selected[pairing[i]]],
+            None => shape.part_poses[part],
+        }
+    };
+    let p = shape.num_parts();
+    let (mut pairs, mut good) = (0usize, 0usize);
+    for i in 0..p {
+        for j in i + 1..p {
+            if !(missing_slot.contains_key(&i) || missing_slot.contains_key(&j)) {
+                continue;
+            }
+            let (cij, cji) = (shape.contact(i, j), shape.contact(j, i));
+            if cij[0] < 0.5 {
+                continue;
+            }
+            pairs += 1;
+            let a = pose_of(i).apply(&[[cij[1], cij[2], cij[3]]])[0];
+            let b = pose_of(j).apply(&[[cji[1], cji[2], cji[3]]])[0];
+            if dist2(&a, &b) < CONTACT_THRESHOLD {
+                good += 1;
+            }
+        }
+    }
+    (pairs > 0).then(|| good as f64 / pairs as f64)
+}
+
 /// Scores one sample. `poses[j]` is the predicted pose of toolkit candidate `j` (only the
 /// selected ones are used).
 pub fn score_sample(
@@ -155,39 +200,7 @@ pub fn score_sample(
     );
     let scd_added = chamfer(&placed_points, &truth_points);
 
-    // CA.
-    let missing_slot: HashMap<usize, usize> = sample
-        .missing
-        .iter()
-        .enumerate()
-        .map(|(i, &m)| (m, i))
-        .collect();
-    let pose_of = |part: usize| -> Pose {
-        match missing_slot.get(&part) {
-            Some(&i) => poses[selected[pairing[i]]],
-            None => shape.part_poses[part],
-        }
-    };
-    let p = shape.num_parts();
-    let (mut pairs, mut good) = (0usize, 0usize);
-    for i in 0..p {
-        for j in i + 1..p {
-            if !(missing_slot.contains_key(&i) || missing_slot.contains_key(&j)) {
-                continue;
-            }
-            let (cij, cji) = (shape.contact(i, j), shape.contact(j, i));
-            if cij[0] < 0.5 {
-                continue;
-            }
-            pairs += 1;
-            let a = pose_of(i).apply(&[[cij[1], cij[2], cij[3]]])[0];
-            let b = pose_of(j).apply(&[[cji[1], cji[2], cji[3]]])[0];
-            if dist2(&a, &b) < CONTACT_THRESHOLD {
-                good += 1;
-            }
-        }
-    }
-    let ca = (pairs > 0).then(|| good as f64 / pairs as f64);
+    let ca = connectivity_accuracy(shape, sample, poses, &selected, &pairing);
     Scored {
         metrics: SampleMetrics {
             ma,
