@@ -115,26 +115,21 @@ impl Batch {
     /// `scope` names (see [`ClassScope`]).
     pub fn collate_with(shapes: &[PreparedShape], samples: &[Sample], scope: ClassScope) -> Batch {
         let n = shapes.first().map_or(0, PreparedShape::points_per_part);
-        let b = samples.len();
-        let g = samples
-            .iter()
-            .map(|s| shapes[s.shape].num_parts() - s.missing.len())
-            .max()
-            .unwrap_or(0)
-            .max(1);
-        let c = samples
-            .iter()
-            .map(|s| s.toolkit.len())
-            .max()
-            .unwrap_or(0)
-            .max(1);
-        let k = samples
-            .iter()
-            .map(|s| s.missing.len())
-            .max()
-            .unwrap_or(0)
-            .max(1);
-        let mut out = Batch {
+        let widest = |f: &dyn Fn(&Sample) -> usize| samples.iter().map(f).max().unwrap_or(0).max(1);
+        let g = widest(&|s| shapes[s.shape].num_parts() - s.missing.len());
+        let c = widest(&|s| s.toolkit.len());
+        let k = widest(&|s| s.missing.len());
+        let mut out = Batch::empty(samples.len(), n, g, c, k);
+        for (bi, s) in samples.iter().enumerate() {
+            out.fill(bi, shapes, s, scope);
+        }
+        out
+    }
+
+    /// A batch of `b` samples, every slot padding: `g` given, `c` candidate and `k` missing
+    /// slots of `n` points each.
+    fn empty(b: usize, n: usize, g: usize, c: usize, k: usize) -> Batch {
+        Batch {
             size: b,
             points: n,
             max_given: g,
@@ -156,56 +151,64 @@ impl Batch {
             missing_mask: vec![0.0; b * k],
             missing_class: vec![-1; b * k],
             sym_plane: vec![0.0; b * 4],
-        };
+        }
+    }
+
+    /// Fills sample `bi`'s slots: its given parts at their poses, its candidates in their
+    /// canonical frames, its missing parts with their targets, the classes over `scope`.
+    fn fill(&mut self, bi: usize, shapes: &[PreparedShape], s: &Sample, scope: ClassScope) {
+        let (n, g, c, k) = (
+            self.points,
+            self.max_given,
+            self.max_candidates,
+            self.max_missing,
+        );
         let put = |dst: &mut [f32], slot: usize, pts: &[crate::Point]| {
             for (j, p) in pts.iter().enumerate() {
                 dst[(slot * n + j) * 3..(slot * n + j) * 3 + 3].copy_from_slice(p);
             }
         };
-        for (bi, s) in samples.iter().enumerate() {
-            let shape = &shapes[s.shape];
-            let given = s.given(shape.num_parts());
-            let given_clouds: Vec<&[crate::Point]> = given
-                .iter()
-                .map(|&p| shape.part_pcs[p].as_slice())
-                .collect();
-            let cand_clouds: Vec<&[crate::Point]> = s
-                .toolkit
-                .iter()
-                .map(|cand| shapes[cand.shape].part_pcs[cand.part].as_slice())
-                .collect();
-            let (inter, intra) = class_indices(&given_clouds, &cand_clouds, scope);
-            for (gi, &p) in given.iter().enumerate() {
-                let slot = bi * g + gi;
-                put(&mut out.given_points, slot, &shape.posed_part(p));
-                out.given_poses[slot * 7..slot * 7 + 7]
-                    .copy_from_slice(&shape.part_poses[p].to_array());
-                out.given_mask[slot] = 1.0;
-                out.given_inter[slot] = inter[gi] as i64;
-                out.given_intra[slot] = intra[gi] as i64;
-            }
-            let ng = given.len();
-            for (ci, cand) in s.toolkit.iter().enumerate() {
-                let slot = bi * c + ci;
-                put(&mut out.cand_points, slot, cand_clouds[ci]);
-                out.cand_mask[slot] = 1.0;
-                out.cand_correct[slot] = if cand.correct { 1.0 } else { 0.0 };
-                if cand.shape == s.shape {
-                    out.cand_class[slot] = shape.geo_part_ids[cand.part];
-                }
-                out.cand_inter[slot] = inter[ng + ci] as i64;
-                out.cand_intra[slot] = intra[ng + ci] as i64;
-            }
-            for (mi, &p) in s.missing.iter().enumerate() {
-                let slot = bi * k + mi;
-                put(&mut out.missing_points, slot, &shape.part_pcs[p]);
-                out.missing_poses[slot * 7..slot * 7 + 7]
-                    .copy_from_slice(&shape.part_poses[p].to_array());
-                out.missing_mask[slot] = 1.0;
-                out.missing_class[slot] = shape.geo_part_ids[p];
-            }
-            out.sym_plane[bi * 4..bi * 4 + 4].copy_from_slice(&shape.sym_plane);
+        let shape = &shapes[s.shape];
+        let given = s.given(shape.num_parts());
+        let given_clouds: Vec<&[crate::Point]> = given
+            .iter()
+            .map(|&p| shape.part_pcs[p].as_slice())
+            .collect();
+        let cand_clouds: Vec<&[crate::Point]> = s
+            .toolkit
+            .iter()
+            .map(|cand| shapes[cand.shape].part_pcs[cand.part].as_slice())
+            .collect();
+        let (inter, intra) = class_indices(&given_clouds, &cand_clouds, scope);
+        for (gi, &p) in given.iter().enumerate() {
+            let slot = bi * g + gi;
+            put(&mut self.given_points, slot, &shape.posed_part(p));
+            self.given_poses[slot * 7..slot * 7 + 7]
+                .copy_from_slice(&shape.part_poses[p].to_array());
+            self.given_mask[slot] = 1.0;
+            self.given_inter[slot] = inter[gi] as i64;
+            self.given_intra[slot] = intra[gi] as i64;
         }
-        out
+        let ng = given.len();
+        for (ci, cand) in s.toolkit.iter().enumerate() {
+            let slot = bi * c + ci;
+            put(&mut self.cand_points, slot, cand_clouds[ci]);
+            self.cand_mask[slot] = 1.0;
+            self.cand_correct[slot] = if cand.correct { 1.0 } else { 0.0 };
+            if cand.shape == s.shape {
+                self.cand_class[slot] = shape.geo_part_ids[cand.part];
+            }
+            self.cand_inter[slot] = inter[ng + ci] as i64;
+            self.cand_intra[slot] = intra[ng + ci] as i64;
+        }
+        for (mi, &p) in s.missing.iter().enumerate() {
+            let slot = bi * k + mi;
+            put(&mut self.missing_points, slot, &shape.part_pcs[p]);
+            self.missing_poses[slot * 7..slot * 7 + 7]
+                .copy_from_slice(&shape.part_poses[p].to_array());
+            self.missing_mask[slot] = 1.0;
+            self.missing_class[slot] = shape.geo_part_ids[p];
+        }
+        self.sym_plane[bi * 4..bi * 4 + 4].copy_from_slice(&shape.sym_plane);
     }
 }
