@@ -1,6 +1,7 @@
 //! Configuration files (TOML). Parsed with serde: unknown keys are rejected with their name,
 //! every field has an explicit default (the paper's settings where it gives them).
 
+use crate::error::{Error, Result};
 use std::path::{Path, PathBuf};
 
 use burn::lr_scheduler::LrSchedulerConfig;
@@ -203,12 +204,17 @@ impl EvalConfig {
 
 impl Config {
     /// Parses TOML text; `origin` names the file in errors.
-    pub fn parse(text: &str, origin: &Path) -> anyhow::Result<Config> {
-        let config: Config = toml::from_str(text)
-            .map_err(|e| anyhow::anyhow!("{}: {}", origin.display(), e.to_string().trim_end()))?;
+    pub fn parse(text: &str, origin: &Path) -> Result<Config> {
+        let config: Config = toml::from_str(text).map_err(|e| {
+            Error::Config(format!(
+                "{}: {}",
+                origin.display(),
+                e.to_string().trim_end()
+            ))
+        })?;
         config
             .validate()
-            .map_err(|e| anyhow::anyhow!("{}: {e}", origin.display()))?;
+            .map_err(|e| Error::Config(format!("{}: {e}", origin.display())))?;
         Ok(config)
     }
 
@@ -220,30 +226,38 @@ impl Config {
         text: &str,
         origin: &Path,
         overrides: &[String],
-    ) -> anyhow::Result<(Config, String)> {
+    ) -> Result<(Config, String)> {
         if overrides.is_empty() {
             return Ok((Self::parse(text, origin)?, text.to_string()));
         }
         let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            anyhow::anyhow!("{}: {}", origin.display(), e.to_string().trim_end())
+            Error::Config(format!(
+                "{}: {}",
+                origin.display(),
+                e.to_string().trim_end()
+            ))
         })?;
         for o in overrides {
-            apply_override(&mut table, o).map_err(|e| anyhow::anyhow!("--set {o}: {e}"))?;
+            apply_override(&mut table, o).map_err(|message| Error::Override {
+                assignment: o.clone(),
+                message,
+            })?;
         }
         let effective = format!(
             "# {} with --set {}\n{}",
             origin.display(),
             overrides.join(" --set "),
-            toml::to_string(&table)?
+            toml::to_string(&table)
+                .map_err(|e| Error::Config(format!("{}: {e}", origin.display())))?
         );
         let what = format!("{} with --set {}", origin.display(), overrides.join(", "));
         Ok((Self::parse(&effective, Path::new(&what))?, effective))
     }
 
     /// Reads and parses a config file.
-    pub fn load(path: &Path) -> anyhow::Result<Config> {
+    pub fn load(path: &Path) -> Result<Config> {
         let text = std::fs::read_to_string(path)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
         Self::parse(&text, path)
     }
 

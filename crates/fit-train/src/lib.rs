@@ -11,6 +11,7 @@
 //! - [`complete`]: `fit-complete`, a user's assembly finished from their parts.
 //! - [`config`]: TOML configs (serde, unknown keys rejected, explicit defaults, `--set`).
 //! - [`device`]: `--device` / `BURN_DEVICE` → a Burn device.
+//! - [`error`]: the library's error type (`thiserror`; `anyhow` is for the binaries).
 //! - [`bench`]: the train-step benchmark (`fit-train --bench-step`).
 //! - [`allocator`]: malloc settings for tensor-sized buffers.
 //! - [`plot`]: training curves as a PNG.
@@ -20,6 +21,7 @@ pub mod bench;
 pub mod complete;
 pub mod config;
 pub mod device;
+pub mod error;
 pub mod eval;
 pub mod plot;
 pub mod train;

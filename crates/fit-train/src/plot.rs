@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use anyhow::Result;
+use crate::error::{Error, Result};
 use fit_render::draw::{line, text};
 use image::{Rgb, RgbImage};
 
@@ -187,7 +187,8 @@ pub fn render(rows: &[EpochRow]) -> RgbImage {
 
 /// Writes the curves of `rows` to `path` as a PNG, atomically.
 pub fn write_png(rows: &[EpochRow], path: &Path) -> Result<()> {
-    let bytes = fit_render::png_bytes(&render(rows))?;
+    let bytes = fit_render::png_bytes(&render(rows))
+        .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
     fit_data::io::write_atomic(path, |w| w.write_all(&bytes))?;
     Ok(())
 }

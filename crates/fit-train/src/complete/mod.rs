@@ -15,6 +15,8 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use fit_data::axes::UpAxis;
+
+use crate::error::{Error, Result};
 use fit_data::canonical::Normalisation;
 use fit_data::geometry::{Pose, to_point, to_vec};
 use fit_data::mesh::{TriMesh, load_obj_objects};
@@ -77,11 +79,11 @@ pub struct Completion {
     pub chosen: Vec<Chosen>,
 }
 
-fn problem(path: &Path, what: String) -> anyhow::Error {
-    anyhow::anyhow!("{}: {what}", path.display())
+fn problem(path: &Path, what: String) -> Error {
+    Error::Input(format!("{}: {what}", path.display()))
 }
 
-fn checked(path: &Path, parts: Vec<(String, TriMesh)>) -> anyhow::Result<Vec<Part>> {
+fn checked(path: &Path, parts: Vec<(String, TriMesh)>) -> Result<Vec<Part>> {
     let mut out = Vec::with_capacity(parts.len());
     for (i, (name, mesh)) in parts.into_iter().enumerate() {
         let name = if name.trim().is_empty() {
@@ -99,7 +101,7 @@ fn checked(path: &Path, parts: Vec<(String, TriMesh)>) -> anyhow::Result<Vec<Par
     Ok(out)
 }
 
-fn read_objects(path: &Path) -> anyhow::Result<Vec<(String, TriMesh)>> {
+fn read_objects(path: &Path) -> Result<Vec<(String, TriMesh)>> {
     if !path.is_file() {
         return Err(problem(path, "no such file".into()));
     }
@@ -111,7 +113,7 @@ fn read_objects(path: &Path) -> anyhow::Result<Vec<(String, TriMesh)>> {
     {
         return Err(problem(path, format!("part '{name}' has no faces")));
     }
-    let objects = load_obj_objects(path).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let objects = load_obj_objects(path)?;
     let objects: Vec<_> = objects
         .into_iter()
         .filter(|(_, m)| !m.vertices.is_empty() || !m.faces.is_empty())
@@ -149,7 +151,7 @@ fn faceless_object(text: &str) -> Option<String> {
 }
 
 /// Reads the incomplete assembly: one OBJ object or group per part, at most [`MAX_PARTS`].
-pub fn read_assembly(path: &Path) -> anyhow::Result<Vec<Part>> {
+pub fn read_assembly(path: &Path) -> Result<Vec<Part>> {
     let parts = checked(path, read_objects(path)?)?;
     if parts.len() > MAX_PARTS {
         return Err(problem(
@@ -165,7 +167,7 @@ pub fn read_assembly(path: &Path) -> anyhow::Result<Vec<Part>> {
 
 /// Reads the toolkit: one OBJ with one object or group per part, or a folder of OBJ files
 /// with one part each (all objects of a file merged, named by the file).
-pub fn read_toolkit(path: &Path) -> anyhow::Result<Vec<Part>> {
+pub fn read_toolkit(path: &Path) -> Result<Vec<Part>> {
     if !path.is_dir() {
         return checked(path, read_objects(path)?);
     }
@@ -214,7 +216,7 @@ pub struct Request<'a> {
 
 /// Completes the request's assembly with the model on `device`; the placed meshes and the
 /// motions are in the user's frame (their up axis and units).
-pub fn complete(model: &Model, device: &Device, request: &Request) -> anyhow::Result<Completion> {
+pub fn complete(model: &Model, device: &Device, request: &Request) -> Result<Completion> {
     let Request {
         given,
         toolkit,
@@ -256,7 +258,7 @@ fn complete_in_training_frame(
     k: KChoice,
     settings: &PrepareSettings,
     toolkit_path: &Path,
-) -> anyhow::Result<Completion> {
+) -> Result<Completion> {
     if let KChoice::Fixed(n) = k
         && toolkit.len() < n
     {

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use crate::error::{Result, ResultExt};
 use burn::prelude::Device;
 use serde::{Deserialize, Serialize};
 

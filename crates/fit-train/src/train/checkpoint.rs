@@ -12,7 +12,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow, bail};
+use crate::error::{Error, Result, ResultExt};
 use burn::module::Module;
 use burn::prelude::Device;
 use burn::store::ModuleRecord;
@@ -181,17 +181,29 @@ pub struct Resolved {
 pub fn resolve(path: &Path) -> Result<Resolved> {
     let (run, epoch) = if path.is_dir() {
         let epoch = best(path).ok_or_else(|| {
-            anyhow!(
+            Error::Checkpoint(format!(
                 "{}: no checkpoint in this run folder (expected checkpoint/model-E.bpk)",
                 path.display()
-            )
+            ))
         })?;
         (path.to_path_buf(), epoch)
     } else if path.is_file() {
         let epoch = path
             .file_name()
-            .and_then(|n| n.to_str()?.strip_prefix("model-")?.strip_suffix(".bpk")?.parse().ok())
-            .ok_or_else(|| anyhow!("{}: not a model checkpoint (expected RUN/checkpoint/model-E.bpk or a run folder)", path.display()))?;
+            .and_then(|n| {
+                n.to_str()?
+                    .strip_prefix("model-")?
+                    .strip_suffix(".bpk")?
+                    .parse()
+                    .ok()
+            })
+            .ok_or_else(|| {
+                Error::Checkpoint(format!(
+                    "{}: not a model checkpoint (expected RUN/checkpoint/model-E.bpk or a run \
+                     folder)",
+                    path.display()
+                ))
+            })?;
         let run = path
             .parent()
             .and_then(Path::parent)
@@ -199,10 +211,10 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
             .unwrap_or_default();
         (run, epoch)
     } else {
-        bail!(
+        return Err(Error::Checkpoint(format!(
             "{}: no such checkpoint (give a run folder or RUN/checkpoint/model-E.bpk)",
             path.display()
-        );
+        )));
     };
     let config = run.join("config.toml");
     let cfg = Config::load(&config).with_context(|| {
@@ -239,16 +251,21 @@ pub fn trainee(
 /// Loads a resolved checkpoint's weights onto `device`.
 pub fn load(resolved: &Resolved, device: &Device) -> Result<Model> {
     let path = &resolved.model_file;
-    let record = ModuleRecord::load(path)
-        .map_err(|e| anyhow!("{}: cannot read weights: {e:?}", path.display()))?;
-    let t = trainee(&resolved.model, &LossConfig::default(), 1, false, device)
-        .map_err(|e| anyhow!("{}: {e}", resolved.run.join("config.toml").display()))?;
+    let record = ModuleRecord::load(path).map_err(|e| {
+        Error::Checkpoint(format!("{}: cannot read weights: {e:?}", path.display()))
+    })?;
+    let t = trainee(&resolved.model, &LossConfig::default(), 1, false, device).map_err(|e| {
+        Error::Config(format!(
+            "{}: {e}",
+            resolved.run.join("config.toml").display()
+        ))
+    })?;
     let t = t.try_load_record(record).map_err(|e| {
-        anyhow!(
+        Error::Checkpoint(format!(
             "{}: the weights do not fit the model in {}: {e:?}",
             path.display(),
             resolved.run.join("config.toml").display()
-        )
+        ))
     })?;
     Ok(t.fit)
 }

@@ -16,7 +16,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Error, Result, ResultExt, fail};
 use burn::optim::AdamWConfig;
 use burn::prelude::*;
 use burn::tensor::distributed::{DistributedConfig, ReduceOperation};
@@ -97,7 +97,7 @@ pub fn train(
     let t = &cfg.train;
     let out = t.out.clone();
     let Some(device) = devices.first() else {
-        bail!("no device to train on")
+        fail!(Training, "no device to train on")
     };
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let (train_data, val_data) = load_splits(cfg)?;
@@ -128,7 +128,7 @@ pub fn train(
     let steps = train_data.shapes.len().div_ceil(t.batch_size);
     let scheduler = t
         .scheduler((steps * t.epochs).max(1))
-        .map_err(|e| anyhow::anyhow!("train.lr_schedule / warmup_steps: {e}"))?;
+        .map_err(|e| Error::Config(format!("train.lr_schedule / warmup_steps: {e}")))?;
     let learner = Learner::new(model, optim, scheduler);
 
     let interrupter = Interrupter::new();
@@ -207,7 +207,8 @@ fn load_splits(cfg: &Config) -> Result<(Dataset, Dataset)> {
         train_data.shapes.truncate(t.max_train_shapes);
     }
     if train_data.shapes.is_empty() {
-        bail!(
+        fail!(
+            Config,
             "{}: the training split has no shapes",
             cfg.data.prep.display()
         );
@@ -220,12 +221,14 @@ fn check_devices(batch_size: usize, devices: &[Device], ddp: bool) -> Result<()>
     // burn 0.22 implements DDP's all-reduce for CUDA (and remote) devices only; elsewhere it
     // panics mid-launch.
     if ddp && devices.len() > 1 && !devices.iter().all(|d| format!("{d:?}").contains("Cuda")) {
-        bail!(
+        fail!(
+            Training,
             "--ddp: burn 0.22 runs DDP's all-reduce on CUDA devices only; without --ddp the multi-device strategy trains on {devices:?}"
         );
     }
     if batch_size < devices.len() {
-        bail!(
+        fail!(
+            Config,
             "train.batch_size = {} is smaller than the {} devices it is split across",
             batch_size,
             devices.len()
@@ -253,7 +256,8 @@ fn run_folder(
         let saved = Config::load(&out.join("config.toml"))
             .with_context(|| format!("{}: cannot resume", out.display()))?;
         if saved.model != cfg.model {
-            bail!(
+            fail!(
+                Config,
                 "{}: the run was trained with a different [model]; resume with the config it was trained with",
                 out.join("config.toml").display()
             );
@@ -307,10 +311,10 @@ fn finished<M>(
     out: &std::path::Path,
 ) -> Result<()> {
     if let Some(e) = result.error {
-        bail!("training stopped: {e}");
+        fail!(Training, "training stopped: {e}");
     }
     if let Some(e) = log_error.lock().unwrap_or_else(|e| e.into_inner()).take() {
-        bail!("{e}");
+        fail!(Training, "{e}");
     }
     if let Some(stop) = result.interrupted {
         let reason = stop.reason.unwrap_or_else(|| "interrupted".into());
@@ -321,7 +325,7 @@ fn finished<M>(
             ),
             None => "no checkpoint was written yet".into(),
         };
-        bail!("{reason}; training stopped, {kept}");
+        fail!(Training, "{reason}; training stopped, {kept}");
     }
     Ok(())
 }

@@ -1,0 +1,101 @@
+//! The library's error type: every failure of training, evaluation and completion that a user
+//! can cause names what is wrong — the file, the config key or the `--set` assignment — in
+//! one line. The binaries print it (with `anyhow` for their own context); the library itself
+//! returns [`Error`].
+
+use std::fmt::Display;
+
+/// What went wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A config file or a config value: the message names the file and the key.
+    #[error("{0}")]
+    Config(String),
+    /// A `--set KEY=VALUE` assignment that cannot be applied.
+    #[error("--set {assignment}: {message}")]
+    Override {
+        /// The assignment as given.
+        assignment: String,
+        /// Why it cannot be applied.
+        message: String,
+    },
+    /// A checkpoint or run folder that cannot be used: the message names the file.
+    #[error("{0}")]
+    Checkpoint(String),
+    /// A user's input (an assembly, a toolkit, an argument): the message names it.
+    #[error("{0}")]
+    Input(String),
+    /// Training stopped (a non-finite loss, a failed learner, a device set-up).
+    #[error("{0}")]
+    Training(String),
+    /// The data side (prepared folders, meshes, JSON).
+    #[error(transparent)]
+    Data(#[from] fit_data::DataError),
+    /// An invalid `[model]` section.
+    #[error(transparent)]
+    Model(#[from] fit_model::ConfigError),
+    /// A file-system operation (the context says on what).
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    /// An error with what was being done when it happened.
+    #[error("{context}: {source}")]
+    Context {
+        /// What was being done.
+        context: String,
+        /// The error.
+        source: Box<Error>,
+    },
+}
+
+/// Returns early with `Err(Error::Variant(format!(…)))`, as `anyhow::bail!` does, typed.
+macro_rules! fail {
+    ($variant:ident, $($arg:tt)+) => {
+        return Err($crate::error::Error::$variant(format!($($arg)+)))
+    };
+}
+pub(crate) use fail;
+
+/// `Result` with [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Adds what was being done to an error (as `anyhow::Context` does, typed).
+pub trait ResultExt<T> {
+    /// Wraps the error with `context`.
+    fn context(self, context: impl Display) -> Result<T>;
+    /// Wraps the error with a lazily built context.
+    fn with_context<D: Display>(self, f: impl FnOnce() -> D) -> Result<T>;
+}
+
+impl<T, E: Into<Error>> ResultExt<T> for std::result::Result<T, E> {
+    fn context(self, context: impl Display) -> Result<T> {
+        self.map_err(|e| Error::Context {
+            context: context.to_string(),
+            source: Box::new(e.into()),
+        })
+    }
+
+    fn with_context<D: Display>(self, f: impl FnOnce() -> D) -> Result<T> {
+        self.map_err(|e| Error::Context {
+            context: f().to_string(),
+            source: Box::new(e.into()),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn context_reads_as_one_line() {
+        let e: Result<()> = Err(Error::Input("parts.obj: no parts".into()));
+        let e = e.context("completing partial.obj").unwrap_err();
+        assert_eq!(e.to_string(), "completing partial.obj: parts.obj: no parts");
+        let io: std::result::Result<(), std::io::Error> =
+            Err(std::io::Error::new(std::io::ErrorKind::NotFound, "gone"));
+        assert_eq!(
+            io.with_context(|| "reading x").unwrap_err().to_string(),
+            "reading x: gone"
+        );
+    }
+}
