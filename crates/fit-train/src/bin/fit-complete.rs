@@ -108,6 +108,51 @@ fn picture(given: &[TriMesh], added: &[TriMesh]) -> fit_render::RgbImage {
     )
 }
 
+/// Writes `OUT/completed.obj`, `completion.json` and `completion.png`.
+fn write_outputs(
+    cli: &Cli,
+    resolved: &fit_train::train::checkpoint::Resolved,
+    name: &str,
+    given: &[fit_train::complete::Part],
+    toolkit: &[fit_train::complete::Part],
+    done: &Completion,
+) -> Result<()> {
+    std::fs::create_dir_all(&cli.out).map_err(|e| anyhow::anyhow!("{}: {e}", cli.out.display()))?;
+    let mut objects: Vec<(String, TriMesh)> = given
+        .iter()
+        .map(|p| (p.name.clone(), p.mesh.clone()))
+        .collect();
+    objects.extend(
+        done.chosen
+            .iter()
+            .map(|c| (c.name.clone(), c.placed.clone())),
+    );
+    write_obj_objects(&cli.out.join("completed.obj"), &objects)?;
+    let report = Report {
+        checkpoint: resolved.model_file.display().to_string(),
+        epoch: resolved.epoch,
+        device: name.to_string(),
+        assembly: cli.assembly.display().to_string(),
+        given: given.iter().map(|p| p.name.clone()).collect(),
+        toolkit: toolkit.iter().map(|p| p.name.clone()).collect(),
+        completion: done,
+    };
+    fit_data::io::write_json(&cli.out.join("completion.json"), &report)?;
+    let png = picture(
+        &given.iter().map(|p| p.mesh.clone()).collect::<Vec<_>>(),
+        &done
+            .chosen
+            .iter()
+            .map(|c| c.placed.clone())
+            .collect::<Vec<_>>(),
+    );
+    let png_path = cli.out.join("completion.png");
+    fit_data::io::write_atomic(&png_path, |w| {
+        w.write_all(&fit_render::png_bytes(&png).map_err(std::io::Error::other)?)
+    })?;
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<()> {
     let (device, name) =
         fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
@@ -145,39 +190,7 @@ fn run(cli: Cli) -> Result<()> {
         },
     )?;
 
-    std::fs::create_dir_all(&cli.out).map_err(|e| anyhow::anyhow!("{}: {e}", cli.out.display()))?;
-    let mut objects: Vec<(String, TriMesh)> = given
-        .iter()
-        .map(|p| (p.name.clone(), p.mesh.clone()))
-        .collect();
-    objects.extend(
-        done.chosen
-            .iter()
-            .map(|c| (c.name.clone(), c.placed.clone())),
-    );
-    write_obj_objects(&cli.out.join("completed.obj"), &objects)?;
-    let report = Report {
-        checkpoint: resolved.model_file.display().to_string(),
-        epoch: resolved.epoch,
-        device: name,
-        assembly: cli.assembly.display().to_string(),
-        given: given.iter().map(|p| p.name.clone()).collect(),
-        toolkit: toolkit.iter().map(|p| p.name.clone()).collect(),
-        completion: &done,
-    };
-    fit_data::io::write_json(&cli.out.join("completion.json"), &report)?;
-    let png = picture(
-        &given.iter().map(|p| p.mesh.clone()).collect::<Vec<_>>(),
-        &done
-            .chosen
-            .iter()
-            .map(|c| c.placed.clone())
-            .collect::<Vec<_>>(),
-    );
-    let png_path = cli.out.join("completion.png");
-    fit_data::io::write_atomic(&png_path, |w| {
-        w.write_all(&fit_render::png_bytes(&png).map_err(std::io::Error::other)?)
-    })?;
+    write_outputs(&cli, &resolved, &name, &given, &toolkit, &done)?;
     if let Some(t) = done.threshold {
         println!("k = auto: threshold {t:.3} → {} part(s)", done.k);
     }

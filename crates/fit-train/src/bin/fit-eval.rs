@@ -334,6 +334,18 @@ fn check_overwrite(file: &std::path::Path, rows: &[tables::Row], force: bool) ->
     Ok(())
 }
 
+/// Writes `OUT/STEM.json` and `.csv` (after [`check_overwrite`]).
+fn write_table(out: &std::path::Path, stem: &str, rows: &[tables::Row], force: bool) -> Result<()> {
+    let table_file = out.join(format!("{stem}.json"));
+    check_overwrite(&table_file, rows, force)?;
+    fit_data::io::write_json(&table_file, &rows)?;
+    let csv = tables::csv(rows);
+    fit_data::io::write_atomic(&out.join(format!("{stem}.csv")), |w| {
+        w.write_all(csv.as_bytes())
+    })?;
+    Ok(())
+}
+
 /// Runs a plan: evaluates, prints the table and writes what was asked (stage two).
 fn execute(cli: &Cli, plan: Plan) -> Result<()> {
     let Plan {
@@ -400,13 +412,7 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
         tables::table1(&records)
     };
     println!("{title}\n\n{}", tables::markdown(&rows, cli.table == 3));
-    let table_file = out.join(format!("{stem}.json"));
-    check_overwrite(&table_file, &rows, cli.force)?;
-    fit_data::io::write_json(&table_file, &rows)?;
-    let csv = tables::csv(&rows);
-    fit_data::io::write_atomic(&out.join(format!("{stem}.csv")), |w| {
-        w.write_all(csv.as_bytes())
-    })?;
+    write_table(&out, &stem, &rows, cli.force)?;
     if let Some(path) = &cli.dump_predictions {
         fit_data::io::write_atomic(path, |w| {
             for r in &records {
