@@ -23,27 +23,7 @@ pub fn lamp(rng: &mut impl Rng, max_parts: usize) -> Spec {
     } else {
         u(rng, 0.35, 0.6)
     };
-    let rb = u(rng, 0.06, 0.12) * scale.max(0.8);
-    let bh = u(rng, 0.015, 0.04) * scale.max(0.8);
-    let base_mesh: TriMesh = match rng.random_range(0..3u32) {
-        0 => at(cylinder(rb, bh, 32), [0.0, bh / 2.0, 0.0]),
-        1 => at(frustum(rb, rb * 0.5, bh * 1.5, 32), [0.0, bh * 0.75, 0.0]),
-        _ => at(cuboid([rb, bh / 2.0, rb * 0.8]), [0.0, bh / 2.0, 0.0]),
-    };
-    let base_top = crate::geometry::bbox(&base_mesh.vertices).1[1] as f64;
-    let mut base_parts = vec![leaf("lamp_base_part", base_mesh)];
-    let mut pole_start = base_top;
-    if rng.random_bool(0.3) {
-        let ch = bh * 0.6;
-        base_parts.push(leaf(
-            "lamp_base_part",
-            at(
-                cylinder(rb * 0.35, ch, 24),
-                [0.0, base_top + ch / 2.0 - EMBED, 0.0],
-            ),
-        ));
-        pole_start = base_top + ch - EMBED;
-    }
+    let (base_parts, pole_start) = lamp_base(rng, scale);
 
     let twin = rng.random_bool(0.25);
     let head_parts = if twin { 2 * 3 + 1 } else { 3 };
@@ -76,35 +56,7 @@ pub fn lamp(rng: &mut impl Rng, max_parts: usize) -> Spec {
     let sh = u(rng, 0.08, 0.2) * scale.clamp(0.8, 1.2);
     let finial_torus = rng.random_bool(0.5);
     let head = |centre: Vector3<f64>, parts: &mut Vec<Spec>| {
-        let shade_top = centre.y + sh / 2.0;
-        parts.push(leaf(
-            "lamp_shade",
-            at(frustum(sr, sr * 0.55, sh, 32), centre.into()),
-        ));
-        parts.push(leaf(
-            "light_bulb",
-            at(
-                sphere(sr * 0.35, 16),
-                [centre.x, centre.y - sh * 0.25, centre.z],
-            ),
-        ));
-        if finial_torus {
-            parts.push(leaf(
-                "lamp_finial",
-                at(
-                    torus(sr * 0.3, sr * 0.06, 24, 8),
-                    [centre.x, shade_top, centre.z],
-                ),
-            ));
-        } else {
-            parts.push(leaf(
-                "lamp_finial",
-                at(
-                    sphere(sr * 0.12, 12),
-                    [centre.x, shade_top + sr * 0.1, centre.z],
-                ),
-            ));
-        }
+        lamp_head(centre, sr, sh, finial_torus, parts)
     };
     let mut heads = Vec::new();
     if twin {
@@ -127,4 +79,64 @@ pub fn lamp(rng: &mut impl Rng, max_parts: usize) -> Spec {
             group("lamp_unit", vec![group("lamp_head", heads)]),
         ],
     )
+}
+
+/// The base (a disc, a cone or a block, sometimes with a collar) of a lamp of size `scale`;
+/// returns its parts and the height where the pole starts.
+fn lamp_base(rng: &mut impl Rng, scale: f64) -> (Vec<Spec>, f64) {
+    let rb = u(rng, 0.06, 0.12) * scale.max(0.8);
+    let bh = u(rng, 0.015, 0.04) * scale.max(0.8);
+    let base_mesh: TriMesh = match rng.random_range(0..3u32) {
+        0 => at(cylinder(rb, bh, 32), [0.0, bh / 2.0, 0.0]),
+        1 => at(frustum(rb, rb * 0.5, bh * 1.5, 32), [0.0, bh * 0.75, 0.0]),
+        _ => at(cuboid([rb, bh / 2.0, rb * 0.8]), [0.0, bh / 2.0, 0.0]),
+    };
+    let base_top = crate::geometry::bbox(&base_mesh.vertices).1[1] as f64;
+    let mut base_parts = vec![leaf("lamp_base_part", base_mesh)];
+    let mut pole_start = base_top;
+    if rng.random_bool(0.3) {
+        let ch = bh * 0.6;
+        base_parts.push(leaf(
+            "lamp_base_part",
+            at(
+                cylinder(rb * 0.35, ch, 24),
+                [0.0, base_top + ch / 2.0 - EMBED, 0.0],
+            ),
+        ));
+        pole_start = base_top + ch - EMBED;
+    }
+    (base_parts, pole_start)
+}
+
+/// One head centred at `centre`: shade, bulb and finial (a torus or a ball).
+fn lamp_head(centre: Vector3<f64>, sr: f64, sh: f64, finial_torus: bool, parts: &mut Vec<Spec>) {
+    let shade_top = centre.y + sh / 2.0;
+    parts.push(leaf(
+        "lamp_shade",
+        at(frustum(sr, sr * 0.55, sh, 32), centre.into()),
+    ));
+    parts.push(leaf(
+        "light_bulb",
+        at(
+            sphere(sr * 0.35, 16),
+            [centre.x, centre.y - sh * 0.25, centre.z],
+        ),
+    ));
+    if finial_torus {
+        parts.push(leaf(
+            "lamp_finial",
+            at(
+                torus(sr * 0.3, sr * 0.06, 24, 8),
+                [centre.x, shade_top, centre.z],
+            ),
+        ));
+    } else {
+        parts.push(leaf(
+            "lamp_finial",
+            at(
+                sphere(sr * 0.12, 12),
+                [centre.x, shade_top + sr * 0.1, centre.z],
+            ),
+        ));
+    }
 }
