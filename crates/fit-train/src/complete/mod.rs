@@ -218,12 +218,7 @@ pub struct Request<'a> {
 /// motions are in the user's frame (their up axis and units).
 pub fn complete(model: &Model, device: &Device, request: &Request) -> Result<Completion> {
     let Request {
-        given,
-        toolkit,
-        k,
-        settings,
-        toolkit_path,
-        up,
+        given, toolkit, up, ..
     } = request.clone();
     let turned = |parts: &[Part]| -> Vec<Part> {
         parts
@@ -235,8 +230,12 @@ pub fn complete(model: &Model, device: &Device, request: &Request) -> Result<Com
             .collect()
     };
     let (given, toolkit) = (turned(given), turned(toolkit));
-    let mut done =
-        complete_in_training_frame(model, device, &given, &toolkit, k, settings, toolkit_path)?;
+    let turned_request = Request {
+        given: &given,
+        toolkit: &toolkit,
+        ..request.clone()
+    };
+    let mut done = complete_in_training_frame(model, device, &turned_request)?;
     // Back to the user's frame: M_user = Uᵀ · M · U for the turn U, placed meshes likewise.
     let u = up.matrix();
     for c in &mut done.chosen {
@@ -253,12 +252,16 @@ pub fn complete(model: &Model, device: &Device, request: &Request) -> Result<Com
 fn complete_in_training_frame(
     model: &Model,
     device: &Device,
-    given: &[Part],
-    toolkit: &[Part],
-    k: KChoice,
-    settings: &PrepareSettings,
-    toolkit_path: &Path,
+    request: &Request,
 ) -> Result<Completion> {
+    let Request {
+        given,
+        toolkit,
+        k,
+        settings,
+        toolkit_path,
+        ..
+    } = request.clone();
     if let KChoice::Fixed(n) = k
         && toolkit.len() < n
     {
