@@ -12,9 +12,9 @@
 //! - [`config`]: TOML configs (serde, unknown keys rejected, explicit defaults, `--set`).
 //! - [`device`]: `--device` / `BURN_DEVICE` → a Burn device.
 //! - [`error`]: the library's error type (`thiserror`; `anyhow` is for the binaries).
-//! - [`bench`]: the train-step benchmark (`fit-train --bench-step`).
+//! - [`mod@bench`]: the train-step benchmark (`fit-train --bench-step`).
 //! - [`allocator`]: malloc settings for tensor-sized buffers.
-//! - [`plot`]: training curves as a PNG.
+//! - `plot` (internal): training curves as a PNG.
 
 pub mod allocator;
 pub mod bench;
@@ -23,5 +23,5 @@ pub mod config;
 pub mod device;
 pub mod error;
 pub mod eval;
-pub mod plot;
+pub(crate) mod plot;
 pub mod train;

@@ -1,12 +1,12 @@
 //! Evaluation: every missing-part combination (≤ 500 per assembly when k > 2) with the original
 //! and blended toolkits, scored by [`metrics`]. Submodules: [`metrics`] (MA, SCD, PA, CA per
-//! sample), [`tables`] (Table 1 / 3), [`references`] (random and oracle), [`calibration`] (the
+//! sample), [`tables`] (Table 1 / 3), `references` (internal: random and oracle), [`calibration`] (the
 //! `--k auto` threshold), [`pictures`] (`--render`).
 
 pub mod calibration;
 pub mod metrics;
 pub mod pictures;
-pub mod references;
+pub(crate) mod references;
 pub mod tables;
 
 use burn::prelude::*;
@@ -27,7 +27,7 @@ pub enum Predictor<'a> {
     Model(&'a Model, &'a Device),
     /// The random-selection reference: seeded uniform scores, identity poses at the origin.
     Random(u64),
-    /// The oracle: the right parts at the ground-truth poses ([`crate::eval::references::oracle`]).
+    /// The oracle: the right parts at the ground-truth poses (`references::oracle`).
     Oracle,
 }
 

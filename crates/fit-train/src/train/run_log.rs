@@ -1,6 +1,6 @@
 //! The run's own record of each epoch: `OUT/metrics.csv` (loss terms and validation metrics,
 //! one row per epoch) and `OUT/curves.png`, both rewritten atomically when an epoch ends.
-//! It is a burn-train [`MetricLogger`] fed with the epoch values of [`crate::train::run_metrics`];
+//! It is a burn-train [`MetricLogger`] fed with the epoch values of `train::run_metrics`;
 //! burn's own per-iteration logs sit beside it in `OUT/train` and `OUT/valid`.
 
 use std::collections::HashMap;
