@@ -12,6 +12,12 @@
 //!   matched candidates at predicted poses) and the ground-truth assembly.
 //! - **L_sym** (Eq. 5): Chamfer between the completed assembly and its mirror image across the
 //!   shape's ground-truth symmetry plane.
+//! - **L_rank** (beyond the paper, weight 0 by default): a listwise cross-entropy per missing
+//!   part — the softmax over the sample's real candidates, the other matched candidates left
+//!   out, against the candidate matched to that part. Selection is a ranking (the k best
+//!   candidates are taken); BCE scores each candidate alone, so most of its gradient goes to
+//!   the many easy negatives, where the softmax concentrates it on the positive and the
+//!   negatives that outscore it (docs/training.md, section 9).
 //!
 //! The per-part terms are averaged over the real missing parts of the batch (the paper sums
 //! over the k parts; averaging keeps the scale independent of k), the shape terms over the
@@ -53,6 +59,8 @@ pub struct LossConfig {
     pub shape: f64,
     /// λ_sym.
     pub symmetry: f64,
+    /// λ_rank, the listwise selection term (0: the paper's objective).
+    pub ranking: f64,
     /// Candidate labels for L_c.
     pub labels: Labels,
     /// Points per cloud in the matching cost (a farthest-point prefix).
@@ -69,6 +77,7 @@ impl Default for LossConfig {
             rotation: 10.0,
             shape: 10.0,
             symmetry: 1.0,
+            ranking: 0.0,
             labels: Labels::Bipartite,
             match_points: 256,
         }
@@ -90,6 +99,9 @@ pub struct LossTerms {
     pub shape: f64,
     /// L_sym.
     pub symmetry: f64,
+    /// L_rank.
+    #[serde(default)]
+    pub ranking: f64,
 }
 
 /// The loss as a tensor (to call `backward` on) and its terms.
@@ -118,6 +130,32 @@ pub fn bce_with_logits(logits: Tensor<2>, labels: Tensor<2>, weights: Tensor<2>)
         + logits.abs().neg().exp().add_scalar(1.0).log();
     let total = weights.clone().sum().clamp_min(1e-12);
     (per * weights).sum() / total
+}
+
+/// Listwise cross-entropy: for every row `r` with weight `w[r] > 0`, `−log softmax(z_r)[t_r]`
+/// over the entries with `allowed[r, ·] = 1`, where `z_r` is row `batch_of[r]` of `logits`.
+/// Weighted mean over the rows.
+///
+/// # Shapes
+/// - logits: `[B, C]`; allowed: `[R, C]` (0/1); target: `[R]` (candidate index in its row);
+///   batch_of: `[R]` (row of `logits`); w: `[R]` → `[1]`
+pub fn listwise_cross_entropy(
+    logits: Tensor<2>,
+    allowed: Tensor<2>,
+    target: Tensor<1, Int>,
+    batch_of: Tensor<1, Int>,
+    w: Tensor<1>,
+) -> Tensor<1> {
+    let r = target.dims()[0];
+    let rows = logits.select(0, batch_of);
+    // Left-out entries at −1e9: their exp underflows to 0 after the max is taken off.
+    let masked = rows.clone() * allowed.clone() + (allowed.neg().add_scalar(1.0)).mul_scalar(-1e9);
+    let max = masked.clone().max_dim(1).detach();
+    let lse = (masked - max.clone()).exp().sum_dim(1).log() + max;
+    let picked = rows.gather(1, target.reshape([r, 1]));
+    let per = (lse - picked).reshape([r]);
+    let total = w.clone().sum().clamp_min(1e-12);
+    (per * w).sum() / total
 }
 
 /// The matched candidates of a batch, gathered once for the pose terms.
@@ -210,6 +248,38 @@ fn loss_labels(out: &FitOutput, batch: &Batch, labels: &[f32]) -> Tensor<1> {
     )
 }
 
+/// L_rank: [`listwise_cross_entropy`] per real missing slot against its matched candidate,
+/// over the sample's real candidates minus the other matched ones.
+fn loss_ranking(out: &FitOutput, batch: &Batch, a: &Assignment) -> Tensor<1> {
+    let device = out.logits.device();
+    let (b, c, k) = (batch.size, batch.max_candidates, batch.max_missing);
+    let mut allowed = vec![0.0f32; b * k * c];
+    let mut target = vec![0i64; b * k];
+    let mut batch_of = vec![0i64; b * k];
+    for bi in 0..b {
+        for s in 0..k {
+            let r = bi * k + s;
+            batch_of[r] = bi as i64;
+            let own = a.index[r] as usize - bi * c;
+            target[r] = own as i64;
+            for j in 0..c {
+                let other_positive = a.labels[bi * c + j] > 0.5 && j != own;
+                if batch.cand_mask[bi * c + j] > 0.5 && !other_positive {
+                    allowed[r * c + j] = 1.0;
+                }
+            }
+        }
+    }
+    let int = |v: Vec<i64>| Tensor::<1, Int>::from_data(TensorData::new(v, [b * k]), &device);
+    listwise_cross_entropy(
+        out.logits.clone(),
+        float(&allowed, [b * k, c], &device),
+        int(target),
+        int(batch_of),
+        float(&a.w_missing, [b * k], &device),
+    )
+}
+
 /// L_t (Eq. 6): squared L2 of the matched candidates' translations, mean over missing parts.
 fn loss_translation(m: &Matched) -> Tensor<1> {
     let bk = m.pred.dims()[0];
@@ -292,8 +362,8 @@ fn loss_symmetry(batch: &Batch, completed: Tensor<3>, valid: &[bool]) -> Tensor<
 impl LossConfig {
     /// Computes the loss for a batch. `matches[b][i]` is the candidate slot matched to the
     /// `i`-th real missing part of sample `b` (from [`crate::matcher::match_batch`]): the
-    /// weighted sum of [`loss_labels`], [`loss_translation`], [`loss_rotation`],
-    /// [`loss_shape`] and [`loss_symmetry`], each computed only when its weight is positive.
+    /// weighted sum of [`loss_labels`], [`loss_ranking`], [`loss_translation`],
+    /// [`loss_rotation`], [`loss_shape`] and [`loss_symmetry`], each computed only when its weight is positive.
     pub fn forward(&self, out: &FitOutput, batch: &Batch, matches: &[Vec<usize>]) -> FitLoss {
         let device = out.logits.device();
         let mut a = assignment(batch, matches);
@@ -311,6 +381,13 @@ impl LossConfig {
                 self.classification,
                 loss_labels(out, batch, &a.labels),
                 &mut terms.classification,
+            );
+        }
+        if self.ranking > 0.0 {
+            add(
+                self.ranking,
+                loss_ranking(out, batch, &a),
+                &mut terms.ranking,
             );
         }
         let need_pose = self.translation > 0.0

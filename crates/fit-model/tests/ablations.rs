@@ -247,3 +247,56 @@ fn label_switch_changes_which_candidates_are_positive() {
     assert!((l_all - bce(&batch.cand_correct)).abs() < 1e-6, "{l_all}");
     assert!((l_bip - l_all).abs() > 1e-6);
 }
+
+/// L_rank, recomputed on the host: for every real missing part, `−log` of its matched
+/// candidate's softmax share among the sample's real candidates, the other matched candidates
+/// left out; mean over the missing parts.
+#[test]
+fn ranking_term_is_the_listwise_cross_entropy_of_the_matched_candidates() {
+    let device = Device::default();
+    device.seed(0);
+    let shapes = shapes();
+    let batch = Batch::collate(&shapes, &samples(&shapes, 4));
+    let c = batch.max_candidates;
+    let model = small_config().init(&device);
+    let out = model.forward(&FitInput::from_batch(&batch, &device));
+    let matches = fit_model::matcher::match_output(&batch, &out, N);
+    assert!(
+        matches.iter().any(|m| m.len() > 1),
+        "the test batch needs k > 1"
+    );
+    let z = host(out.logits.clone());
+    let mut sum = 0.0f64;
+    let mut n = 0usize;
+    for (bi, m) in matches.iter().enumerate() {
+        for &j in m {
+            let allowed: Vec<usize> = (0..c)
+                .filter(|&i| batch.cand_mask[bi * c + i] > 0.5 && (i == j || !m.contains(&i)))
+                .collect();
+            let denom: f64 = allowed.iter().map(|&i| (z[bi * c + i] as f64).exp()).sum();
+            sum += denom.ln() - z[bi * c + j] as f64;
+            n += 1;
+        }
+    }
+    let expected = sum / n as f64;
+    let only_rank = LossConfig {
+        classification: 0.0,
+        translation: 0.0,
+        rotation: 0.0,
+        shape: 0.0,
+        symmetry: 0.0,
+        ranking: 1.0,
+        ..LossConfig::default()
+    };
+    let terms = only_rank.forward(&out, &batch, &matches).terms;
+    assert!(
+        (terms.ranking - expected).abs() < 1e-4,
+        "{} vs {expected}",
+        terms.ranking
+    );
+    assert!((terms.total - expected).abs() < 1e-4);
+    assert!(
+        expected > 0.1,
+        "an untrained model is far from a perfect ranking"
+    );
+}

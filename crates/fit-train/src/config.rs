@@ -287,6 +287,7 @@ impl Config {
             l.rotation,
             l.shape,
             l.symmetry,
+            l.ranking,
         ]
         .iter()
         .any(|w| w.is_nan() || *w < 0.0)

@@ -123,8 +123,15 @@ impl TrainingProgressLogger for BarRenderer {
         self.bar.finish_and_clear();
         if self.show && self.split == "valid" {
             let (t, v) = (|n| self.value(false, n), |n| self.value(true, n));
+            // L_rank only when it is on (a weight of 0 logs nothing for it).
+            let rank = t("l_rank");
+            let rank = if rank > 0.0 {
+                format!(" rank {rank:.4}")
+            } else {
+                String::new()
+            };
             eprintln!(
-                "epoch {:>4}: loss {:.4} (c {:.4} t {:.5} r {:.5} s {:.5} sym {:.5})  val MA {:.3} PA {:.3}",
+                "epoch {:>4}: loss {:.4} (c {:.4}{rank} t {:.5} r {:.5} s {:.5} sym {:.5})  val MA {:.3} PA {:.3}",
                 self.epoch,
                 t("loss"),
                 t("l_c"),

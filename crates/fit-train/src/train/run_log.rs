@@ -30,13 +30,13 @@ pub struct EpochRow {
 }
 
 const CSV_HEADER: &str =
-    "epoch,loss,l_c,l_t,l_r,l_s,l_sym,val_ma,val_scd,val_pa,val_ca,val_samples,seconds";
+    "epoch,loss,l_c,l_t,l_r,l_s,l_sym,val_ma,val_scd,val_pa,val_ca,val_samples,seconds,l_rank";
 
 impl EpochRow {
     fn csv(&self) -> String {
         let (l, v) = (&self.loss, &self.val);
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{:.2}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{}",
             self.epoch,
             l.total,
             l.classification,
@@ -49,7 +49,8 @@ impl EpochRow {
             v.pa,
             v.ca,
             v.samples,
-            self.seconds
+            self.seconds,
+            l.ranking
         )
     }
 }
@@ -77,7 +78,8 @@ pub fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
                 .split(',')
                 .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
                 .collect();
-            if f.len() != 13 || f[0] as usize > epoch {
+            // 13 columns: a file from before L_rank (appended last so old readers still work).
+            if !(f.len() == 13 || f.len() == 14) || f[0] as usize > epoch {
                 return None;
             }
             Some(EpochRow {
@@ -89,6 +91,7 @@ pub fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
                     rotation: f[4],
                     shape: f[5],
                     symmetry: f[6],
+                    ranking: f.get(13).copied().unwrap_or(0.0),
                 },
                 val: Summary {
                     ma: f[7],
@@ -155,6 +158,7 @@ impl RunLog {
                 rotation: t("l_r"),
                 shape: t("l_s"),
                 symmetry: t("l_sym"),
+                ranking: t("l_rank"),
             },
             val: Summary {
                 ma: v("val_ma"),

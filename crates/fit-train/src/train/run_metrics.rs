@@ -136,6 +136,8 @@ quantity!(/// L_s, shape.
     LossShape, "l_s", false);
 quantity!(/// L_sym, symmetry.
     LossSym, "l_sym", false);
+quantity!(/// L_rank, listwise selection.
+    LossRank, "l_rank", false);
 quantity!(/// Validation match accuracy.
     ValMa, "val_ma", true);
 quantity!(/// Validation shape Chamfer distance.
@@ -161,6 +163,7 @@ loss_adaptor!(LossTrans, translation);
 loss_adaptor!(LossRot, rotation);
 loss_adaptor!(LossShape, shape);
 loss_adaptor!(LossSym, symmetry);
+loss_adaptor!(LossRank, ranking);
 
 fn sample_mean<K>(values: impl Iterator<Item = f64>) -> Mean<K> {
     let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
