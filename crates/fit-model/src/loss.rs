@@ -13,8 +13,9 @@
 //! - **L_sym** (Eq. 5): Chamfer between the completed assembly and its mirror image across the
 //!   shape's ground-truth symmetry plane.
 //! - **L_rank** (beyond the paper, weight 0 by default): a listwise cross-entropy per missing
-//!   part — the softmax over the sample's real candidates, the other matched candidates left
-//!   out, against the candidate matched to that part. Selection is a ranking (the k best
+//!   part — the softmax over the sample's real candidates, the other matched and the other
+//!   correct candidates (copies of a missing part) left out, against the candidate matched to
+//!   that part. Selection is a ranking (the k best
 //!   candidates are taken); BCE scores each candidate alone, so most of its gradient goes to
 //!   the many easy negatives, where the softmax concentrates it on the positive and the
 //!   negatives that outscore it (docs/training.md, section 9).
@@ -249,7 +250,7 @@ fn loss_labels(out: &FitOutput, batch: &Batch, labels: &[f32]) -> Tensor<1> {
 }
 
 /// L_rank: [`listwise_cross_entropy`] per real missing slot against its matched candidate,
-/// over the sample's real candidates minus the other matched ones.
+/// over the sample's real candidates minus the other matched and the other correct ones.
 fn loss_ranking(out: &FitOutput, batch: &Batch, a: &Assignment) -> Tensor<1> {
     let device = out.logits.device();
     let (b, c, k) = (batch.size, batch.max_candidates, batch.max_missing);
@@ -263,7 +264,10 @@ fn loss_ranking(out: &FitOutput, batch: &Batch, a: &Assignment) -> Tensor<1> {
             let own = a.index[r] as usize - bi * c;
             target[r] = own as i64;
             for j in 0..c {
-                let other_positive = a.labels[bi * c + j] > 0.5 && j != own;
+                // Interchangeable copies (correct but not matched) are left out too: they
+                // have the same cloud as the matched one, so no score can rank them below it.
+                let positive = a.labels[bi * c + j] > 0.5 || batch.cand_correct[bi * c + j] > 0.5;
+                let other_positive = positive && j != own;
                 if batch.cand_mask[bi * c + j] > 0.5 && !other_positive {
                     allowed[r * c + j] = 1.0;
                 }

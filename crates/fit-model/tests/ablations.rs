@@ -249,8 +249,8 @@ fn label_switch_changes_which_candidates_are_positive() {
 }
 
 /// L_rank, recomputed on the host: for every real missing part, `−log` of its matched
-/// candidate's softmax share among the sample's real candidates, the other matched candidates
-/// left out; mean over the missing parts.
+/// candidate's softmax share among the sample's real candidates, the other matched and the
+/// other correct candidates left out; mean over the missing parts.
 #[test]
 fn ranking_term_is_the_listwise_cross_entropy_of_the_matched_candidates() {
     let device = Device::default();
@@ -271,7 +271,10 @@ fn ranking_term_is_the_listwise_cross_entropy_of_the_matched_candidates() {
     for (bi, m) in matches.iter().enumerate() {
         for &j in m {
             let allowed: Vec<usize> = (0..c)
-                .filter(|&i| batch.cand_mask[bi * c + i] > 0.5 && (i == j || !m.contains(&i)))
+                .filter(|&i| {
+                    let positive = m.contains(&i) || batch.cand_correct[bi * c + i] > 0.5;
+                    batch.cand_mask[bi * c + i] > 0.5 && (i == j || !positive)
+                })
                 .collect();
             let denom: f64 = allowed.iter().map(|&i| (z[bi * c + i] as f64).exp()).sum();
             sum += denom.ln() - z[bi * c + j] as f64;
