@@ -366,8 +366,8 @@ fn loss_symmetry(batch: &Batch, completed: Tensor<3>, valid: &[bool]) -> Tensor<
 impl LossConfig {
     /// Computes the loss for a batch. `matches[b][i]` is the candidate slot matched to the
     /// `i`-th real missing part of sample `b` (from [`crate::matcher::match_batch`]): the
-    /// weighted sum of [`loss_labels`], [`loss_ranking`], [`loss_translation`],
-    /// [`loss_rotation`], [`loss_shape`] and [`loss_symmetry`], each computed only when its weight is positive.
+    /// weighted sum of `loss_labels`, `loss_ranking`, `loss_translation`,
+    /// `loss_rotation`, `loss_shape` and `loss_symmetry`, each computed only when its weight is positive.
     pub fn forward(&self, out: &FitOutput, batch: &Batch, matches: &[Vec<usize>]) -> FitLoss {
         let device = out.logits.device();
         let mut a = assignment(batch, matches);

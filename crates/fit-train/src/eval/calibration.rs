@@ -38,7 +38,7 @@ pub fn path(run: &Path) -> PathBuf {
 /// The threshold maximising the share of samples `(scores, k)` with exactly k scores above it,
 /// searched over the midpoints between consecutive distinct scores (ties to the lowest cut).
 /// Returns `(threshold, share)`.
-pub fn best_threshold(samples: &[(Vec<f32>, usize)]) -> (f64, f64) {
+pub(crate) fn best_threshold(samples: &[(Vec<f32>, usize)]) -> (f64, f64) {
     let mut cuts: Vec<f64> = samples
         .iter()
         .flat_map(|(s, _)| s.iter().map(|&v| f64::from(v)))

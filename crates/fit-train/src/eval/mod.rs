@@ -116,7 +116,7 @@ pub struct EvalRun {
     pub batch_size: usize,
     /// At most this many samples (spread evenly over the split); 0 = all.
     pub limit: usize,
-    /// The missing parts are known (see [`with_known_parts`]).
+    /// The missing parts are known (see `with_known_parts`).
     pub known_parts: bool,
     /// The frame the samples are shown in (see [`fit_data::frame`]); scores are always taken
     /// in the prepared frame.
@@ -126,7 +126,7 @@ pub struct EvalRun {
 /// Table 6's "pose pred" setting, where the ground-truth missing parts are known: the
 /// selection is the oracle's (each missing part's own candidate, else an unused one of its
 /// class) and only the poses are the predictor's.
-pub fn with_known_parts(
+pub(crate) fn with_known_parts(
     shapes: &[PreparedShape],
     samples: &[Sample],
     preds: Vec<(Vec<f32>, Vec<Pose>)>,
@@ -141,7 +141,7 @@ pub fn with_known_parts(
 
 /// [`predict`] with the samples shown to the predictor in `frame`; the poses come back in the
 /// prepared (shape) frame.
-pub fn predict_in(
+pub(crate) fn predict_in(
     frame: Frame,
     predictor: &Predictor,
     shapes: &[PreparedShape],
@@ -163,7 +163,7 @@ pub fn predict_in(
 }
 
 /// Predicts and scores samples. With `known_parts`, the selection is given
-/// ([`with_known_parts`]) and MA, which then measures nothing, is NaN ("n/a" in tables).
+/// (`with_known_parts`) and MA, which then measures nothing, is NaN ("n/a" in tables).
 pub fn predict_and_score(
     predictor: &Predictor,
     shapes: &[PreparedShape],

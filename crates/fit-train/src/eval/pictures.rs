@@ -17,7 +17,10 @@ const BLUE: Rgb<u8> = Rgb([40, 100, 215]);
 
 /// Whether each selected candidate is correct, counting a multiset: every missing part can be
 /// covered once, by a candidate of its own shape and geometric class.
-pub fn selected_correct(shapes: &HashMap<&str, &PreparedShape>, r: &SampleRecord) -> Vec<bool> {
+pub(crate) fn selected_correct(
+    shapes: &HashMap<&str, &PreparedShape>,
+    r: &SampleRecord,
+) -> Vec<bool> {
     let Some(own) = shapes.get(r.shape.as_str()) else {
         return vec![false; r.selected.len()];
     };

@@ -200,7 +200,7 @@ pub fn compare_csv(runs: &[(String, Vec<Row>)]) -> String {
 }
 
 /// The variant a run name belongs to: `NAME-seedS` → `NAME` (other names are their own).
-pub fn variant_of(run: &str) -> &str {
+pub(crate) fn variant_of(run: &str) -> &str {
     match run.rsplit_once("-seed") {
         Some((name, seed)) if !seed.is_empty() && seed.bytes().all(|b| b.is_ascii_digit()) => name,
         _ => run,
@@ -209,7 +209,7 @@ pub fn variant_of(run: &str) -> &str {
 
 /// Mean and sample standard deviation (0 for one value; NaN values are left out, and a
 /// column with none left is NaN).
-pub fn mean_std(values: &[f64]) -> (f64, f64) {
+pub(crate) fn mean_std(values: &[f64]) -> (f64, f64) {
     let v: Vec<f64> = values.iter().copied().filter(|x| !x.is_nan()).collect();
     if v.is_empty() {
         return (f64::NAN, f64::NAN);

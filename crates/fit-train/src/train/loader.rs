@@ -114,7 +114,7 @@ impl TrainLoader {
 }
 
 /// `hash(tag, seed, epoch, batch)`, the seeds of one epoch's randomness.
-pub fn step_seed(tag: &[u8], seed: u64, epoch: usize, batch: usize) -> u64 {
+pub(crate) fn step_seed(tag: &[u8], seed: u64, epoch: usize, batch: usize) -> u64 {
     stable_hash(&[
         tag,
         &seed.to_le_bytes(),
@@ -124,7 +124,12 @@ pub fn step_seed(tag: &[u8], seed: u64, epoch: usize, batch: usize) -> u64 {
 }
 
 /// The shuffled batches of shape indices for one epoch.
-pub fn epoch_batches(shapes: usize, batch_size: usize, seed: u64, epoch: usize) -> Vec<Vec<usize>> {
+pub(crate) fn epoch_batches(
+    shapes: usize,
+    batch_size: usize,
+    seed: u64,
+    epoch: usize,
+) -> Vec<Vec<usize>> {
     let mut order: Vec<usize> = (0..shapes).collect();
     order.shuffle(&mut ChaCha8Rng::seed_from_u64(step_seed(
         b"shuffle", seed, epoch, 0,
