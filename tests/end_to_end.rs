@@ -457,6 +457,7 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
         batch_size: 4,
         k_max: 2,
         negatives: 6,
+        missing: fit_data::toolkit::MissingDraw::Parts,
         seed: 3,
         classes: fit_data::batch::ClassScope::Joint,
     };

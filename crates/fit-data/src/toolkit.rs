@@ -298,6 +298,54 @@ pub fn eval_samples(
     out
 }
 
+/// How the missing parts of a training assembly are drawn (`train.missing`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissingDraw {
+    /// A uniformly random k-subset of the parts (the paper; the evaluation's distribution,
+    /// which takes every part or combination in turn).
+    #[default]
+    Parts,
+    /// Class-balanced: k times, a geometric class drawn uniformly among the classes with
+    /// parts left, then one of its parts. A unique part (a seat, a back) is then missing as
+    /// often as a whole group of identical legs, instead of once per four legs.
+    Classes,
+}
+
+/// `k` distinct parts of `shape`, drawn as `draw` says.
+fn draw_missing(
+    shape: &PreparedShape,
+    k: usize,
+    draw: MissingDraw,
+    rng: &mut impl Rng,
+) -> Vec<usize> {
+    let n = shape.num_parts();
+    let mut missing = match draw {
+        MissingDraw::Parts => {
+            let mut idx: Vec<usize> = (0..n).collect();
+            idx.shuffle(rng);
+            idx[..k.min(n)].to_vec()
+        }
+        MissingDraw::Classes => {
+            let mut classes: BTreeMap<i64, Vec<usize>> = BTreeMap::new();
+            for (i, &g) in shape.geo_part_ids.iter().enumerate().take(n) {
+                classes.entry(g).or_default().push(i);
+            }
+            let mut pools: Vec<Vec<usize>> = classes.into_values().collect();
+            let mut out = Vec::with_capacity(k);
+            while out.len() < k.min(n) {
+                pools.retain(|p| !p.is_empty());
+                let c = rng.random_range(0..pools.len());
+                let j = rng.random_range(0..pools[c].len());
+                out.push(pools[c].swap_remove(j));
+            }
+            out
+        }
+    };
+    missing.sort_unstable();
+    missing
+}
+
 /// Training samples for one batch of shape indices: for each shape, k drawn uniformly from
 /// `1..=k_max` (and below its part count), a random k-subset missing, and a training toolkit
 /// (`m1 = 10 − k` own parts, `m2 = negatives` from the other shapes of the batch; the paper
@@ -309,15 +357,24 @@ pub fn training_samples(
     negatives: usize,
     rng: &mut impl Rng,
 ) -> Vec<Sample> {
+    training_samples_drawn(shapes, batch, k_max, negatives, MissingDraw::Parts, rng)
+}
+
+/// [`training_samples`] with the missing parts drawn as `draw` says.
+pub fn training_samples_drawn(
+    shapes: &[PreparedShape],
+    batch: &[usize],
+    k_max: usize,
+    negatives: usize,
+    draw: MissingDraw,
+    rng: &mut impl Rng,
+) -> Vec<Sample> {
     batch
         .iter()
         .map(|&si| {
             let n = shapes[si].num_parts();
             let k = rng.random_range(1..=k_max.clamp(1, n.saturating_sub(1).max(1)));
-            let mut idx: Vec<usize> = (0..n).collect();
-            idx.shuffle(rng);
-            let mut missing = idx[..k.min(n)].to_vec();
-            missing.sort_unstable();
+            let missing = draw_missing(&shapes[si], k, draw, rng);
             let others: Vec<usize> = batch.iter().copied().filter(|&o| o != si).collect();
             let toolkit = build_toolkit(
                 shapes,

@@ -287,3 +287,48 @@ fn batches_pad_to_the_largest_set_with_masks() {
     assert_eq!(&b.cand_class[3..6], &[2, -1, 0]);
     assert_eq!(&b.missing_class[2..4], &[0, 2]);
 }
+
+/// `MissingDraw::Classes` draws each geometric class equally often (k = 1), where
+/// `MissingDraw::Parts` draws each part equally often; k > 1 gives distinct parts either way.
+#[test]
+fn class_balanced_draw_misses_each_class_equally_often() {
+    // Classes 0 (4 legs), 1 (seat), 2 (back), 3 (2 arms), 4 (2 bars): 10 parts, 5 classes.
+    let shapes = chairs(1);
+    let geo = &shapes[0].geo_part_ids;
+    let count = |draw: MissingDraw| {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut per_class = [0usize; 5];
+        for _ in 0..2000 {
+            let s = training_samples_drawn(&shapes, &[0], 1, 0, draw, &mut rng);
+            per_class[geo[s[0].missing[0]] as usize] += 1;
+        }
+        per_class
+    };
+    // Expected 400 per class (sd 18); by parts the legs get 800 and the seat 200.
+    for n in count(MissingDraw::Classes) {
+        assert!(
+            (320..=480).contains(&n),
+            "{:?}",
+            count(MissingDraw::Classes)
+        );
+    }
+    let parts = count(MissingDraw::Parts);
+    assert!(parts[0] > 700 && parts[1] < 280, "{parts:?}");
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for s in training_samples_drawn(&shapes, &[0], 5, 0, MissingDraw::Classes, &mut rng) {
+        let distinct: HashSet<usize> = s.missing.iter().copied().collect();
+        assert_eq!(distinct.len(), s.missing.len());
+        assert!(s.missing.windows(2).all(|w| w[0] < w[1]));
+    }
+    // The paper's draw is what `training_samples` does, call for call.
+    let a = training_samples(&shapes, &[0], 3, 0, &mut ChaCha8Rng::seed_from_u64(5));
+    let b = training_samples_drawn(
+        &shapes,
+        &[0],
+        3,
+        0,
+        MissingDraw::Parts,
+        &mut ChaCha8Rng::seed_from_u64(5),
+    );
+    assert_eq!(a, b);
+}

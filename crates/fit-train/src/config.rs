@@ -65,6 +65,9 @@ pub struct TrainConfig {
     pub k_max: usize,
     /// Training-toolkit parts drawn from the other assemblies of the batch (paper: m2 = 20).
     pub negatives: usize,
+    /// Missing parts drawn uniformly over the parts (`parts`, the paper) or class-balanced
+    /// (`classes`: a geometric class first, then one of its parts).
+    pub missing: fit_data::toolkit::MissingDraw,
     /// Seed of initialisation, shuffling, sampling and dropout.
     pub seed: u64,
     /// At most this many validation samples (k = 1, original toolkit) per epoch; 0 = all.
@@ -152,6 +155,7 @@ impl Default for TrainConfig {
             weight_decay: 1e-4,
             k_max: 5,
             negatives: 20,
+            missing: fit_data::toolkit::MissingDraw::Parts,
             seed: 0,
             val_samples: 500,
             max_train_shapes: 0,

@@ -385,6 +385,7 @@ fn loaders(
         batch_size: t.batch_size,
         k_max: t.k_max,
         negatives: t.negatives,
+        missing: t.missing,
         seed: t.seed,
         classes: cfg.model.class_scope,
     };

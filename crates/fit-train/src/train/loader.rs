@@ -28,7 +28,7 @@ use rand_chacha::ChaCha8Rng;
 use fit_data::batch::Batch;
 use fit_data::prepare::stable_hash;
 use fit_data::prepared::PreparedShape;
-use fit_data::toolkit::{Sample, training_samples};
+use fit_data::toolkit::{MissingDraw, Sample, training_samples_drawn};
 
 /// What the training loader needs besides the shapes.
 #[derive(Debug, Clone)]
@@ -39,6 +39,8 @@ pub struct TrainPlan {
     pub k_max: usize,
     /// Training-toolkit parts from the other assemblies of the batch (m2).
     pub negatives: usize,
+    /// How the missing parts are drawn.
+    pub missing: MissingDraw,
     /// Seed of shuffling, sampling and dropout.
     pub seed: u64,
     /// The model's part-aware class scope (`model.class_scope`).
@@ -149,7 +151,14 @@ pub fn batch_samples(
     chunk: &[usize],
 ) -> Vec<Sample> {
     let mut rng = ChaCha8Rng::seed_from_u64(step_seed(b"batch", plan.seed, epoch, index));
-    training_samples(shapes, chunk, plan.k_max, plan.negatives, &mut rng)
+    training_samples_drawn(
+        shapes,
+        chunk,
+        plan.k_max,
+        plan.negatives,
+        plan.missing,
+        &mut rng,
+    )
 }
 
 struct TrainIter<'a> {
