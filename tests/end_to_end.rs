@@ -191,7 +191,10 @@ fn binaries_train_and_print_table_1() {
     );
     // Other settings do not replace the earlier table without --force; without --config the
     // run's own config (data and evaluation settings) is used.
-    let other = stderr(eval_with(&["--k", "1", "--toolkit", "original"]).fails());
+    // The refusal comes before the evaluation: no table is printed.
+    let refused = eval_with(&["--k", "1", "--toolkit", "original"]).fails();
+    assert!(refused.stdout.is_empty(), "evaluated before refusing");
+    let other = stderr(refused);
     assert!(other.contains("--force"), "{other}");
     assert_eq!(std::fs::read_to_string(&table_file).unwrap(), before);
     eval_with(&["--k", "1,2"]).succeeds();

@@ -334,6 +334,52 @@ fn check_overwrite(file: &std::path::Path, rows: &[tables::Row], force: bool) ->
     Ok(())
 }
 
+/// The same refusal as [`check_overwrite`], before anything is evaluated: an earlier Table 1
+/// whose k × toolkit pairs differ from the plan's is reported at once instead of after the
+/// evaluation (the full check, sample counts included, still runs before writing).
+fn precheck_overwrite(
+    file: &std::path::Path,
+    ks: &[usize],
+    kinds: &[ToolkitKind],
+    table: u32,
+    force: bool,
+) -> Result<()> {
+    if table != 1 || force {
+        return Ok(());
+    }
+    let Ok(text) = std::fs::read_to_string(file) else {
+        return Ok(());
+    };
+    let Ok(old) = serde_json::from_str::<Vec<tables::Row>>(&text) else {
+        return check_overwrite(file, &[], force);
+    };
+    let mut was: Vec<(usize, String)> = old.iter().map(|r| (r.k, r.group.clone())).collect();
+    let mut now: Vec<(usize, String)> = ks
+        .iter()
+        .flat_map(|&k| kinds.iter().map(move |t| (k, t.name().to_string())))
+        .collect();
+    for v in [&mut was, &mut now] {
+        v.sort();
+        v.dedup();
+    }
+    if was != now {
+        let show = |v: &[(usize, String)]| {
+            v.iter()
+                .map(|(k, t)| format!("k = {k} {t}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        bail!(
+            "{} holds another evaluation ({}); this one is {}: pass --force to replace it, or \
+             --out DIR to write elsewhere",
+            file.display(),
+            show(&was),
+            show(&now)
+        );
+    }
+    Ok(())
+}
+
 /// Writes `OUT/STEM.json` and `.csv` (after [`check_overwrite`]).
 fn write_table(out: &std::path::Path, stem: &str, rows: &[tables::Row], force: bool) -> Result<()> {
     let table_file = out.join(format!("{stem}.json"));
@@ -362,6 +408,13 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
     let data = Dataset::load(&cfg.data.prep, split)
         .with_context(|| format!("loading the {} split", split.name()))?;
     check_ks(&ks, &data, split)?;
+    precheck_overwrite(
+        &out.join(format!("{stem}.json")),
+        &ks,
+        &kinds,
+        cli.table,
+        cli.force,
+    )?;
     let (device, name) =
         fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let loaded;

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# A longer preset on built-in data: 2 000 procedural shapes of CATEGORY in PartNet's layout →
+# prepared parts (256 points) → fit-train configs/synth-CATEGORY.toml (about an hour on 2 CPU
+# cores) → fit-eval (Table 1: k = 1, 2, 3, original and blended toolkits, test split).
+#
+#   scripts/preset.sh chair|table|lamp [--resume] [--set KEY=VALUE]…
+#
+# Work files go to runs/synth-CATEGORY/. Data already made is reused; --resume continues an
+# interrupted training from its newest checkpoint; --set overrides the config (e.g.
+# --set train.seed=1 --set train.out='"runs/synth-chair/train-seed1"').
+set -euo pipefail
+cd "$(dirname "$0")/.."
+category="${1:-}"
+case "$category" in
+  chair|table|lamp) shift ;;
+  *) sed -n '2,10p' "$0" >&2; exit 2 ;;
+esac
+work="runs/synth-$category"
+count="${PRESET_SHAPES:-2000}"
+start=$(date +%s)
+cargo build --release -p fit-data -p fit-train
+built=$(date +%s)
+bin=target/release
+if [ ! -d "$work/partnet" ]; then
+  "$bin/fit-data" synth --category "$category" --count "$count" --seed 0 --out "$work/partnet"
+fi
+"$bin/fit-data" prepare --partnet "$work/partnet" --category "$category" --out "$work/prep" --points 256
+"$bin/fit-train" --config "configs/synth-$category.toml" "$@"
+# The run folder the overrides name (train.out), else the config's.
+run="$work/train"
+for arg in "$@"; do
+  case "$arg" in train.out=*) run="${arg#train.out=}"; run="${run//\"/}" ;; esac
+done
+"$bin/fit-eval" --checkpoint "$run"
+end=$(date +%s)
+echo "preset $category finished in $(( end - start )) s: build $(( built - start )) s, data + training + evaluation $(( end - built )) s"
