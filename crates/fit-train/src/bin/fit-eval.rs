@@ -467,19 +467,25 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
     println!("{title}\n\n{}", tables::markdown(&rows, cli.table == 3));
     write_table(&out, &stem, &rows, cli.force)?;
     if let Some(path) = &cli.dump_predictions {
-        fit_data::io::write_atomic(path, |w| {
-            for r in &records {
-                serde_json::to_writer(&mut *w, r).map_err(std::io::Error::other)?;
-                w.write_all(b"\n")?;
-            }
-            Ok(())
-        })?;
+        dump(path, &records)?;
     }
     if cli.render > 0 && !records.is_empty() {
         let dir = cli.render_dir.clone().unwrap_or_else(|| out.join("render"));
         draw(&data.shapes, &records, cli.render, &dir)?;
     }
     eprintln!("wrote {}/{stem}.{{json,csv}}", out.display());
+    Ok(())
+}
+
+/// `--dump-predictions FILE`: one JSON line per evaluated sample.
+fn dump(path: &std::path::Path, records: &[SampleRecord]) -> Result<()> {
+    fit_data::io::write_atomic(path, |w| {
+        for r in records {
+            serde_json::to_writer(&mut *w, r).map_err(std::io::Error::other)?;
+            w.write_all(b"\n")?;
+        }
+        Ok(())
+    })?;
     Ok(())
 }
 

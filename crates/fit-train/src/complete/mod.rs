@@ -249,6 +249,22 @@ pub fn complete(model: &Model, device: &Device, request: &Request) -> Result<Com
 }
 
 /// [`complete`] for meshes already in the training frame.
+/// A toolkit with at least one candidate and at least k of them.
+fn check_toolkit_size(toolkit: &[Part], k: KChoice, toolkit_path: &Path) -> Result<()> {
+    if let KChoice::Fixed(n) = k
+        && toolkit.len() < n
+    {
+        return Err(problem(
+            toolkit_path,
+            format!("{} candidates, fewer than k = {n}", toolkit.len()),
+        ));
+    }
+    if toolkit.is_empty() {
+        return Err(problem(toolkit_path, "no candidates".into()));
+    }
+    Ok(())
+}
+
 fn complete_in_training_frame(
     model: &Model,
     device: &Device,
@@ -262,17 +278,7 @@ fn complete_in_training_frame(
         toolkit_path,
         ..
     } = request.clone();
-    if let KChoice::Fixed(n) = k
-        && toolkit.len() < n
-    {
-        return Err(problem(
-            toolkit_path,
-            format!("{} candidates, fewer than k = {n}", toolkit.len()),
-        ));
-    }
-    if toolkit.is_empty() {
-        return Err(problem(toolkit_path, "no candidates".into()));
-    }
+    check_toolkit_size(toolkit, k, toolkit_path)?;
     let given_meshes: Vec<TriMesh> = given.iter().map(|p| p.mesh.clone()).collect();
     let norm = Normalisation::of_meshes(&given_meshes);
     let unit = |n: usize| vec![(); n];
