@@ -461,6 +461,7 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
         k_max: 2,
         negatives: 6,
         missing: fit_data::toolkit::MissingDraw::Parts,
+        negative_source: fit_data::toolkit::NegativeSource::Batch,
         seed: 3,
         classes: fit_data::batch::ClassScope::Joint,
     };

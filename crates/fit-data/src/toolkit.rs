@@ -312,6 +312,45 @@ pub enum MissingDraw {
     Classes,
 }
 
+/// Where the training toolkit's `m2` foreign parts come from (`train.negative_source`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NegativeSource {
+    /// The other assemblies of the batch, pooled (the paper's training toolkit). With 7 other
+    /// chairs and 20 draws, class-balanced, almost every foreign part is alone in its class.
+    #[default]
+    Batch,
+    /// One other assembly of the batch, drawn per sample, as the blended test toolkit takes
+    /// its 20 parts from one negative assembly: foreign parts then come in classes of two or
+    /// three copies, as they do at test time (96 % of them in the blended toolkit).
+    OneShape,
+}
+
+/// How one batch's training samples are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TrainingDraw {
+    /// k is drawn uniformly from `1..=k_max` (and below the shape's part count).
+    pub k_max: usize,
+    /// `m2`, the foreign parts of the toolkit.
+    pub negatives: usize,
+    /// How the missing parts are drawn.
+    pub missing: MissingDraw,
+    /// Where the foreign parts come from.
+    pub source: NegativeSource,
+}
+
+impl TrainingDraw {
+    /// The paper's draw: a uniform k-subset missing, foreign parts pooled over the batch.
+    pub fn paper(k_max: usize, negatives: usize) -> Self {
+        TrainingDraw {
+            k_max,
+            negatives,
+            missing: MissingDraw::Parts,
+            source: NegativeSource::Batch,
+        }
+    }
+}
+
 /// `k` distinct parts of `shape`, drawn as `draw` says.
 fn draw_missing(
     shape: &PreparedShape,
@@ -357,25 +396,27 @@ pub fn training_samples(
     negatives: usize,
     rng: &mut impl Rng,
 ) -> Vec<Sample> {
-    training_samples_drawn(shapes, batch, k_max, negatives, MissingDraw::Parts, rng)
+    training_samples_with(shapes, batch, &TrainingDraw::paper(k_max, negatives), rng)
 }
 
-/// [`training_samples`] with the missing parts drawn as `draw` says.
-pub fn training_samples_drawn(
+/// [`training_samples`] drawn as `draw` says.
+pub fn training_samples_with(
     shapes: &[PreparedShape],
     batch: &[usize],
-    k_max: usize,
-    negatives: usize,
-    draw: MissingDraw,
+    draw: &TrainingDraw,
     rng: &mut impl Rng,
 ) -> Vec<Sample> {
+    let (k_max, negatives) = (draw.k_max, draw.negatives);
     batch
         .iter()
         .map(|&si| {
             let n = shapes[si].num_parts();
             let k = rng.random_range(1..=k_max.clamp(1, n.saturating_sub(1).max(1)));
-            let missing = draw_missing(&shapes[si], k, draw, rng);
-            let others: Vec<usize> = batch.iter().copied().filter(|&o| o != si).collect();
+            let missing = draw_missing(&shapes[si], k, draw.missing, rng);
+            let mut others: Vec<usize> = batch.iter().copied().filter(|&o| o != si).collect();
+            if draw.source == NegativeSource::OneShape && !others.is_empty() {
+                others = vec![others[rng.random_range(0..others.len())]];
+            }
             let toolkit = build_toolkit(
                 shapes,
                 si,

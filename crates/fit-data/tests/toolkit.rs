@@ -299,7 +299,11 @@ fn class_balanced_draw_misses_each_class_equally_often() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut per_class = [0usize; 5];
         for _ in 0..2000 {
-            let s = training_samples_drawn(&shapes, &[0], 1, 0, draw, &mut rng);
+            let d = TrainingDraw {
+                missing: draw,
+                ..TrainingDraw::paper(1, 0)
+            };
+            let s = training_samples_with(&shapes, &[0], &d, &mut rng);
             per_class[geo[s[0].missing[0]] as usize] += 1;
         }
         per_class
@@ -315,20 +319,51 @@ fn class_balanced_draw_misses_each_class_equally_often() {
     let parts = count(MissingDraw::Parts);
     assert!(parts[0] > 700 && parts[1] < 280, "{parts:?}");
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    for s in training_samples_drawn(&shapes, &[0], 5, 0, MissingDraw::Classes, &mut rng) {
+    let d = TrainingDraw {
+        missing: MissingDraw::Classes,
+        ..TrainingDraw::paper(5, 0)
+    };
+    for s in training_samples_with(&shapes, &[0], &d, &mut rng) {
         let distinct: HashSet<usize> = s.missing.iter().copied().collect();
         assert_eq!(distinct.len(), s.missing.len());
         assert!(s.missing.windows(2).all(|w| w[0] < w[1]));
     }
     // The paper's draw is what `training_samples` does, call for call.
     let a = training_samples(&shapes, &[0], 3, 0, &mut ChaCha8Rng::seed_from_u64(5));
-    let b = training_samples_drawn(
+    let b = training_samples_with(
         &shapes,
         &[0],
-        3,
-        0,
-        MissingDraw::Parts,
+        &TrainingDraw::paper(3, 0),
         &mut ChaCha8Rng::seed_from_u64(5),
     );
     assert_eq!(a, b);
+}
+
+/// `NegativeSource::OneShape` takes every foreign part of a sample from one other assembly of
+/// the batch; `Batch` pools them over all of them.
+#[test]
+fn one_shape_negatives_come_from_a_single_other_assembly() {
+    let shapes = chairs(6);
+    let batch: Vec<usize> = (0..6).collect();
+    let sources = |source: NegativeSource| {
+        let d = TrainingDraw {
+            source,
+            ..TrainingDraw::paper(1, 20)
+        };
+        training_samples_with(&shapes, &batch, &d, &mut ChaCha8Rng::seed_from_u64(2))
+            .iter()
+            .map(|s| {
+                let foreign: HashSet<usize> = s
+                    .toolkit
+                    .iter()
+                    .filter(|c| c.shape != s.shape)
+                    .map(|c| c.shape)
+                    .collect();
+                assert_eq!(s.toolkit.iter().filter(|c| c.shape != s.shape).count(), 20);
+                foreign.len()
+            })
+            .collect::<Vec<_>>()
+    };
+    assert!(sources(NegativeSource::OneShape).iter().all(|&n| n == 1));
+    assert!(sources(NegativeSource::Batch).iter().all(|&n| n > 1));
 }

@@ -68,6 +68,9 @@ pub struct TrainConfig {
     /// Missing parts drawn uniformly over the parts (`parts`, the paper) or class-balanced
     /// (`classes`: a geometric class first, then one of its parts).
     pub missing: fit_data::toolkit::MissingDraw,
+    /// The foreign parts pooled over the batch's other assemblies (`batch`, the paper) or
+    /// taken from one of them per sample (`one_shape`, as the blended test toolkit does).
+    pub negative_source: fit_data::toolkit::NegativeSource,
     /// Seed of initialisation, shuffling, sampling and dropout.
     pub seed: u64,
     /// At most this many validation samples (k = 1, original toolkit) per epoch; 0 = all.
@@ -156,6 +159,7 @@ impl Default for TrainConfig {
             k_max: 5,
             negatives: 20,
             missing: fit_data::toolkit::MissingDraw::Parts,
+            negative_source: fit_data::toolkit::NegativeSource::Batch,
             seed: 0,
             val_samples: 500,
             max_train_shapes: 0,

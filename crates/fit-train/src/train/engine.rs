@@ -386,6 +386,7 @@ fn loaders(
         k_max: t.k_max,
         negatives: t.negatives,
         missing: t.missing,
+        negative_source: t.negative_source,
         seed: t.seed,
         classes: cfg.model.class_scope,
     };

@@ -28,7 +28,7 @@ use rand_chacha::ChaCha8Rng;
 use fit_data::batch::Batch;
 use fit_data::prepare::stable_hash;
 use fit_data::prepared::PreparedShape;
-use fit_data::toolkit::{MissingDraw, Sample, training_samples_drawn};
+use fit_data::toolkit::{MissingDraw, NegativeSource, Sample, TrainingDraw, training_samples_with};
 
 /// What the training loader needs besides the shapes.
 #[derive(Debug, Clone)]
@@ -41,6 +41,8 @@ pub struct TrainPlan {
     pub negatives: usize,
     /// How the missing parts are drawn.
     pub missing: MissingDraw,
+    /// Where the foreign parts come from.
+    pub negative_source: NegativeSource,
     /// Seed of shuffling, sampling and dropout.
     pub seed: u64,
     /// The model's part-aware class scope (`model.class_scope`).
@@ -151,14 +153,13 @@ pub fn batch_samples(
     chunk: &[usize],
 ) -> Vec<Sample> {
     let mut rng = ChaCha8Rng::seed_from_u64(step_seed(b"batch", plan.seed, epoch, index));
-    training_samples_drawn(
-        shapes,
-        chunk,
-        plan.k_max,
-        plan.negatives,
-        plan.missing,
-        &mut rng,
-    )
+    let draw = TrainingDraw {
+        k_max: plan.k_max,
+        negatives: plan.negatives,
+        missing: plan.missing,
+        source: plan.negative_source,
+    };
+    training_samples_with(shapes, chunk, &draw, &mut rng)
 }
 
 struct TrainIter<'a> {
