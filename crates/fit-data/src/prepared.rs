@@ -22,7 +22,7 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-use ndarray::{Array1, Array2, Array3};
+use ndarray::{Array, Array1, Array2, Array3, Dimension};
 use ndarray_npy::{NpzReader, NpzWriter};
 use serde::{Deserialize, Serialize};
 
@@ -118,24 +118,12 @@ impl PreparedShape {
         let file = File::open(path).map_err(|e| DataError::io(path, e))?;
         let bad = |m: String| DataError::prepared(path, m);
         let mut npz = NpzReader::new(file).map_err(|e| bad(format!("not an npz archive: {e}")))?;
-        let pcs: Array3<f32> = npz
-            .by_name("part_pcs")
-            .map_err(|e| bad(format!("array part_pcs: {e}")))?;
-        let poses: Array2<f32> = npz
-            .by_name("part_poses")
-            .map_err(|e| bad(format!("array part_poses: {e}")))?;
-        let part_ids: Array1<i64> = npz
-            .by_name("part_ids")
-            .map_err(|e| bad(format!("array part_ids: {e}")))?;
-        let geo: Array1<i64> = npz
-            .by_name("geo_part_ids")
-            .map_err(|e| bad(format!("array geo_part_ids: {e}")))?;
-        let contacts: Array3<f32> = npz
-            .by_name("contact_points")
-            .map_err(|e| bad(format!("array contact_points: {e}")))?;
-        let sym: Array1<f32> = npz
-            .by_name("sym_plane")
-            .map_err(|e| bad(format!("array sym_plane: {e}")))?;
+        let pcs: Array3<f32> = array(&mut npz, "part_pcs", path)?;
+        let poses: Array2<f32> = array(&mut npz, "part_poses", path)?;
+        let part_ids: Array1<i64> = array(&mut npz, "part_ids", path)?;
+        let geo: Array1<i64> = array(&mut npz, "geo_part_ids", path)?;
+        let contacts: Array3<f32> = array(&mut npz, "contact_points", path)?;
+        let sym: Array1<f32> = array(&mut npz, "sym_plane", path)?;
         // Optional: the DGL converter has no normalisation to record.
         let norm: Array1<f32> = npz
             .by_name("normalisation")
@@ -198,6 +186,16 @@ impl PreparedShape {
             normalisation: [norm[0], norm[1], norm[2], norm[3]],
         })
     }
+}
+
+/// The array `name` of an npz archive, or an error naming the file and the array.
+fn array<A: ndarray_npy::ReadableElement, D: Dimension>(
+    npz: &mut NpzReader<File>,
+    name: &str,
+    path: &Path,
+) -> Result<Array<A, D>> {
+    npz.by_name(name)
+        .map_err(|e| DataError::prepared(path, format!("array {name}: {e}")))
 }
 
 /// One shape's line in a manifest.

@@ -173,34 +173,7 @@ pub fn symmetry_plane(points: &[Point]) -> Symmetry {
     let (mut angle, mut shift) = (4.0f64.to_radians(), 0.02 * extent.max(1e-6));
     for _level in 0..5 {
         for _iter in 0..8 {
-            let n = Vector3::from(best.1.n);
-            let helper = if n.x.abs() < 0.9 {
-                Vector3::x()
-            } else {
-                Vector3::y()
-            };
-            let u = n.cross(&helper).normalize();
-            let v = n.cross(&u);
-            let mut moves: Vec<Plane> = Vec::with_capacity(6);
-            for axis in [u, v] {
-                for s in [angle, -angle] {
-                    let rot = Rotation3::from_axis_angle(&Unit::new_normalize(axis), s);
-                    let m = rot * n;
-                    moves.push(Plane {
-                        n: [m.x, m.y, m.z],
-                        d: best.1.d,
-                    });
-                }
-            }
-            moves.push(Plane {
-                d: best.1.d + shift,
-                ..best.1
-            });
-            moves.push(Plane {
-                d: best.1.d - shift,
-                ..best.1
-            });
-            let step = moves
+            let step = local_moves(&best.1, angle, shift)
                 .into_iter()
                 .map(|pl| (score(&pl), pl))
                 .min_by(|a, b| a.0.total_cmp(&b.0))
@@ -229,6 +202,34 @@ pub fn symmetry_plane(points: &[Point]) -> Symmetry {
         plane,
         residual: best.0,
     }
+}
+
+/// The six neighbours of `plane` in the local search: its normal tilted by ±`angle` about two
+/// axes perpendicular to it, and its offset moved by ±`shift`.
+fn local_moves(plane: &Plane, angle: f64, shift: f64) -> Vec<Plane> {
+    let n = Vector3::from(plane.n);
+    let helper = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let u = n.cross(&helper).normalize();
+    let v = n.cross(&u);
+    let mut moves: Vec<Plane> = Vec::with_capacity(6);
+    for axis in [u, v] {
+        for s in [angle, -angle] {
+            let rot = Rotation3::from_axis_angle(&Unit::new_normalize(axis), s);
+            let m = rot * n;
+            moves.push(Plane {
+                n: [m.x, m.y, m.z],
+                d: plane.d,
+            });
+        }
+    }
+    for d in [plane.d + shift, plane.d - shift] {
+        moves.push(Plane { d, ..*plane });
+    }
+    moves
 }
 
 /// Takes up to `budget` points spread over the parts: the first points of each part's FPS

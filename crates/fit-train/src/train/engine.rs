@@ -99,16 +99,13 @@ pub fn train(
     let Some(device) = devices.first() else {
         fail!(Training, "no device to train on")
     };
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    let (train_data, val_data) = load_splits(cfg)?;
-    check_devices(t.batch_size, devices, opts.ddp)?;
-
-    let (done, rows) = run_folder(cfg, config_text, opts.resume, device)?;
-    let last = if opts.stop_after > 0 {
-        t.epochs.min(done + opts.stop_after)
-    } else {
-        t.epochs
-    };
+    let RunStart {
+        train_data,
+        val_data,
+        done,
+        rows,
+        last,
+    } = start(cfg, config_text, devices, opts)?;
     if done >= last {
         return Ok(RunReport { epochs: rows, out });
     }
@@ -174,6 +171,43 @@ pub fn train(
     finished(result, &log_error, &out)?;
     calibrate_best(cfg, &out, device, &val_shapes)?;
     Ok(RunReport { epochs: rows, out })
+}
+
+/// What a run starts from: its data, the epochs already done (a resumed run) and the last
+/// epoch this call trains.
+struct RunStart {
+    train_data: Dataset,
+    val_data: Dataset,
+    done: usize,
+    rows: Vec<EpochRow>,
+    last: usize,
+}
+
+/// The run folder made (or resumed), the splits loaded and the devices checked.
+fn start(
+    cfg: &Config,
+    config_text: &str,
+    devices: &[Device],
+    opts: &RunOptions,
+) -> Result<RunStart> {
+    let t = &cfg.train;
+    std::fs::create_dir_all(&t.out).with_context(|| format!("creating {}", t.out.display()))?;
+    let (train_data, val_data) = load_splits(cfg)?;
+    check_devices(t.batch_size, devices, opts.ddp)?;
+    let device = &devices[0];
+    let (done, rows) = run_folder(cfg, config_text, opts.resume, device)?;
+    let last = if opts.stop_after > 0 {
+        t.epochs.min(done + opts.stop_after)
+    } else {
+        t.epochs
+    };
+    Ok(RunStart {
+        train_data,
+        val_data,
+        done,
+        rows,
+        last,
+    })
 }
 
 /// Checks that a model trained to the same point is identical (used by the resume test).
