@@ -8,10 +8,10 @@ use fit_data::prepare::{PrepareOptions, prepare};
 use fit_data::prepared::PrepareSettings;
 use fit_train::config::Config;
 use fit_train::train::checkpoint;
-use fit_train::train::engine::{RunOptions, parameters, train};
+use fit_train::train::engine::{RunOptions, train};
 
 mod util;
-use util::{RunExt, bin};
+use util::{RunExt, bin, parameters};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")

@@ -1,6 +1,6 @@
 //! Running the workspace's binaries in tests (after ripgrep's `tests/util.rs`): a command for
 //! each binary, and `succeeds` / `fails`, which run it and assert the exit status, showing the
-//! binary's stderr when the assertion fails.
+//! binary's stderr when the assertion fails; and `parameters`, a model's weights as numbers.
 
 use std::process::{Command, Output};
 
@@ -43,4 +43,28 @@ impl RunExt for Command {
         );
         out
     }
+}
+
+/// Every float parameter of a model, in visiting order: two models trained to the same point
+/// are identical when these are.
+pub fn parameters(model: &fit_model::Model) -> Vec<f32> {
+    struct Collect(Vec<f32>);
+    impl burn::module::ModuleVisitor for Collect {
+        fn visit_float<const D: usize>(
+            &mut self,
+            param: &burn::module::Param<burn::tensor::Tensor<D>>,
+        ) {
+            self.0.extend(
+                param
+                    .val()
+                    .into_data()
+                    .convert::<f32>()
+                    .try_to_vec::<f32>()
+                    .unwrap_or_default(),
+            );
+        }
+    }
+    let mut c = Collect(Vec::new());
+    burn::module::Module::visit(model, &mut c);
+    c.0
 }

@@ -32,7 +32,6 @@ use burn::train::{
 use fit_data::partnet::Split;
 use fit_data::prepared::Dataset;
 use fit_data::toolkit::ToolkitKind;
-use fit_model::Model;
 
 use crate::config::Config;
 use crate::eval::calibration;
@@ -208,26 +207,6 @@ fn start(
         rows,
         last,
     })
-}
-
-/// Checks that a model trained to the same point is identical (used by the resume test).
-pub fn parameters(model: &Model) -> Vec<f32> {
-    struct Collect(Vec<f32>);
-    impl burn::module::ModuleVisitor for Collect {
-        fn visit_float<const D: usize>(&mut self, param: &burn::module::Param<Tensor<D>>) {
-            self.0.extend(
-                param
-                    .val()
-                    .into_data()
-                    .convert::<f32>()
-                    .try_to_vec::<f32>()
-                    .unwrap_or_default(),
-            );
-        }
-    }
-    let mut c = Collect(Vec::new());
-    model.visit(&mut c);
-    c.0
 }
 
 /// The training and validation splits of `cfg.data.prep` (the training split truncated to
