@@ -310,6 +310,9 @@ pub enum MissingDraw {
     /// parts left, then one of its parts. A unique part (a seat, a back) is then missing as
     /// often as a whole group of identical legs, instead of once per four legs.
     Classes,
+    /// Each sample drawn one way or the other with probability ½: unique parts missing about
+    /// twice as often as with `Parts`, half as often as with `Classes`.
+    Mixed,
 }
 
 /// Where the training toolkit's `m2` foreign parts come from (`train.negative_source`).
@@ -359,8 +362,13 @@ fn draw_missing(
     rng: &mut impl Rng,
 ) -> Vec<usize> {
     let n = shape.num_parts();
+    let draw = match draw {
+        MissingDraw::Mixed if rng.random_bool(0.5) => MissingDraw::Classes,
+        MissingDraw::Mixed => MissingDraw::Parts,
+        other => other,
+    };
     let mut missing = match draw {
-        MissingDraw::Parts => {
+        MissingDraw::Parts | MissingDraw::Mixed => {
             let mut idx: Vec<usize> = (0..n).collect();
             idx.shuffle(rng);
             idx[..k.min(n)].to_vec()

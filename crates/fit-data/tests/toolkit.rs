@@ -318,6 +318,10 @@ fn class_balanced_draw_misses_each_class_equally_often() {
     }
     let parts = count(MissingDraw::Parts);
     assert!(parts[0] > 700 && parts[1] < 280, "{parts:?}");
+    // Half and half: legs (4 of 10 parts, 1 of 5 classes) about 600, the seat about 300.
+    let mixed = count(MissingDraw::Mixed);
+    assert!((520..=680).contains(&mixed[0]), "{mixed:?}");
+    assert!((240..=360).contains(&mixed[1]), "{mixed:?}");
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let d = TrainingDraw {
         missing: MissingDraw::Classes,

@@ -65,8 +65,9 @@ pub struct TrainConfig {
     pub k_max: usize,
     /// Training-toolkit parts drawn from the other assemblies of the batch (paper: m2 = 20).
     pub negatives: usize,
-    /// Missing parts drawn uniformly over the parts (`parts`, the paper) or class-balanced
-    /// (`classes`: a geometric class first, then one of its parts).
+    /// Missing parts drawn uniformly over the parts (`parts`, the paper), class-balanced
+    /// (`classes`: a geometric class first, then one of its parts) or either, per sample, with
+    /// probability ½ (`mixed`).
     pub missing: fit_data::toolkit::MissingDraw,
     /// The foreign parts pooled over the batch's other assemblies (`batch`, the paper) or
     /// taken from one of them per sample (`one_shape`, as the blended test toolkit does).
