@@ -458,10 +458,7 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
     let data = fit_data::prepared::Dataset::load(&prep, Split::Train).unwrap();
     let plan = fit_train::train::loader::TrainPlan {
         batch_size: 4,
-        k_max: 2,
-        negatives: 6,
-        missing: fit_data::toolkit::MissingDraw::Parts,
-        negative_source: fit_data::toolkit::NegativeSource::Batch,
+        draw: fit_data::toolkit::TrainingDraw::paper(2, 6),
         seed: 3,
         classes: fit_data::batch::ClassScope::Joint,
     };

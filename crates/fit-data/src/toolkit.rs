@@ -362,32 +362,29 @@ fn draw_missing(
     rng: &mut impl Rng,
 ) -> Vec<usize> {
     let n = shape.num_parts();
-    let draw = match draw {
-        MissingDraw::Mixed if rng.random_bool(0.5) => MissingDraw::Classes,
-        MissingDraw::Mixed => MissingDraw::Parts,
-        other => other,
+    let by_class = match draw {
+        MissingDraw::Parts => false,
+        MissingDraw::Classes => true,
+        MissingDraw::Mixed => rng.random_bool(0.5),
     };
-    let mut missing = match draw {
-        MissingDraw::Parts | MissingDraw::Mixed => {
-            let mut idx: Vec<usize> = (0..n).collect();
-            idx.shuffle(rng);
-            idx[..k.min(n)].to_vec()
+    let mut missing = if !by_class {
+        let mut idx: Vec<usize> = (0..n).collect();
+        idx.shuffle(rng);
+        idx[..k.min(n)].to_vec()
+    } else {
+        let mut classes: BTreeMap<i64, Vec<usize>> = BTreeMap::new();
+        for (i, &g) in shape.geo_part_ids.iter().enumerate().take(n) {
+            classes.entry(g).or_default().push(i);
         }
-        MissingDraw::Classes => {
-            let mut classes: BTreeMap<i64, Vec<usize>> = BTreeMap::new();
-            for (i, &g) in shape.geo_part_ids.iter().enumerate().take(n) {
-                classes.entry(g).or_default().push(i);
-            }
-            let mut pools: Vec<Vec<usize>> = classes.into_values().collect();
-            let mut out = Vec::with_capacity(k);
-            while out.len() < k.min(n) {
-                pools.retain(|p| !p.is_empty());
-                let c = rng.random_range(0..pools.len());
-                let j = rng.random_range(0..pools[c].len());
-                out.push(pools[c].swap_remove(j));
-            }
-            out
+        let mut pools: Vec<Vec<usize>> = classes.into_values().collect();
+        let mut out = Vec::with_capacity(k);
+        while out.len() < k.min(n) {
+            pools.retain(|p| !p.is_empty());
+            let c = rng.random_range(0..pools.len());
+            let j = rng.random_range(0..pools[c].len());
+            out.push(pools[c].swap_remove(j));
         }
+        out
     };
     missing.sort_unstable();
     missing

@@ -303,25 +303,33 @@ fn check_ks(ks: &[usize], data: &Dataset, split: Split) -> Result<()> {
     Ok(())
 }
 
-/// Refuses to replace an earlier table of other settings (its rows' k × toolkit) unless
-/// `--force`; the same settings are a re-evaluation and replace it.
-fn check_overwrite(file: &std::path::Path, rows: &[tables::Row], force: bool) -> Result<()> {
+/// The earlier table in `file`: `None` when there is none, an error when the file is not a
+/// fit-eval table.
+fn earlier_table(file: &std::path::Path) -> Result<Option<Vec<tables::Row>>> {
     let Ok(text) = std::fs::read_to_string(file) else {
-        return Ok(());
+        return Ok(None);
     };
-    let Ok(old) = serde_json::from_str::<Vec<tables::Row>>(&text) else {
-        bail!(
+    match serde_json::from_str::<Vec<tables::Row>>(&text) {
+        Ok(rows) => Ok(Some(rows)),
+        Err(_) => bail!(
             "{} exists and is not a fit-eval table; move it away or pick another --out",
             file.display()
-        );
-    };
-    let settings = |rows: &[tables::Row]| {
-        let mut v: Vec<String> = rows.iter().map(tables::Row::setting).collect();
+        ),
+    }
+}
+
+/// Refuses, unless `--force`, when the earlier table's settings `was` differ from this
+/// evaluation's `now` (each sorted and deduplicated here).
+fn refuse_other_settings(
+    file: &std::path::Path,
+    mut was: Vec<String>,
+    mut now: Vec<String>,
+    force: bool,
+) -> Result<()> {
+    for v in [&mut was, &mut now] {
         v.sort();
         v.dedup();
-        v
-    };
-    let (was, now) = (settings(&old), settings(rows));
+    }
     if was != now && !force {
         bail!(
             "{} holds another evaluation ({}); this one is {}: pass --force to replace it, or \
@@ -332,6 +340,16 @@ fn check_overwrite(file: &std::path::Path, rows: &[tables::Row], force: bool) ->
         );
     }
     Ok(())
+}
+
+/// Refuses to replace an earlier table of other settings (its rows' k × toolkit × samples)
+/// unless `--force`; the same settings are a re-evaluation and replace it.
+fn check_overwrite(file: &std::path::Path, rows: &[tables::Row], force: bool) -> Result<()> {
+    let Some(old) = earlier_table(file)? else {
+        return Ok(());
+    };
+    let settings = |rows: &[tables::Row]| rows.iter().map(tables::Row::setting).collect();
+    refuse_other_settings(file, settings(&old), settings(rows), force)
 }
 
 /// The same refusal as [`check_overwrite`], before anything is evaluated: an earlier Table 1
@@ -347,37 +365,18 @@ fn precheck_overwrite(
     if table != 1 || force {
         return Ok(());
     }
-    let Ok(text) = std::fs::read_to_string(file) else {
+    let Some(old) = earlier_table(file)? else {
         return Ok(());
     };
-    let Ok(old) = serde_json::from_str::<Vec<tables::Row>>(&text) else {
-        return check_overwrite(file, &[], force);
-    };
-    let mut was: Vec<(usize, String)> = old.iter().map(|r| (r.k, r.group.clone())).collect();
-    let mut now: Vec<(usize, String)> = ks
+    let was = old
         .iter()
-        .flat_map(|&k| kinds.iter().map(move |t| (k, t.name().to_string())))
+        .map(|r| format!("k = {} {}", r.k, r.group))
         .collect();
-    for v in [&mut was, &mut now] {
-        v.sort();
-        v.dedup();
-    }
-    if was != now {
-        let show = |v: &[(usize, String)]| {
-            v.iter()
-                .map(|(k, t)| format!("k = {k} {t}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        bail!(
-            "{} holds another evaluation ({}); this one is {}: pass --force to replace it, or \
-             --out DIR to write elsewhere",
-            file.display(),
-            show(&was),
-            show(&now)
-        );
-    }
-    Ok(())
+    let now = ks
+        .iter()
+        .flat_map(|&k| kinds.iter().map(move |t| format!("k = {k} {}", t.name())))
+        .collect();
+    refuse_other_settings(file, was, now, force)
 }
 
 /// Writes `OUT/STEM.json` and `.csv` (after [`check_overwrite`]).

@@ -31,7 +31,7 @@ use burn::train::{
 
 use fit_data::partnet::Split;
 use fit_data::prepared::Dataset;
-use fit_data::toolkit::ToolkitKind;
+use fit_data::toolkit::{ToolkitKind, TrainingDraw};
 
 use crate::config::Config;
 use crate::eval::calibration;
@@ -396,10 +396,12 @@ fn loaders(
     let t = &cfg.train;
     let plan = TrainPlan {
         batch_size: t.batch_size,
-        k_max: t.k_max,
-        negatives: t.negatives,
-        missing: t.missing,
-        negative_source: t.negative_source,
+        draw: TrainingDraw {
+            k_max: t.k_max,
+            negatives: t.negatives,
+            missing: t.missing,
+            source: t.negative_source,
+        },
         seed: t.seed,
         classes: cfg.model.class_scope,
     };

@@ -28,21 +28,15 @@ use rand_chacha::ChaCha8Rng;
 use fit_data::batch::Batch;
 use fit_data::prepare::stable_hash;
 use fit_data::prepared::PreparedShape;
-use fit_data::toolkit::{MissingDraw, NegativeSource, Sample, TrainingDraw, training_samples_with};
+use fit_data::toolkit::{Sample, TrainingDraw, training_samples_with};
 
 /// What the training loader needs besides the shapes.
 #[derive(Debug, Clone)]
 pub struct TrainPlan {
     /// Assemblies per (global) batch.
     pub batch_size: usize,
-    /// Missing parts are drawn from 1..=k_max.
-    pub k_max: usize,
-    /// Training-toolkit parts from the other assemblies of the batch (m2).
-    pub negatives: usize,
-    /// How the missing parts are drawn.
-    pub missing: MissingDraw,
-    /// Where the foreign parts come from.
-    pub negative_source: NegativeSource,
+    /// How each assembly's missing parts and training toolkit are drawn.
+    pub draw: TrainingDraw,
     /// Seed of shuffling, sampling and dropout.
     pub seed: u64,
     /// The model's part-aware class scope (`model.class_scope`).
@@ -153,13 +147,7 @@ pub fn batch_samples(
     chunk: &[usize],
 ) -> Vec<Sample> {
     let mut rng = ChaCha8Rng::seed_from_u64(step_seed(b"batch", plan.seed, epoch, index));
-    let draw = TrainingDraw {
-        k_max: plan.k_max,
-        negatives: plan.negatives,
-        missing: plan.missing,
-        source: plan.negative_source,
-    };
-    training_samples_with(shapes, chunk, &draw, &mut rng)
+    training_samples_with(shapes, chunk, &plan.draw, &mut rng)
 }
 
 struct TrainIter<'a> {
