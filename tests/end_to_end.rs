@@ -461,6 +461,7 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
         draw: fit_data::toolkit::TrainingDraw::paper(2, 6),
         seed: 3,
         classes: fit_data::batch::ClassScope::Joint,
+        frame: fit_data::frame::Frame::Shape,
     };
     let samples = fit_train::train::loader::batch_samples(&data.shapes, &plan, 1, 0, &[0, 1, 2, 3]);
     let batch = Batch::collate(&data.shapes, &samples);
@@ -468,8 +469,12 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
     // A checkpoint written on the CPU ...
     let cpu = fit_train::device::parse("cpu").unwrap().autodiff();
     cpu.seed(7);
+    let validation = fit_train::train::trainee::Validation {
+        batch: 8,
+        ..Default::default()
+    };
     let trainee =
-        fit_train::train::checkpoint::trainee(&cfg.model, &cfg.loss, 8, false, &cpu).unwrap();
+        fit_train::train::checkpoint::trainee(&cfg.model, &cfg.loss, validation, &cpu).unwrap();
     let run = tmp.path().join("run");
     std::fs::create_dir_all(fit_train::train::checkpoint::dir(&run)).unwrap();
     std::fs::write(run.join("config.toml"), &text).unwrap();
@@ -950,4 +955,133 @@ fn baselines_train_and_evaluate_through_the_same_binaries() {
             "{kind}"
         );
     }
+}
+
+/// `train.frame = "given"`: the training loader shows each sample re-normalised by its given
+/// parts' box. Checked against the same batch in the prepared frame: the given parts span a
+/// unit diagonal about the origin, and every target and candidate is the prepared one moved
+/// and scaled by that box (recomputed here from the prepared batch's own given points).
+#[test]
+fn given_frame_training_batches_are_the_prepared_ones_renormalised() {
+    use burn::data::dataloader::DataLoader;
+    use fit_data::frame::Frame;
+    use fit_train::train::loader::{TrainLoader, TrainPlan};
+
+    let tmp = tempfile::tempdir().unwrap();
+    let prep = prepared(tmp.path());
+    let data = fit_data::prepared::Dataset::load(&prep, Split::Train).unwrap();
+    let shapes = std::sync::Arc::new(data.shapes);
+    let first = |frame| {
+        let plan = TrainPlan {
+            batch_size: 4,
+            draw: fit_data::toolkit::TrainingDraw::paper(2, 6),
+            seed: 3,
+            classes: fit_data::batch::ClassScope::Joint,
+            frame,
+        };
+        let loader = TrainLoader::new(shapes.clone(), plan, 1, burn::train::Interrupter::new());
+        let item = loader.iter().next().unwrap().unwrap();
+        item.batch.unwrap()
+    };
+    let (shape, given) = (first(Frame::Shape), first(Frame::Given));
+    assert_eq!((shape.size, shape.max_given), (given.size, given.max_given));
+    let n = shape.points;
+    let close = |a: f32, b: f32| (a - b).abs() < 1e-4 * (1.0 + a.abs().max(b.abs()));
+    let mut rescaled = 0;
+    for b in 0..shape.size {
+        // The given parts' box in the prepared batch.
+        let pts = |batch: &fit_data::batch::Batch| -> Vec<[f32; 3]> {
+            (0..batch.max_given)
+                .filter(|&g| batch.given_mask[b * batch.max_given + g] > 0.5)
+                .flat_map(|g| (0..n).map(move |i| (g, i)))
+                .map(|(g, i)| {
+                    let o = ((b * batch.max_given + g) * n + i) * 3;
+                    [
+                        batch.given_points[o],
+                        batch.given_points[o + 1],
+                        batch.given_points[o + 2],
+                    ]
+                })
+                .collect()
+        };
+        let box_of = |p: &[[f32; 3]]| {
+            let lo: Vec<f32> = (0..3)
+                .map(|a| p.iter().map(|q| q[a]).fold(f32::MAX, f32::min))
+                .collect();
+            let hi: Vec<f32> = (0..3)
+                .map(|a| p.iter().map(|q| q[a]).fold(f32::MIN, f32::max))
+                .collect();
+            let centre: Vec<f32> = (0..3).map(|a| 0.5 * (lo[a] + hi[a])).collect();
+            let diag = (0..3).map(|a| (hi[a] - lo[a]).powi(2)).sum::<f32>().sqrt();
+            (centre, diag)
+        };
+        let (c, s) = box_of(&pts(&shape));
+        let (c_given, s_given) = box_of(&pts(&given));
+        assert!(c_given.iter().all(|v| v.abs() < 1e-4), "{c_given:?}");
+        assert!(close(s_given, 1.0), "{s_given}");
+        if (s - 1.0).abs() > 0.01 {
+            rescaled += 1;
+        }
+        // Missing parts' poses: translation (t − c) / s, rotation unchanged; clouds / s.
+        let real =
+            (0..shape.max_missing).filter(|k| shape.missing_mask[b * shape.max_missing + k] > 0.5);
+        for k in real {
+            let o = (b * shape.max_missing + k) * 7;
+            for (a, centre) in c.iter().enumerate() {
+                let want = (shape.missing_poses[o + a] - centre) / s;
+                assert!(close(given.missing_poses[o + a], want), "{b} {k} {a}");
+            }
+            for a in 3..7 {
+                assert_eq!(given.missing_poses[o + a], shape.missing_poses[o + a]);
+            }
+        }
+        let per = shape.max_candidates * n * 3;
+        for i in b * per..(b + 1) * per {
+            assert!(close(given.cand_points[i], shape.cand_points[i] / s));
+        }
+        assert_eq!(given.cand_correct, shape.cand_correct);
+    }
+    // The prepared frame is the complete shape's box, so the given parts' box differs.
+    assert!(rescaled > 0, "no sample changed scale");
+}
+
+/// A run trained in the given parts' frame (`train.frame = "given"`) is evaluated in that frame
+/// by default; `--frame` picks the other one, and its tables get the frame in their name.
+#[test]
+fn given_frame_run_is_evaluated_in_its_own_frame_by_default() {
+    let tmp = tempfile::tempdir().unwrap();
+    let prep = prepared(tmp.path());
+    let out = tmp.path().join("given");
+    let (_, text) = tiny(&prep, &out, "");
+    let cfg_path = tmp.path().join("tiny.toml");
+    std::fs::write(&cfg_path, text).unwrap();
+    bin("fit-train")
+        .args(["--quiet", "--set", "train.frame=\"given\"", "--config"])
+        .arg(&cfg_path)
+        .succeeds();
+    let recorded = Config::load(&out.join("config.toml")).unwrap();
+    assert_eq!(recorded.train.frame, fit_data::frame::Frame::Given);
+    let eval = |extra: &[&str]| {
+        bin("fit-eval")
+            .args([
+                "--quiet",
+                "--k",
+                "1",
+                "--toolkit",
+                "original",
+                "--checkpoint",
+            ])
+            .arg(&out)
+            .args(extra)
+            .succeeds()
+    };
+    eval(&[]);
+    eval(&["--frame", "shape"]);
+    let mut tables: Vec<String> = std::fs::read_dir(out.join("eval"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".json"))
+        .collect();
+    tables.sort();
+    assert_eq!(tables, ["table1-test-shape.json", "table1-test.json"]);
 }

@@ -72,6 +72,10 @@ pub struct TrainConfig {
     /// The foreign parts pooled over the batch's other assemblies (`batch`, the paper) or
     /// taken from one of them per sample (`one_shape`, as the blended test toolkit does).
     pub negative_source: fit_data::toolkit::NegativeSource,
+    /// The frame training and validation samples are shown in: `shape` (the prepared frame,
+    /// the complete shape's box; the paper's) or `given` (each sample re-normalised by its
+    /// given parts' box, the only frame `fit-complete` can compute for a user's assembly).
+    pub frame: fit_data::frame::Frame,
     /// Seed of initialisation, shuffling, sampling and dropout.
     pub seed: u64,
     /// At most this many validation samples (k = 1, original toolkit) per epoch; 0 = all.
@@ -161,6 +165,7 @@ impl Default for TrainConfig {
             negatives: 20,
             missing: fit_data::toolkit::MissingDraw::Parts,
             negative_source: fit_data::toolkit::NegativeSource::Batch,
+            frame: fit_data::frame::Frame::Shape,
             seed: 0,
             val_samples: 500,
             max_train_shapes: 0,

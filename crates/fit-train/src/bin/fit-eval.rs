@@ -68,10 +68,11 @@ struct Cli {
     known_parts: bool,
     /// The frame the model sees each sample in: `shape` (the prepared frame, the complete
     /// shape's box; the paper's) or `given` (re-normalised by the given parts' box, as
-    /// fit-complete must normalise a user's assembly). Scores are taken in the prepared frame
-    /// either way; with `given` the tables are written as tableN-SPLIT-given.{json,csv}.
-    #[arg(long, default_value = "shape", value_parser = parse_frame)]
-    frame: Frame,
+    /// fit-complete must normalise a user's assembly) [default: the frame the run trained in,
+    /// `train.frame`]. Scores are taken in the prepared frame either way; in a frame other
+    /// than the run's the tables are written as tableN-SPLIT-FRAME.{json,csv}.
+    #[arg(long, value_parser = parse_frame)]
+    frame: Option<Frame>,
     /// Evaluate at most this many samples per setting (spread evenly); 0 = all.
     #[arg(long, default_value_t = 0)]
     max_samples: usize,
@@ -183,9 +184,11 @@ struct Plan {
     kinds: Vec<ToolkitKind>,
     source: Source,
     known_parts: bool,
+    /// The frame the model sees the samples in.
+    frame: Frame,
     /// Folder of the tables (and the pictures by default).
     out: PathBuf,
-    /// `tableN-SPLIT[-given]`.
+    /// `tableN-SPLIT[-FRAME]`.
     stem: String,
     /// The title line of the printed table.
     title: String,
@@ -233,10 +236,16 @@ fn plan(cli: &Cli) -> Result<Plan> {
             (Source::Checkpoint(r), _) => r.run.join("eval"),
             (_, b) => PathBuf::from("runs/eval").join(b.clone().unwrap_or_default()),
         });
-    let suffix = if cli.frame == Frame::Given {
-        "-given"
-    } else {
-        ""
+    // A baseline has no run, so no frame of its own: the prepared one.
+    let own_frame = match &source {
+        Source::Checkpoint(r) => r.frame,
+        _ => Frame::Shape,
+    };
+    let frame = cli.frame.unwrap_or(own_frame);
+    let suffix = match frame {
+        f if f == own_frame => "",
+        Frame::Given => "-given",
+        Frame::Shape => "-shape",
     };
     let stem = format!("table{}-{}{suffix}", cli.table, split.name());
     let title = match (&cli.baseline, cli.table) {
@@ -257,6 +266,7 @@ fn plan(cli: &Cli) -> Result<Plan> {
         kinds,
         source,
         known_parts,
+        frame,
         out,
         stem,
         title,
@@ -400,6 +410,7 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
         kinds,
         source,
         known_parts,
+        frame,
         out,
         stem,
         title,
@@ -452,7 +463,7 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
                 batch_size: cfg.eval.batch_size,
                 limit: cli.max_samples,
                 known_parts,
-                frame: cli.frame,
+                frame,
             };
             records.extend(evaluate(&predictor, &data.shapes, k, kind, run, &progress));
         }

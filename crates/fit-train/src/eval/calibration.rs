@@ -1,7 +1,8 @@
 //! `--k auto`: how many parts are missing, read off the scores. The threshold is calibrated on
 //! the validation split with the original toolkit over k = 1..=k_max (at most 3): the score
-//! cut that most often leaves exactly k candidates above it. `fit-train` stores it as
-//! `RUN/calibration.json` beside the checkpoints.
+//! cut that most often leaves exactly k candidates above it. The samples are shown in the
+//! given parts' frame, the one `fit-complete` computes for a user's assembly, whatever frame
+//! the run trained in. `fit-train` stores it as `RUN/calibration.json` beside the checkpoints.
 
 use std::path::{Path, PathBuf};
 
@@ -13,7 +14,7 @@ use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::ToolkitKind;
 use fit_model::Model;
 
-use crate::eval::{Predictor, limited_samples, predict};
+use crate::eval::{Predictor, limited_samples, predict_in};
 
 /// A calibrated threshold.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -109,7 +110,8 @@ pub fn calibrate(
             seed,
             limit.div_ceil(ks.len()),
         );
-        let preds = predict(
+        let preds = predict_in(
+            fit_data::frame::Frame::Given,
             &Predictor::Model(model, device),
             &eligible,
             &samples,

@@ -21,7 +21,7 @@ use burn::train::checkpoint::{Checkpoint, Checkpointer, CheckpointerError};
 use fit_model::{FitConfig, LossConfig, Model};
 
 use crate::config::Config;
-use crate::train::trainee::Trainee;
+use crate::train::trainee::{Trainee, Validation};
 
 /// The checkpoint folder of a run.
 pub fn dir(run: &Path) -> PathBuf {
@@ -175,6 +175,8 @@ pub struct Resolved {
     /// Whether the run was trained and validated with the missing parts known
     /// (`eval.known_parts`, the pose-only setting).
     pub known_parts: bool,
+    /// The frame the run was trained in (`train.frame`).
+    pub frame: fit_data::frame::Frame,
 }
 
 /// Resolves a run folder (its best epoch) or a `RUN/checkpoint/model-E.bpk` file.
@@ -229,6 +231,7 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
         epoch,
         model: cfg.model,
         known_parts: cfg.eval.known_parts,
+        frame: cfg.train.frame,
     })
 }
 
@@ -236,15 +239,13 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
 pub fn trainee(
     model: &FitConfig,
     loss: &LossConfig,
-    val_batch: usize,
-    known_parts: bool,
+    validation: Validation,
     device: &Device,
 ) -> Result<Trainee, fit_model::ConfigError> {
     Ok(Trainee {
         fit: model.try_init(device)?,
         loss: loss.clone(),
-        val_batch,
-        known_parts,
+        validation,
     })
 }
 
@@ -254,7 +255,13 @@ pub fn load(resolved: &Resolved, device: &Device) -> Result<Model> {
     let record = ModuleRecord::load(path).map_err(|e| {
         Error::Checkpoint(format!("{}: cannot read weights: {e:?}", path.display()))
     })?;
-    let t = trainee(&resolved.model, &LossConfig::default(), 1, false, device).map_err(|e| {
+    let t = trainee(
+        &resolved.model,
+        &LossConfig::default(),
+        Validation::default(),
+        device,
+    )
+    .map_err(|e| {
         Error::Config(format!(
             "{}: {e}",
             resolved.run.join("config.toml").display()
@@ -280,6 +287,7 @@ pub fn check_resumable(run: &Path, epoch: usize, model: &FitConfig, device: &Dev
             model_file: file(run, "model", epoch),
             model: model.clone(),
             known_parts: false,
+            frame: fit_data::frame::Frame::Shape,
         },
         device,
     )?;

@@ -41,6 +41,7 @@ use crate::train::loader::{TrainLoader, TrainPlan, ValLoader};
 use crate::train::progress::BarRenderer;
 use crate::train::run_log::{EpochRow, RunLog, read_rows, write_rows};
 use crate::train::run_metrics::*;
+use crate::train::trainee::Validation;
 
 /// Options of a run besides the config.
 #[derive(Debug, Clone)]
@@ -114,8 +115,11 @@ pub fn train(
     let model = checkpoint::trainee(
         &cfg.model,
         &cfg.loss,
-        cfg.eval.batch_size,
-        cfg.eval.known_parts,
+        Validation {
+            batch: cfg.eval.batch_size,
+            known_parts: cfg.eval.known_parts,
+            frame: t.frame,
+        },
         &ad,
     )?;
     let optim = AdamWConfig::new()
@@ -360,6 +364,7 @@ fn calibrate_best(
             model_file: checkpoint::file(out, "model", best),
             model: cfg.model.clone(),
             known_parts: cfg.eval.known_parts,
+            frame: t.frame,
         };
         let fit = checkpoint::load(&resolved, device)?;
         let cal = calibration::calibrate(
@@ -404,6 +409,7 @@ fn loaders(
         },
         seed: t.seed,
         classes: cfg.model.class_scope,
+        frame: t.frame,
     };
     let train_loader = TrainLoader::new(
         Arc::new(train_data.shapes),

@@ -26,6 +26,7 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
 use fit_data::batch::Batch;
+use fit_data::frame::{Frame, in_frame};
 use fit_data::prepare::stable_hash;
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::{Sample, TrainingDraw, training_samples_with};
@@ -41,6 +42,8 @@ pub struct TrainPlan {
     pub seed: u64,
     /// The model's part-aware class scope (`model.class_scope`).
     pub classes: fit_data::batch::ClassScope,
+    /// The frame the samples are shown in (`train.frame`).
+    pub frame: Frame,
 }
 
 /// One training step's input: a collated batch (or this device's share of it).
@@ -168,9 +171,18 @@ impl Iterator for TrainIter<'_> {
         let samples = batch_samples(&l.shapes, &l.plan, self.epoch, self.index, &chunk);
         let (lo, hi) = l.bounds(samples.len());
         self.done += hi - lo;
+        let collate = || {
+            let mine = &samples[lo..hi];
+            if l.plan.frame == Frame::Shape {
+                return Batch::collate_with(&l.shapes, mine, l.plan.classes);
+            }
+            // Each sample's shapes re-normalised by its given parts (targets included, so
+            // the loss is taken in the frame the model sees).
+            let (local, moved, _) = in_frame(&l.shapes, mine, l.plan.frame);
+            Batch::collate_with(&local, &moved, l.plan.classes)
+        };
         let item = TrainItem {
-            batch: (hi > lo)
-                .then(|| Batch::collate_with(&l.shapes, &samples[lo..hi], l.plan.classes)),
+            batch: (hi > lo).then(collate),
             epoch: self.epoch,
             index: self.index,
             weight: (hi - lo) as f32 / samples.len().max(1) as f32,

@@ -9,6 +9,7 @@ use burn::tensor::ExecutionError;
 use burn::train::metric::ItemLazy;
 use burn::train::{InferenceStep, TrainOutput, TrainStep};
 
+use fit_data::frame::Frame;
 use fit_data::toolkit::ToolkitKind;
 use fit_model::loss::LossTerms;
 use fit_model::matcher::match_output;
@@ -27,12 +28,30 @@ pub struct Trainee {
     /// Loss weights and matching settings.
     #[module(skip)]
     pub loss: LossConfig,
-    /// Samples per forward pass in validation.
+    /// How validation predicts.
     #[module(skip)]
-    pub val_batch: usize,
-    /// Validate with the missing parts known (`eval.known_parts`, the pose-only setting).
-    #[module(skip)]
+    pub validation: Validation,
+}
+
+/// How the validation step predicts.
+#[derive(Debug, Clone, Copy)]
+pub struct Validation {
+    /// Samples per forward pass.
+    pub batch: usize,
+    /// The missing parts are known (`eval.known_parts`, the pose-only setting).
     pub known_parts: bool,
+    /// The frame the model sees the samples in (`train.frame`, as in training).
+    pub frame: Frame,
+}
+
+impl Default for Validation {
+    fn default() -> Self {
+        Validation {
+            batch: 1,
+            known_parts: false,
+            frame: Frame::Shape,
+        }
+    }
 }
 
 /// What one training step reports.
@@ -119,10 +138,10 @@ impl InferenceStep for Trainee {
             &Predictor::Model(&self.fit, &device),
             &item.shapes,
             &item.samples,
-            self.val_batch,
+            self.validation.batch,
             ToolkitKind::Original,
-            self.known_parts,
-            fit_data::frame::Frame::Shape,
+            self.validation.known_parts,
+            self.validation.frame,
         );
         ValStepOutput {
             metrics: records.into_iter().map(|r| r.metrics).collect(),
