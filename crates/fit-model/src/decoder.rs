@@ -1,19 +1,23 @@
 //! The decoder: candidates as queries; self-attention among the candidates (switchable), then
 //! cross-attention to the memory of the given parts, then a feed-forward block (post-norm).
+//! The DGL baseline has graph messages in place of both attentions (`relation.rs`).
 
-use burn::nn::attention::{MhaInput, MultiHeadAttention};
+use burn::nn::attention::MultiHeadAttention;
 use burn::nn::transformer::PositionWiseFeedForward;
 use burn::nn::{Dropout, LayerNorm};
 use burn::prelude::*;
 
 use crate::encoder::{LayerShape, residual};
+use crate::relation::{GraphRelation, relate};
 
 /// One decoder layer.
 #[derive(Module, Debug)]
 pub struct DecoderLayer {
     self_attention: Option<MultiHeadAttention>,
+    self_graph: Option<GraphRelation>,
     norm_self: Option<LayerNorm>,
-    cross_attention: MultiHeadAttention,
+    cross_attention: Option<MultiHeadAttention>,
+    cross_graph: Option<GraphRelation>,
     norm_cross: LayerNorm,
     ffn: PositionWiseFeedForward,
     norm_ffn: LayerNorm,
@@ -24,10 +28,17 @@ pub struct DecoderLayer {
 impl DecoderLayer {
     /// Builds a layer; `self_attention` switches the candidates' self-attention.
     pub fn new(shape: &LayerShape, self_attention: bool, device: &Device) -> DecoderLayer {
+        let (self_attn, self_graph) = match self_attention {
+            true => shape.relation(device),
+            false => (None, None),
+        };
+        let (cross_attention, cross_graph) = shape.relation(device);
         DecoderLayer {
-            self_attention: self_attention.then(|| shape.attention(device)),
+            self_attention: self_attn,
+            self_graph,
             norm_self: self_attention.then(|| shape.norm(device)),
-            cross_attention: shape.attention(device),
+            cross_attention,
+            cross_graph,
             norm_cross: shape.norm(device),
             ffn: shape.ffn(device),
             norm_ffn: shape.norm(device),
@@ -45,18 +56,28 @@ impl DecoderLayer {
         memory: Tensor<3>,
         memory_pad: Tensor<2, Bool>,
     ) -> Tensor<3> {
-        let q = match (&self.self_attention, &self.norm_self) {
-            (Some(attn), Some(norm)) => residual(self.norm_first, norm, q, |h| {
-                let a = attn.forward(MhaInput::self_attn(h).mask_pad(q_pad));
-                self.dropout.forward(a.context)
+        let q = match &self.norm_self {
+            Some(norm) => residual(self.norm_first, norm, q, |h| {
+                let a = relate(
+                    self.self_attention.as_ref(),
+                    self.self_graph.as_ref(),
+                    h.clone(),
+                    h,
+                    q_pad,
+                );
+                self.dropout.forward(a)
             }),
-            _ => q,
+            None => q,
         };
         let q = residual(self.norm_first, &self.norm_cross, q, |h| {
-            let a = self
-                .cross_attention
-                .forward(MhaInput::new(h, memory.clone(), memory).mask_pad(memory_pad));
-            self.dropout.forward(a.context)
+            let a = relate(
+                self.cross_attention.as_ref(),
+                self.cross_graph.as_ref(),
+                h,
+                memory.clone(),
+                memory_pad,
+            );
+            self.dropout.forward(a)
         });
         residual(self.norm_first, &self.norm_ffn, q, |h| {
             self.dropout.forward(self.ffn.forward(h))

@@ -1,11 +1,14 @@
-//! The encoder: self-attention over the given parts. With pose concatenation on, each layer's
+//! The encoder: self-attention (or, for the DGL baseline, graph messages; `relation.rs`) over
+//! the given parts. With pose concatenation on, each layer's
 //! input is `[feature ; pose]` (7 more channels) projected back to the model width, and the
 //! memory handed to the decoder is `[encoder output ; pose]` projected likewise.
 
-use burn::nn::attention::{MhaInput, MultiHeadAttention, MultiHeadAttentionConfig};
+use burn::nn::attention::MultiHeadAttention;
 use burn::nn::transformer::{PositionWiseFeedForward, PositionWiseFeedForwardConfig};
 use burn::nn::{Dropout, DropoutConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig, Relu};
 use burn::prelude::*;
+
+use crate::relation::{GraphRelation, RelationKind, relate, relation_modules};
 
 /// Shape of one encoder or decoder layer.
 #[derive(Debug, Clone, Copy)]
@@ -26,13 +29,23 @@ pub struct LayerShape {
     pub pose_mlp: usize,
     /// Fourier octaves of the translation fed to the pose MLP (see [`PoseMlp`]).
     pub pose_frequencies: usize,
+    /// Attention (FiT) or graph messages (the DGL baseline) between slots.
+    pub relation: RelationKind,
 }
 
 impl LayerShape {
-    pub(crate) fn attention(&self, device: &Device) -> MultiHeadAttention {
-        MultiHeadAttentionConfig::new(self.d_model, self.heads)
-            .with_dropout(self.dropout)
-            .init(device)
+    /// The relation modules of one layer slot (one of the two is built).
+    pub(crate) fn relation(
+        &self,
+        device: &Device,
+    ) -> (Option<MultiHeadAttention>, Option<GraphRelation>) {
+        relation_modules(
+            self.relation,
+            self.d_model,
+            self.heads,
+            self.dropout,
+            device,
+        )
     }
     pub(crate) fn norm(&self, device: &Device) -> LayerNorm {
         LayerNormConfig::new(self.d_model).init(device)
@@ -129,11 +142,12 @@ pub(crate) fn with_pose(proj: &Linear, x: Tensor<3>, pose: Tensor<3>) -> Tensor<
     proj.forward(Tensor::cat(vec![x, pose], 2))
 }
 
-/// One post-norm self-attention layer, optionally pose-aware.
+/// One self-attention (or graph) layer, optionally pose-aware.
 #[derive(Module, Debug)]
 pub struct EncoderLayer {
     pose_in: Option<Linear>,
-    attention: MultiHeadAttention,
+    attention: Option<MultiHeadAttention>,
+    graph: Option<GraphRelation>,
     norm_attention: LayerNorm,
     ffn: PositionWiseFeedForward,
     norm_ffn: LayerNorm,
@@ -144,9 +158,11 @@ pub struct EncoderLayer {
 impl EncoderLayer {
     /// Builds a layer; `pose_aware` adds the pose projection at its input.
     pub fn new(shape: &LayerShape, pose_aware: bool, device: &Device) -> EncoderLayer {
+        let (attention, graph) = shape.relation(device);
         EncoderLayer {
             pose_in: pose_aware.then(|| shape.pose_projection(device)),
-            attention: shape.attention(device),
+            attention,
+            graph,
             norm_attention: shape.norm(device),
             ffn: shape.ffn(device),
             norm_ffn: shape.norm(device),
@@ -163,8 +179,14 @@ impl EncoderLayer {
             None => x,
         };
         let x = residual(self.norm_first, &self.norm_attention, x, |h| {
-            let a = self.attention.forward(MhaInput::self_attn(h).mask_pad(pad));
-            self.dropout.forward(a.context)
+            let a = relate(
+                self.attention.as_ref(),
+                self.graph.as_ref(),
+                h.clone(),
+                h,
+                pad,
+            );
+            self.dropout.forward(a)
         });
         residual(self.norm_first, &self.norm_ffn, x, |h| {
             self.dropout.forward(self.ffn.forward(h))

@@ -7,13 +7,14 @@ use serde::{Deserialize, Serialize};
 pub use fit_data::batch::ClassScope;
 
 use crate::anchor::AnchorTranslation;
-use crate::baselines::{Complement, DglStyle, GlobalFeature};
+use crate::baselines::{Complement, GlobalFeature};
 use crate::decoder::Decoder;
 use crate::encoder::{Encoder, LayerShape, PoseInputs};
 use crate::heads::{Mlp3, pose_from_raw};
 use crate::input::FitInput;
 use crate::pointnet::{PointNet, PointNetConfig, per_slot};
 use crate::position::PartPositionEncoding;
+use crate::relation::RelationKind;
 
 /// Where the given parts' poses are concatenated (paper Table 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -62,8 +63,8 @@ pub enum ModelKind {
     /// Embeddings of the shape and of each candidate, scored by similarity (after Sung et al.
     /// 2017).
     Complement,
-    /// Iterative message passing over given parts and candidates with pose refinement (after
-    /// Zhan et al. 2020).
+    /// FiT with graph message passing in place of its self- and cross-attention modules
+    /// (after Zhan et al. 2020, as the paper adapts it).
     Dgl,
 }
 
@@ -94,8 +95,6 @@ pub struct FitConfig {
     pub decoder_self_attention: bool,
     /// Hidden width of the two predictors (paper: 256).
     pub head_hidden: usize,
-    /// Message-passing iterations of the `dgl` baseline (DGL: 5).
-    pub graph_iterations: usize,
     /// Pre-norm transformer layers (`false`: post-norm, the original transformer's, as the
     /// paper's "standard transformer").
     pub norm_first: bool,
@@ -132,7 +131,6 @@ impl Default for FitConfig {
             decoder_self_attention: true,
             head_hidden: 256,
             kind: ModelKind::Fit,
-            graph_iterations: 5,
             class_scope: ClassScope::Joint,
             norm_first: false,
             pose_mlp: 0,
@@ -193,11 +191,6 @@ impl FitConfig {
                     .into(),
             ));
         }
-        if self.kind == ModelKind::Dgl && self.graph_iterations == 0 {
-            return Err(ConfigError(
-                "model.graph_iterations must be positive for the dgl model".into(),
-            ));
-        }
         Ok(())
     }
 
@@ -219,7 +212,7 @@ impl FitConfig {
             ModelKind::Fit => Network::Fit(Fit::new(self, device)),
             ModelKind::GlobalFeature => Network::GlobalFeature(GlobalFeature::new(self, device)),
             ModelKind::Complement => Network::Complement(Complement::new(self, device)),
-            ModelKind::Dgl => Network::Dgl(DglStyle::new(self, device)),
+            ModelKind::Dgl => Network::Dgl(Fit::new(self, device)),
         };
         Model {
             net,
@@ -252,8 +245,8 @@ pub enum Network {
     GlobalFeature(GlobalFeature),
     /// The Complement baseline.
     Complement(Complement),
-    /// The DGL-style baseline.
-    Dgl(DglStyle),
+    /// The DGL baseline: FiT with graph relations ([`RelationKind::Graph`]).
+    Dgl(Fit),
 }
 
 impl Model {
@@ -362,8 +355,12 @@ impl FitOutput {
 }
 
 impl Fit {
-    /// Builds FiT from a config (whatever its `kind`).
+    /// Builds FiT from a config: with attention, or with graph relations for `kind = dgl`.
     pub fn new(cfg: &FitConfig, device: &Device) -> Fit {
+        let relation = match cfg.kind {
+            ModelKind::Dgl => RelationKind::Graph,
+            _ => RelationKind::Attention,
+        };
         let shape = LayerShape {
             d_model: cfg.d_model(),
             heads: cfg.heads,
@@ -372,6 +369,7 @@ impl Fit {
             norm_first: cfg.norm_first,
             pose_mlp: cfg.pose_mlp,
             pose_frequencies: cfg.pose_frequencies,
+            relation,
         };
         let (layers, memory) = match cfg.pose_concat {
             PoseConcat::None => (false, false),
@@ -515,6 +513,7 @@ mod tests {
             norm_first: false,
             pose_mlp: 0,
             pose_frequencies: 0,
+            relation: RelationKind::Attention,
         };
         let refine = Refinement::new(&shape, &cfg, &device);
         let d = cfg.d_model();

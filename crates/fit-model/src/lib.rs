@@ -30,6 +30,7 @@ pub mod loss;
 pub mod matcher;
 pub mod pointnet;
 pub mod position;
+pub mod relation;
 
 pub use fit::{ClassScope, ConfigError, Fit, FitConfig, FitOutput, Model, ModelKind, Network};
 pub use input::FitInput;

@@ -7,15 +7,14 @@
 //! - [`Complement`]: embeddings of the incomplete shape and of each candidate, scored by their
 //!   similarity and trained contrastively (the missing parts against the rest of the toolkit);
 //!   a placement head for the pose.
-//! - [`DglStyle`]: iterative message passing over the given parts and the candidates, each
-//!   candidate's pose re-predicted at every iteration and fed back.
+//!
+//! The DGL baseline is FiT itself with graph relations in place of attention
+//! ([`crate::relation`], `model.kind = "dgl"`), as the paper builds it.
 
 mod complement;
-mod dgl;
 mod global_feature;
 
 pub use complement::Complement;
-pub use dgl::{DglStyle, GraphStep};
 pub use global_feature::GlobalFeature;
 
 use burn::prelude::*;
