@@ -1,5 +1,6 @@
 //! The Complement baseline (after Sung et al. 2017, "ComplementMe"): the incomplete shape and
-//! each candidate are embedded in one space, and a candidate's score is the (scaled) cosine
+//! each candidate (its PointNet feature and, as FiT's candidates, its part-aware encoding) are
+//! embedded in one space, and a candidate's score is the (scaled) cosine
 //! similarity of the two embeddings. Trained with L_c, that is a binary contrastive objective:
 //! the matched missing parts are the positives, the rest of the toolkit the negatives. A
 //! placement head predicts the pose from the shape and candidate features.
@@ -10,11 +11,12 @@
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 
-use super::{shape_feature, with_shape};
+use super::{candidate_features, position_encoding, shape_feature, with_shape};
 use crate::FitInput;
 use crate::fit::{FitConfig, FitOutput};
 use crate::heads::{Mlp3, pose_from_raw};
-use crate::pointnet::{PointNet, PointNetConfig, per_slot};
+use crate::pointnet::{PointNet, PointNetConfig};
+use crate::position::PartPositionEncoding;
 
 /// Logit of a cosine similarity of 1 (a temperature of 0.1).
 pub const SIMILARITY_SCALE: f32 = 10.0;
@@ -27,6 +29,7 @@ pub struct Complement {
     shape_embedding: Linear,
     part_embedding: Linear,
     pose_head: Mlp3,
+    position: Option<PartPositionEncoding>,
 }
 
 fn unit(x: Tensor<3>) -> Tensor<3> {
@@ -44,8 +47,12 @@ impl Complement {
             .init(device)
         };
         let (shape_net, part_net) = (net(), net());
-        let (ds, dp) = (shape_net.out_dim(), part_net.out_dim());
+        let (ds, dp) = (
+            shape_net.out_dim(),
+            part_net.out_dim() + 2 * cfg.position_dim,
+        );
         Complement {
+            position: position_encoding(cfg, device),
             shape_embedding: LinearConfig::new(ds, cfg.head_hidden).init(device),
             part_embedding: LinearConfig::new(dp, cfg.head_hidden).init(device),
             pose_head: Mlp3::new(ds + dp, cfg.head_hidden, 7, device),
@@ -60,12 +67,7 @@ impl Complement {
     pub fn forward(&self, input: &FitInput) -> FitOutput {
         let [b, c] = input.cand_pad.dims();
         let shape = shape_feature(&self.shape_net, input);
-        let cands = per_slot(
-            &self.part_net.forward_clouds(input.clouds.clone()),
-            input.cand_cloud.clone(),
-            b,
-            c,
-        );
+        let cands = candidate_features(&self.part_net, self.position.as_ref(), input);
         let es = unit(
             self.shape_embedding
                 .forward(shape.clone().unsqueeze_dim::<3>(1)),

@@ -1,14 +1,16 @@
 //! The global-feature baseline (the paper's "Single Image" row, on point clouds): the
-//! incomplete shape is one PointNet feature, each candidate another; their concatenation goes
-//! through MLP heads for the score and the pose. Nothing relates the parts to one another.
+//! incomplete shape is one PointNet feature, each candidate another (with the candidate's
+//! part-aware encoding, as FiT's candidates carry it); their concatenation goes through MLP
+//! heads for the score and the pose. Nothing relates the parts to one another.
 
 use burn::prelude::*;
 
-use super::{shape_feature, with_shape};
+use super::{candidate_features, position_encoding, shape_feature, with_shape};
 use crate::FitInput;
 use crate::fit::{FitConfig, FitOutput};
 use crate::heads::{Mlp3, pose_from_raw};
-use crate::pointnet::{PointNet, PointNetConfig, per_slot};
+use crate::pointnet::{PointNet, PointNetConfig};
+use crate::position::PartPositionEncoding;
 
 /// Shape PointNet, part PointNet, two MLP heads.
 #[derive(Module, Debug)]
@@ -17,6 +19,7 @@ pub struct GlobalFeature {
     part_net: PointNet,
     score_head: Mlp3,
     pose_head: Mlp3,
+    position: Option<PartPositionEncoding>,
 }
 
 impl GlobalFeature {
@@ -29,8 +32,9 @@ impl GlobalFeature {
             .init(device)
         };
         let (shape_net, part_net) = (net(), net());
-        let d = shape_net.out_dim() + part_net.out_dim();
+        let d = shape_net.out_dim() + part_net.out_dim() + 2 * cfg.position_dim;
         GlobalFeature {
+            position: position_encoding(cfg, device),
             shape_net,
             part_net,
             score_head: Mlp3::new(d, cfg.head_hidden, 1, device),
@@ -44,12 +48,7 @@ impl GlobalFeature {
     pub fn forward(&self, input: &FitInput) -> FitOutput {
         let [b, c] = input.cand_pad.dims();
         let shape = shape_feature(&self.shape_net, input);
-        let cands = per_slot(
-            &self.part_net.forward_clouds(input.clouds.clone()),
-            input.cand_cloud.clone(),
-            b,
-            c,
-        );
+        let cands = candidate_features(&self.part_net, self.position.as_ref(), input);
         let x = with_shape(shape.clone(), cands);
         let logits = self.score_head.forward(x.clone()).reshape([b, c]);
         FitOutput {

@@ -3,8 +3,9 @@
 //! leaves out of its original):
 //!
 //! - [`GlobalFeature`]: one PointNet feature of the whole incomplete shape, concatenated with each
-//!   candidate's feature; MLP heads. No part-level relations.
-//! - [`Complement`]: embeddings of the incomplete shape and of each candidate, scored by their
+//!   candidate's feature (and its part-aware encoding); MLP heads. No part-level relations.
+//! - [`Complement`]: embeddings of the incomplete shape and of each candidate (its PointNet
+//!   feature and part-aware encoding), scored by their
 //!   similarity and trained contrastively (the missing parts against the rest of the toolkit);
 //!   a placement head for the pose.
 //!
@@ -54,6 +55,44 @@ pub(crate) fn shape_feature(
         crate::pointnet::per_slot(&given, input.given_cloud.clone(), b, g),
         input.given_pad.clone(),
     )
+}
+
+/// Each candidate's feature: its PointNet feature, then — with `position` (`model.position_dim
+/// > 0`) — its part-aware encoding, the same indices FiT's candidates carry.
+///
+/// # Shapes
+/// - input: see [`crate::FitInput`] → `[B, C, d + 2·position_dim]`
+pub(crate) fn candidate_features(
+    part_net: &crate::pointnet::PointNet,
+    position: Option<&crate::position::PartPositionEncoding>,
+    input: &crate::FitInput,
+) -> Tensor<3> {
+    let [b, c] = input.cand_pad.dims();
+    let f = crate::pointnet::per_slot(
+        &part_net.forward_clouds(input.clouds.clone()),
+        input.cand_cloud.clone(),
+        b,
+        c,
+    );
+    match position {
+        Some(pe) => Tensor::cat(
+            vec![
+                f,
+                pe.forward(input.cand_inter.clone(), input.cand_intra.clone()),
+            ],
+            2,
+        ),
+        None => f,
+    }
+}
+
+/// The part-aware encoding a baseline's candidates carry (`None` when `position_dim` is 0).
+pub(crate) fn position_encoding(
+    cfg: &crate::FitConfig,
+    device: &Device,
+) -> Option<crate::position::PartPositionEncoding> {
+    (cfg.position_dim > 0)
+        .then(|| crate::position::PartPositionEncoding::new(cfg.position_dim, device))
 }
 
 /// `[shape ; candidate]` per candidate.
