@@ -3,9 +3,11 @@
 # same fit-train binary, switches set with --set), evaluates each with fit-eval, and prints the
 # table (Markdown) with a CSV beside it, via `fit-eval --compare`.
 #
-#   scripts/table.sh TABLE [--config FILE] [--epochs N] [--seeds N] [--out DIR] [--only a,b] [--set K=V]… [--force]
+#   scripts/table.sh TABLE [--config FILE] [--epochs N] [--seeds N] [--k LIST] [--out DIR] [--only a,b] [--set K=V]… [--force]
 #
-#   TABLE      2   baselines: FiT against the references (random, oracle)         (k = 1, original)
+#   TABLE      1   FiT on the config's data (use a preset: --config configs/synth-table.toml)
+#                                                               (k = 1, 2, 3, 5; both toolkits)
+#              2   baselines: FiT against the references (random, oracle)         (k = 1, original)
 #              4   pose concatenation: none / encoder / memory / both              (k = 1, original)
 #              5   loss terms: all, and without L_t, L_r, L_s, L_sym in turn       (k = 1, original)
 #              6   tasks: part match only, pose only (parts known), multi-task, and
@@ -15,6 +17,8 @@
 #   --config   base config (default configs/quickstart.toml; its procedural data is made and
 #              prepared first if missing, as scripts/quickstart.sh does)
 #   --epochs   train.epochs for every variant (default: the config's)
+#   --k        the k values evaluated (default: the table's; e.g. --k 1,2,3 where no test
+#              shape has more than 5 parts)
 #   --seeds    train every variant with train.seed = 0 … N−1 (runs VARIANT-seedS) and report
 #              mean ± sample std over the seeds (fit-eval --compare --over-seeds); the test
 #              samples (eval.seed) stay the same for every seed
@@ -23,21 +27,25 @@
 #   --only     train and evaluate only these variants (names as printed)
 #   --set      an extra override for every variant (repeatable)
 #
-# Output: OUT/tableT/VARIANT/ (a fit-train run with its eval/), OUT/tableT/compare-table1-test.csv,
-# and the Markdown table on stdout.
+# Output: OUT/tableT/VARIANT/ (a fit-train run with its eval/), OUT/tableT/compare-table1-test.csv
+# (one row per run and seed), with --seeds OUT/tableT/seeds-table1-test.csv (mean and std per
+# variant), OUT/tableT/meta.json (command, commit, config, seconds: what scripts/results.py
+# cites), and the Markdown table on stdout.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 table="${1:-}"
-[ -n "$table" ] || { sed -n '2,25p' "$0" >&2; exit 2; }
+[ -n "$table" ] || { sed -n '2,33p' "$0" >&2; exit 2; }
 shift
-config=configs/quickstart.toml epochs="" seeds="" out=runs/tables only="" force=0
+config=configs/quickstart.toml epochs="" seeds="" out=runs/tables only="" force=0 kset=""
+command="scripts/table.sh $*"
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --config) config="$2"; shift ;;
     --epochs) epochs="$2"; shift ;;
     --seeds) seeds="$2"; shift ;;
+    --k) kset="$2"; shift ;;
     --out) out="$2"; shift ;;
     --only) only="$2"; shift ;;
     --set) extra+=(--set "$2"); shift ;;
@@ -50,6 +58,7 @@ done
 # Variants: "name|override override …" (overrides are --set values; none = the config as is).
 ks=1 toolkits=original refs=""
 case "$table" in
+  1) variants=("fit|") ks=1,2,3,5 toolkits=original,blended ;;
   2) variants=("fit|model.kind=fit" "global-feature|model.kind=global_feature"
                "complement|model.kind=complement" "dgl|model.kind=dgl") refs="random oracle" ;;
   4) variants=("concat-none|model.pose_concat=none" "concat-encoder|model.pose_concat=encoder"
@@ -66,16 +75,24 @@ case "$table" in
         variants+=("self-attn-m2-$m2|model.decoder_self_attention=true train.negatives=$m2"
                    "no-self-attn-m2-$m2|model.decoder_self_attention=false train.negatives=$m2")
       done ;;
-  *) echo "table.sh: no table '$table' (2, 4, 5, 6, 7 or 3a)" >&2; exit 2 ;;
+  *) echo "table.sh: no table '$table' (1, 2, 4, 5, 6, 7 or 3a)" >&2; exit 2 ;;
 esac
+[ -n "$kset" ] && ks="$kset"
 
 cargo build --release --quiet -p fit-data -p fit-train
 bin=target/release
 prep=$(sed -n 's/^prep *= *"\(.*\)"/\1/p' "$config" | head -1)
-if [ "$config" = configs/quickstart.toml ] && [ ! -f "$prep/test/manifest.json" ]; then
-  echo "== making the quickstart data ($prep)" >&2
-  "$bin/fit-data" synth --category chair --count 200 --seed 0 --out runs/quickstart/partnet
-  "$bin/fit-data" prepare --partnet runs/quickstart/partnet --category chair --out "$prep" --points 256
+# The built-in data a shipped config names, made as scripts/quickstart.sh / preset.sh make it.
+if [ ! -f "$prep/test/manifest.json" ]; then
+  case "$config" in
+    configs/quickstart.toml) category=chair count="${QUICKSTART_SHAPES:-600}" ;;
+    configs/synth-*.toml) category="${config#configs/synth-}" category="${category%.toml}"
+                          count="${PRESET_SHAPES:-2000}" ;;
+    *) echo "table.sh: $prep (data.prep of $config) is not prepared" >&2; exit 1 ;;
+  esac
+  echo "== making $count procedural ${category}s ($prep)" >&2
+  "$bin/fit-data" synth --category "$category" --count "$count" --seed 0 --out "$(dirname "$prep")/partnet"
+  "$bin/fit-data" prepare --partnet "$(dirname "$prep")/partnet" --category "$category" --out "$prep" --points 256
 fi
 
 dir="$out/table$table"
@@ -116,7 +133,14 @@ for r in $refs; do
   "$bin/fit-eval" --quiet --config "$config" --baseline "$r" --k "$ks" --toolkit "$toolkits" --out "$dir/$r" >/dev/null
   runs+=("$dir/$r/table1-test.json")
 done
-over=()
-[ -n "$seeds" ] && over=(--over-seeds)
-"$bin/fit-eval" --compare "${runs[@]}" --out "$dir" "${over[@]}"
-echo "table $table: $(( $(date +%s) - start )) s; runs in $dir" >&2
+"$bin/fit-eval" --compare "${runs[@]}" --out "$dir"
+[ -n "$seeds" ] && "$bin/fit-eval" --compare "${runs[@]}" --out "$dir" --over-seeds
+seconds=$(( $(date +%s) - start ))
+# What the results page cites: the command, the code it ran, the time (runs reused from an
+# earlier call count 0 s here; their own times are in their metrics.csv).
+commit=$(git rev-parse --short HEAD)
+git diff --quiet HEAD -- crates configs scripts || commit="$commit (uncommitted changes)"
+printf '{"table": "%s", "command": "%s", "commit": "%s", "config": "%s", "seeds": %s, "seconds": %s, "finished": "%s"}\n' \
+  "$table" "$command" "$commit" "$config" "${seeds:-1}" "$seconds" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
+mv "$dir/meta.json.tmp" "$dir/meta.json"
+echo "table $table: $seconds s; runs in $dir" >&2

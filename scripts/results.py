@@ -1,0 +1,147 @@
+#!/usr/bin/env python3
+"""docs/results.md from docs/results.in.md and the tables' own result files, so that the
+numbers in the page are the numbers the runs wrote.
+
+    scripts/results.py [--template docs/results.in.md] [--out docs/results.md] [--check]
+
+The template is Markdown with two directives:
+
+  @table DIR [COMMAND]  (a line of its own) the table scripts/table.sh wrote in DIR: a line
+                        citing DIR/meta.json (command, commit, config, seeds, seconds), then
+                        DIR/seeds-table1-test.csv as mean ± std (or, for one seed,
+                        DIR/compare-table1-test.csv). A table that has not been run says so
+                        and gives the command that runs it (COMMAND, else table.sh's default
+                        form); nothing is made up.
+  {{DIR|RUN|K|GROUP|METRIC}}
+                        one cell, inline: METRIC (ma, scd, scd_added, pa, ca) of variant RUN at
+                        k = K and toolkit GROUP, as "mean ± std" ("mean" for one seed), so
+                        that the readings cite the same numbers as the tables.
+
+--check exits 1 (printing the first differing line) when OUT is not what the template and
+the result files give now, instead of writing it. Standard library only.
+"""
+
+import argparse
+import csv
+import json
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PERCENT = {"ma", "pa", "ca"}
+HEADER = "| run | k | toolkit | seeds | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ |"
+METRICS = ["ma", "scd", "scd_added", "pa", "ca"]
+
+
+class Missing(Exception):
+    """A result file the template names is not there."""
+
+
+def fmt(metric, mean, std=None):
+    if mean != mean:  # NaN: MA when the parts are known
+        return "n/a"
+    scale, digits = (100.0, 2) if metric in PERCENT else (1.0, 4)
+    text = f"{scale * mean:.{digits}f}"
+    if std is not None:
+        text += f" ± {scale * std:.{digits}f}"
+    return text
+
+
+def rows_of(dir_):
+    """(rows, seeded): rows as dicts of the seeds CSV, or of the per-run CSV."""
+    seeds = dir_ / "seeds-table1-test.csv"
+    if seeds.is_file():
+        with seeds.open() as f:
+            return list(csv.DictReader(f)), True
+    per_run = dir_ / "compare-table1-test.csv"
+    if per_run.is_file():
+        with per_run.open() as f:
+            return list(csv.DictReader(f)), False
+    raise Missing(f"{dir_}: no seeds-table1-test.csv or compare-table1-test.csv")
+
+
+def cell_text(row, metric, seeded):
+    if metric not in METRICS:
+        raise Missing(f"no metric '{metric}' (one of {', '.join(METRICS)})")
+    mean = float(row[metric])
+    std = float(row[f"{metric}_std"]) if seeded else None
+    return fmt(metric, mean, std)
+
+
+def table(name, command=None):
+    dir_ = ROOT / name
+    meta_file = dir_ / "meta.json"
+    if not meta_file.is_file():
+        t = dir_.name.removeprefix("table")
+        command = command or f"scripts/table.sh {t} --seeds 3 --out {Path(name).parent}"
+        return [f"*Not run yet:* no result in `{name}` (`{command}` writes it)."]
+    meta = json.loads(meta_file.read_text())
+    rows, seeded = rows_of(dir_)
+    minutes = int(meta["seconds"]) / 60
+    lines = [
+        f"Command: `{meta['command']}` at commit `{meta['commit']}` (config "
+        f"`{meta['config']}`, {meta['seeds']} seed{'s' if int(meta['seeds']) > 1 else ''}), "
+        f"finished {meta['finished']}, {minutes:.0f} min in that call.",
+        "",
+        HEADER,
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        seeds = r["seeds"] if seeded else "1"
+        cells = " | ".join(cell_text(r, m, seeded) for m in METRICS)
+        lines.append(f"| {r['run']} | {r['k']} | {r['group']} | {seeds} | {cells} |")
+    return lines
+
+
+def cell(match):
+    dir_, run, k, group, metric = match.group(1).split("|")
+    rows, seeded = rows_of(ROOT / dir_)
+    for r in rows:
+        if r["run"] == run and r["k"] == k and r["group"] == group:
+            return cell_text(r, metric, seeded)
+    raise Missing(f"{dir_}: no row {run} / k = {k} / {group}")
+
+
+def render(template):
+    out = []
+    for line in template.splitlines():
+        if line.startswith("@table "):
+            words = line.split(maxsplit=2)[1:]
+            out.extend(table(words[0], words[1] if len(words) > 1 else None))
+        else:
+            out.append(re.sub(r"\{\{([^}]+)\}\}", cell, line))
+    return "\n".join(out) + "\n"
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--template", default=ROOT / "docs/results.in.md", type=Path)
+    ap.add_argument("--out", default=ROOT / "docs/results.md", type=Path)
+    ap.add_argument("--check", action="store_true")
+    args = ap.parse_args()
+    try:
+        text = render(args.template.read_text())
+    except (Missing, OSError, KeyError, ValueError) as e:
+        print(f"results.py: {args.template}: {e}", file=sys.stderr)
+        return 1
+    if args.check:
+        old = args.out.read_text() if args.out.is_file() else ""
+        if old == text:
+            return 0
+        for i, (a, b) in enumerate(zip(old.splitlines(), text.splitlines()), 1):
+            if a != b:
+                print(f"results.py: {args.out}:{i} is stale:\n  {a}\n  {b}", file=sys.stderr)
+                break
+        else:
+            print(f"results.py: {args.out} differs in length", file=sys.stderr)
+        return 1
+    tmp = args.out.with_suffix(".md.tmp")
+    tmp.write_text(text)
+    tmp.replace(args.out)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
