@@ -1,6 +1,9 @@
 //! Model benchmarks at the paper's sizes (issue 7): part-level and shape-level Chamfer
 //! (forward, and forward + backward), PointNet forward, the whole train step, and evaluation
-//! throughput (assemblies/s, k = 1, original toolkit, scores and metrics included).
+//! throughput (assemblies/s, k = 1, original toolkit, scores and metrics included); and, in
+//! isolation, what a new tensor costs on the backend (`allocation`: Burn 0.22's flex zero-fills
+//! a `Vec<u8>` and then copies it into a 16-byte-aligned block for every `empty` / `zeros`,
+//! matmul outputs and backward buffers included; `docs/performance.md`).
 //!
 //! `cargo bench -p fit-train --bench model` (flex); add `--features ndarray` and set
 //! `FIT_BENCH_DEVICE=ndarray` for the other CPU backend.
@@ -128,5 +131,37 @@ fn eval_throughput(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, chamfer, pointnet, train_step, eval_throughput);
+/// A new 16 MB tensor on the backend against what the allocation itself needs: a zeroed host
+/// buffer (`vec![0f32; n]`) and a zeroed buffer plus one copy of it (what flex's `empty` does).
+fn allocation(c: &mut Criterion) {
+    let dev = device();
+    let n = 4 << 20; // 4 Mi f32 = 16 MB, a PointNet layer's output at the paper's sizes
+    let mut group = c.benchmark_group("allocation");
+    group.throughput(Throughput::Bytes(4 * n as u64));
+    group.bench_function("Tensor::empty 16 MB", |bn| {
+        bn.iter(|| Tensor::<2>::empty([n / 1024, 1024], &dev))
+    });
+    group.bench_function("Tensor::zeros 16 MB", |bn| {
+        bn.iter(|| Tensor::<2>::zeros([n / 1024, 1024], &dev))
+    });
+    group.bench_function("host: zeroed Vec 16 MB", |bn| {
+        bn.iter(|| std::hint::black_box(vec![0f32; n]))
+    });
+    group.bench_function("host: zeroed Vec + one copy 16 MB", |bn| {
+        bn.iter(|| {
+            let zeroed = vec![0u8; 4 * n];
+            std::hint::black_box(zeroed.clone())
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    chamfer,
+    pointnet,
+    train_step,
+    eval_throughput,
+    allocation
+);
 criterion_main!(benches);

@@ -141,19 +141,18 @@ pub fn clear_after(run: &Path, epoch: usize) -> std::io::Result<()> {
     }
 }
 
-/// The best epoch with a model file: highest validation MA in `metrics.csv` — or highest PA
-/// when the run validated with the missing parts known and measured no MA — the earliest on
-/// ties (burn-train's rule); the newest when the CSV has no usable rows.
+/// The best epoch with a model file: highest mean of validation MA and PA in `metrics.csv` —
+/// PA alone when the run validated with the missing parts known and measured no MA — the
+/// earliest on ties (burn-train's rule); the newest when the CSV has no usable rows.
 pub fn best(run: &Path) -> Option<usize> {
     let epochs = model_epochs(run);
     let rows: Vec<_> = crate::train::run_log::read_rows(&run.join("metrics.csv"), usize::MAX)
         .into_iter()
         .filter(|r| epochs.contains(&r.epoch))
         .collect();
-    let by_pa = !rows.iter().any(|r| r.val.ma.is_finite());
     let mut best: Option<(f64, usize)> = None;
     for r in &rows {
-        let v = if by_pa { r.val.pa } else { r.val.ma };
+        let v = crate::train::run_metrics::selection_score(r.val.ma, r.val.pa);
         if v.is_finite() && best.is_none_or(|(b, _)| v > b) {
             best = Some((v, r.epoch));
         }
@@ -297,4 +296,52 @@ pub fn check_resumable(run: &Path, epoch: usize, model: &FitConfig, device: &Dev
             .with_context(|| format!("{}: cannot resume without it", path.display()))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::metrics::Summary;
+    use crate::train::run_log::{EpochRow, write_rows};
+
+    fn row(epoch: usize, ma: f64, pa: f64) -> EpochRow {
+        EpochRow {
+            epoch,
+            loss: Default::default(),
+            val: Summary {
+                samples: 300,
+                ma,
+                pa,
+                ..Default::default()
+            },
+            seconds: 1.0,
+        }
+    }
+
+    /// Validation MA that has saturated does not pin the best epoch to its first maximum:
+    /// the mean of MA and PA picks the later, better-placing epoch; with MA unmeasured
+    /// (parts known) PA alone decides; ties go to the earliest.
+    #[test]
+    fn best_epoch_is_chosen_by_ma_and_pa_together() {
+        let tmp = tempfile::tempdir().unwrap();
+        let run = tmp.path();
+        std::fs::create_dir_all(dir(run)).unwrap();
+        for e in [1, 2, 3] {
+            std::fs::write(file(run, "model", e), b"").unwrap();
+        }
+        let csv = run.join("metrics.csv");
+        write_rows(
+            &csv,
+            &[row(1, 0.99, 0.77), row(2, 0.98, 0.84), row(3, 0.99, 0.80)],
+        )
+        .unwrap();
+        assert_eq!(best(run), Some(2));
+        let nan = f64::NAN;
+        write_rows(
+            &csv,
+            &[row(1, nan, 0.5), row(2, nan, 0.7), row(3, nan, 0.7)],
+        )
+        .unwrap();
+        assert_eq!(best(run), Some(2));
+    }
 }

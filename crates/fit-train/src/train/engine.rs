@@ -138,7 +138,7 @@ pub fn train(
     let run_log = RunLog::new(&out, rows, n_val);
     let (rows, log_error) = (run_log.rows(), run_log.error.clone());
     let ckpt_dir = checkpoint::dir(&out);
-    let keep = best_and_last(cfg.eval.known_parts);
+    let keep = best_and_last();
     let strategy: TrainingStrategy<_> = strategy(&ad, devices, opts.ddp).into();
     let mut training = SupervisedTraining::new(&out, Arc::new(train_loader), Arc::new(val_loader))
         .with_interrupter(interrupter.clone())
@@ -154,6 +154,7 @@ pub fn train(
         .metric_valid_numeric(MeanMetric::<ValScd>::default())
         .metric_valid_numeric(MeanMetric::<ValPa>::default())
         .metric_valid_numeric(MeanMetric::<ValCa>::default())
+        .metric_valid_numeric(MeanMetric::<ValSelect>::default())
         // burn's file logger first: it answers the best-epoch queries.
         .with_metric_logger(FileMetricLogger::new(&out))
         .with_metric_logger(run_log)
@@ -298,26 +299,17 @@ fn run_folder(
     Ok((done, rows))
 }
 
-/// Keep the last checkpoint and the best by validation MA (by PA when the parts are known).
-fn best_and_last(known_parts: bool) -> ComposedCheckpointingStrategy {
+/// Keep the last checkpoint and the best by [`ValSelect`] (validation MA and PA together; PA
+/// alone when the parts are known).
+fn best_and_last() -> ComposedCheckpointingStrategy {
     ComposedCheckpointingStrategy::builder()
         .add(KeepLastNCheckpoints::new(1))
-        .add(if known_parts {
-            // No MA with the parts known: the best epoch is the one with the best PA.
-            MetricCheckpointingStrategy::new(
-                &MeanMetric::<ValPa>::default(),
-                Aggregate::Mean,
-                Direction::Highest,
-                MetricSplit::Valid,
-            )
-        } else {
-            MetricCheckpointingStrategy::new(
-                &MeanMetric::<ValMa>::default(),
-                Aggregate::Mean,
-                Direction::Highest,
-                MetricSplit::Valid,
-            )
-        })
+        .add(MetricCheckpointingStrategy::new(
+            &MeanMetric::<ValSelect>::default(),
+            Aggregate::Mean,
+            Direction::Highest,
+            MetricSplit::Valid,
+        ))
         .build()
 }
 

@@ -146,6 +146,11 @@ quantity!(/// Validation part accuracy.
     ValPa, "val_pa", true);
 quantity!(/// Validation connectivity accuracy.
     ValCa, "val_ca", true);
+quantity!(/// What the best checkpoint is chosen by: the mean of validation MA and PA (PA alone
+    /// when the parts are known and MA is not measured). MA alone saturates (0.99 of 300
+    /// samples from epoch 52 of the chair preset's 75, while PA still rose from 0.77 to 0.84),
+    /// and burn-train keeps the earliest of equal values.
+    ValSelect, "val_select", true);
 
 macro_rules! loss_adaptor {
     ($ty:ident, $field:ident) => {
@@ -185,6 +190,12 @@ val_adaptor!(ValScd, |m| Some(m.scd));
 val_adaptor!(ValPa, |m| Some(m.pa));
 // CA only over the samples that have contact pairs.
 val_adaptor!(ValCa, |m| m.ca);
+val_adaptor!(ValSelect, |m| Some(selection_score(m.ma, m.pa)));
+
+/// [`ValSelect`] of one sample, or of an epoch's means (it is linear in both).
+pub(crate) fn selection_score(ma: f64, pa: f64) -> f64 {
+    if ma.is_finite() { 0.5 * (ma + pa) } else { pa }
+}
 
 #[cfg(test)]
 mod tests {
