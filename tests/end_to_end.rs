@@ -1085,3 +1085,35 @@ fn given_frame_run_is_evaluated_in_its_own_frame_by_default() {
     tables.sort();
     assert_eq!(tables, ["table1-test-shape.json", "table1-test.json"]);
 }
+
+/// Evaluation predicts its batches in parallel: the result is the one of predicting them one
+/// after another, to the bit, in the samples' order.
+#[test]
+fn parallel_evaluation_equals_batch_by_batch_prediction() {
+    use fit_data::toolkit::{ToolkitKind, eval_samples};
+    use fit_train::eval::{Predictor, predict};
+
+    let tmp = tempfile::tempdir().unwrap();
+    let prep = prepared(tmp.path());
+    let (cfg, _) = tiny(&prep, &tmp.path().join("run"), "");
+    let data = fit_data::prepared::Dataset::load(&prep, Split::Test).unwrap();
+    let device = fit_train::device::parse("cpu").unwrap();
+    device.seed(4);
+    let model = cfg.model.init(&device);
+    let samples = eval_samples(&data.shapes, 1, ToolkitKind::Blended, 0);
+    assert!(samples.len() > 6, "{} samples", samples.len());
+    let predictor = Predictor::Model(&model, &device);
+    let together = predict(&predictor, &data.shapes, &samples, 3);
+    let one_by_one: Vec<_> = samples
+        .chunks(3)
+        .flat_map(|chunk| predict(&predictor, &data.shapes, chunk, 3))
+        .collect();
+    assert_eq!(together.len(), samples.len());
+    for (a, b) in together.iter().zip(&one_by_one) {
+        assert_eq!(a.0, b.0);
+        let bits = |p: &[fit_data::geometry::Pose]| -> Vec<[f32; 7]> {
+            p.iter().map(|q| q.to_array()).collect()
+        };
+        assert_eq!(bits(&a.1), bits(&b.1));
+    }
+}

@@ -42,35 +42,56 @@ pub fn predict(
         Predictor::Random(seed) => crate::eval::references::random(*seed, samples),
         Predictor::Oracle => crate::eval::references::oracle(shapes, samples),
         Predictor::Model(model, device) => {
-            let mut out = Vec::with_capacity(samples.len());
-            for chunk in samples.chunks(batch_size.max(1)) {
-                let batch = model.collate(shapes, chunk);
-                let o = model.forward(&FitInput::from_batch(&batch, device));
-                let c = batch.max_candidates;
-                let scores: Vec<f32> = o
-                    .scores()
-                    .into_data()
-                    .convert::<f32>()
-                    .try_to_vec()
-                    .expect("scores");
-                let poses: Vec<f32> = o
-                    .poses
-                    .into_data()
-                    .convert::<f32>()
-                    .try_to_vec()
-                    .expect("poses");
-                for (bi, s) in chunk.iter().enumerate() {
-                    let m = s.toolkit.len();
-                    let sc = scores[bi * c..bi * c + m].to_vec();
-                    let ps = (0..m)
-                        .map(|j| Pose::from_array(&poses[(bi * c + j) * 7..(bi * c + j) * 7 + 7]))
-                        .collect();
-                    out.push((sc, ps));
-                }
-            }
-            out
+            // Batches in parallel on rayon's pool (bitwise the same results: each batch's
+            // forward is independent). One forward keeps only ~1.3 of the 2 cores busy — flex
+            // runs element-wise ops on the calling thread, GEMM and the k-d tree on the pool —
+            // so two at a time fill the gaps.
+            let chunks: Vec<&[Sample]> = samples.chunks(batch_size.max(1)).collect();
+            chunks
+                .par_iter()
+                .map(|chunk| predict_batch(model, device, shapes, chunk))
+                .collect::<Vec<_>>()
+                .into_iter()
+                .flatten()
+                .collect()
         }
     }
+}
+
+/// [`predict`] for one batch with a model.
+fn predict_batch(
+    model: &Model,
+    device: &Device,
+    shapes: &[PreparedShape],
+    chunk: &[Sample],
+) -> Vec<(Vec<f32>, Vec<Pose>)> {
+    let batch = model.collate(shapes, chunk);
+    let o = model.forward(&FitInput::from_batch(&batch, device));
+    let c = batch.max_candidates;
+    let scores: Vec<f32> = o
+        .scores()
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec()
+        .expect("scores");
+    let poses: Vec<f32> = o
+        .poses
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec()
+        .expect("poses");
+    chunk
+        .iter()
+        .enumerate()
+        .map(|(bi, s)| {
+            let m = s.toolkit.len();
+            let sc = scores[bi * c..bi * c + m].to_vec();
+            let ps = (0..m)
+                .map(|j| Pose::from_array(&poses[(bi * c + j) * 7..(bi * c + j) * 7 + 7]))
+                .collect();
+            (sc, ps)
+        })
+        .collect()
 }
 
 /// One evaluated sample, as `--dump-predictions` writes it.
