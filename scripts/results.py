@@ -12,6 +12,8 @@ The template is Markdown with two directives:
                         DIR/compare-table1-test.csv). A table that has not been run says so
                         and gives the command that runs it (COMMAND, else table.sh's default
                         form); nothing is made up.
+  @rows DIR             the same table without the meta line, for results not made by
+                        table.sh (the template's text gives their commands)
   {{DIR|RUN|K|GROUP|METRIC}}
                         one cell, inline: METRIC (ma, scd, scd_added, pa, ca) of variant RUN at
                         k = K and toolkit GROUP, as "mean ± std" ("mean" for one seed), so
@@ -77,16 +79,18 @@ def table(name, command=None):
         command = command or f"scripts/table.sh {t} --seeds 3 --out {Path(name).parent}"
         return [f"*Not run yet:* no result in `{name}` (`{command}` writes it)."]
     meta = json.loads(meta_file.read_text())
-    rows, seeded = rows_of(dir_)
     minutes = int(meta["seconds"]) / 60
-    lines = [
+    return [
         f"Command: `{meta['command']}` at commit `{meta['commit']}` (config "
         f"`{meta['config']}`, {meta['seeds']} seed{'s' if int(meta['seeds']) > 1 else ''}), "
         f"finished {meta['finished']}, {minutes:.0f} min in that call.",
         "",
-        HEADER,
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
+    ] + rows_table(name)
+
+
+def rows_table(name):
+    rows, seeded = rows_of(ROOT / name)
+    lines = [HEADER, "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         seeds = r["seeds"] if seeded else "1"
         cells = " | ".join(cell_text(r, m, seeded) for m in METRICS)
@@ -106,7 +110,9 @@ def cell(match):
 def render(template):
     out = []
     for line in template.splitlines():
-        if line.startswith("@table "):
+        if line.startswith("@rows "):
+            out.extend(rows_table(line.split(maxsplit=1)[1].strip()))
+        elif line.startswith("@table "):
             words = line.split(maxsplit=2)[1:]
             out.extend(table(words[0], words[1] if len(words) > 1 else None))
         else:
