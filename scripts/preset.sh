@@ -3,17 +3,18 @@
 # prepared parts (256 points) → fit-train configs/synth-CATEGORY.toml (about an hour on 2 CPU
 # cores) → fit-eval (Table 1: k = 1, 2, 3, original and blended toolkits, test split).
 #
-#   scripts/preset.sh chair|table|lamp [--resume] [--set KEY=VALUE]…
+#   scripts/preset.sh chair|table|lamp [--resume | --force] [--set KEY=VALUE]…
 #
 # Work files go to runs/synth-CATEGORY/. Data already made is reused; --resume continues an
-# interrupted training from its newest checkpoint; --set overrides the config (e.g.
+# interrupted training from its newest checkpoint, --force replaces a finished one (without
+# either, fit-train refuses a run folder that holds checkpoints); --set overrides the config (e.g.
 # --set train.seed=1 --set train.out='"runs/synth-chair/train-seed1"').
 set -euo pipefail
 cd "$(dirname "$0")/.."
 category="${1:-}"
 case "$category" in
   chair|table|lamp) shift ;;
-  *) sed -n '2,10p' "$0" >&2; exit 2 ;;
+  *) sed -n '2,11p' "$0" >&2; exit 2 ;;
 esac
 work="runs/synth-$category"
 count="${PRESET_SHAPES:-2000}"

@@ -13,7 +13,10 @@ bin=target/release
 "$bin/fit-data" synth --category chair --count "$count" --seed 0 --out "$work/partnet"
 "$bin/fit-data" prepare --partnet "$work/partnet" --category chair --out "$work/prep" --points 256
 "$bin/fit-data" stats "$work/prep" | sed -n '/== test/,$p'
-"$bin/fit-train" --config configs/quickstart.toml
+# A quickstart run again replaces the earlier one (fit-train refuses a run folder that holds
+# checkpoints unless told).
+[ -d "$work/train/checkpoint" ] && echo "replacing the earlier quickstart run in $work/train" >&2
+"$bin/fit-train" --config configs/quickstart.toml --force
 "$bin/fit-eval" --config configs/quickstart.toml --checkpoint "$work/train"
 "$bin/fit-eval" --config configs/quickstart.toml --baseline random --k 1 --toolkit original --out "$work/eval-random"
 end=$(date +%s)

@@ -900,6 +900,24 @@ fn pose_only_run_with_known_parts_via_set() {
             "{l}"
         );
     }
+    // The same run folder again: refused (the checkpoints stay), unless --force.
+    let again = |extra: &[&str]| {
+        let mut c = bin("fit-train");
+        c.args(["--quiet", "--set", "loss.classification=0", "--set"])
+            .arg("eval.known_parts=true")
+            .args(extra)
+            .arg("--config")
+            .arg(&cfg_path);
+        c
+    };
+    let refused = again(&[]).fails();
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        err.contains("already holds a run") && err.contains("--resume") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(checkpoint::best(&out), Some(best));
+    again(&["--force"]).succeeds();
     // A bad override is a one-line error naming it.
     let bad = bin("fit-train")
         .args(["--quiet", "--set", "loss.symetry=0", "--config"])

@@ -36,6 +36,10 @@ struct Cli {
     /// Continue from the run's last checkpoint.
     #[arg(long)]
     resume: bool,
+    /// Start afresh in a run folder that already holds checkpoints, deleting them (without
+    /// it, such a folder is refused: resume it or pick another `train.out`).
+    #[arg(long, conflicts_with = "resume")]
+    force: bool,
     /// Device, or a comma-separated list for data-parallel training (cpu, ndarray, wgpu[:N],
     /// cuda:N, …; e.g. cuda:0,cuda:1); default: BURN_DEVICE, else cpu.
     #[arg(long, visible_alias = "devices")]
@@ -84,6 +88,14 @@ fn run(cli: Cli) -> Result<()> {
     let text = std::fs::read_to_string(&config)
         .with_context(|| format!("reading {}", config.display()))?;
     let (cfg, text) = Config::parse_with_overrides(&text, &config, &cli.set)?;
+    let earlier = fit_train::train::checkpoint::model_epochs(&cfg.train.out);
+    if let (Some(last), false, false) = (earlier.last(), cli.resume, cli.force) {
+        anyhow::bail!(
+            "{}: already holds a run (checkpoints up to epoch {last}); continue it with --resume, \
+             replace it with --force, or set another train.out",
+            cfg.train.out.display()
+        );
+    }
     if !cli.quiet {
         let strategy = match (devices.len(), cli.ddp) {
             (1, _) => "single device".to_string(),
