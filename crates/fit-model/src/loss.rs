@@ -19,6 +19,12 @@
 //!   candidates are taken); BCE scores each candidate alone, so most of its gradient goes to
 //!   the many easy negatives, where the softmax concentrates it on the positive and the
 //!   negatives that outscore it (docs/training.md, section 9).
+//! - **L_R** (beyond the paper, weight 0 by default): squared Frobenius distance between the
+//!   matched candidate's predicted and true rotation matrices. L_r is a Chamfer of the rotated
+//!   clouds, blind to the 180° flips of a symmetric part (a leg upside down has the same
+//!   cloud), but those flips move the part's contact points and fail CA (docs/training.md,
+//!   section 12). Canonical frames of symmetric parts follow a fixed sign convention
+//!   (`fit_data::canonical`), so the right flip is learnable.
 //!
 //! The per-part terms are averaged over the real missing parts of the batch (the paper sums
 //! over the k parts; averaging keeps the scale independent of k), the shape terms over the
@@ -62,6 +68,8 @@ pub struct LossConfig {
     pub symmetry: f64,
     /// λ_rank, the listwise selection term (0: the paper's objective).
     pub ranking: f64,
+    /// λ_R, the rotation-matrix term (0: the paper's objective).
+    pub rotation_matrix: f64,
     /// Candidate labels for L_c.
     pub labels: Labels,
     /// Points per cloud in the matching cost (a farthest-point prefix).
@@ -79,6 +87,7 @@ impl Default for LossConfig {
             shape: 10.0,
             symmetry: 1.0,
             ranking: 0.0,
+            rotation_matrix: 0.0,
             labels: Labels::Bipartite,
             match_points: 256,
         }
@@ -103,6 +112,9 @@ pub struct LossTerms {
     /// L_rank.
     #[serde(default)]
     pub ranking: f64,
+    /// L_R.
+    #[serde(default)]
+    pub rotation_matrix: f64,
 }
 
 /// The loss as a tensor (to call `backward` on) and its terms.
@@ -311,6 +323,20 @@ fn loss_rotation(m: &Matched) -> Tensor<1> {
     (cd * m.w.clone()).sum().div_scalar(m.n_missing)
 }
 
+/// L_R: squared Frobenius distance of the matched candidates' predicted and true rotation
+/// matrices (8 for a half-turn), mean over missing parts.
+fn loss_rotation_matrix(m: &Matched) -> Tensor<1> {
+    let bk = m.pred.dims()[0];
+    let r_pred = quaternion_to_matrix(normalize_quaternion(m.pred.clone().slice([0..bk, 3..7])));
+    let r_gt = quaternion_to_matrix(normalize_quaternion(m.gt.clone().slice([0..bk, 3..7])));
+    let d = (r_pred - r_gt)
+        .square()
+        .reshape([bk, 9])
+        .sum_dim(1)
+        .reshape([bk]);
+    (d * m.w.clone()).sum().div_scalar(m.n_missing)
+}
+
 /// The completed assemblies (given parts at ground truth + matched candidates at their
 /// predicted poses), `[B, (G + K)·n, 3]`, the given parts alone, and the mask of real points.
 fn completed(m: &Matched, batch: &Batch) -> (Tensor<3>, Tensor<3>, Vec<bool>) {
@@ -396,6 +422,7 @@ impl LossConfig {
         }
         let need_pose = self.translation > 0.0
             || self.rotation > 0.0
+            || self.rotation_matrix > 0.0
             || self.shape > 0.0
             || self.symmetry > 0.0;
         if need_pose {
@@ -409,6 +436,13 @@ impl LossConfig {
             }
             if self.rotation > 0.0 {
                 add(self.rotation, loss_rotation(&m), &mut terms.rotation);
+            }
+            if self.rotation_matrix > 0.0 {
+                add(
+                    self.rotation_matrix,
+                    loss_rotation_matrix(&m),
+                    &mut terms.rotation_matrix,
+                );
             }
             if self.shape > 0.0 || self.symmetry > 0.0 {
                 let (done, given, valid) = completed(&m, batch);

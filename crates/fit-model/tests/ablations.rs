@@ -303,3 +303,61 @@ fn ranking_term_is_the_listwise_cross_entropy_of_the_matched_candidates() {
         "an untrained model is far from a perfect ranking"
     );
 }
+
+/// L_R (`loss.rotation_matrix`): the squared Frobenius distance between the matched
+/// candidates' predicted rotation matrices and the missing parts' true ones, mean over the
+/// missing parts — recomputed on the host from the poses (quaternions → matrices by
+/// `fit_data::geometry`), and 8 for a half-turn.
+#[test]
+fn rotation_matrix_term_is_the_frobenius_distance_of_the_matched_rotations() {
+    use fit_data::geometry::Pose;
+    let device = Device::default();
+    device.seed(0);
+    let shapes = shapes();
+    let batch = Batch::collate(&shapes, &samples(&shapes, 4));
+    let (c, k) = (batch.max_candidates, batch.max_missing);
+    let model = small_config().init(&device);
+    let out = model.forward(&FitInput::from_batch(&batch, &device));
+    let matches = fit_model::matcher::match_output(&batch, &out, N);
+    let poses = host(out.poses.clone());
+    let frobenius = |a: &Pose, b: &Pose| -> f64 {
+        let (ra, rb) = (a.rotation(), b.rotation());
+        (0..3)
+            .flat_map(|i| (0..3).map(move |j| (i, j)))
+            .map(|(i, j)| (ra[(i, j)] - rb[(i, j)]).powi(2))
+            .sum()
+    };
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for (bi, m) in matches.iter().enumerate() {
+        let real = (0..k).filter(|&s| batch.missing_mask[bi * k + s] > 0.5);
+        for (slot, &j) in real.zip(m) {
+            let pred = Pose::from_array(&poses[(bi * c + j) * 7..(bi * c + j) * 7 + 7]);
+            let gt = Pose::from_array(
+                &batch.missing_poses[(bi * k + slot) * 7..(bi * k + slot) * 7 + 7],
+            );
+            sum += frobenius(&pred, &gt);
+            n += 1;
+        }
+    }
+    let expected = sum / n as f64;
+    let only = LossConfig {
+        classification: 0.0,
+        translation: 0.0,
+        rotation: 0.0,
+        shape: 0.0,
+        symmetry: 0.0,
+        rotation_matrix: 1.0,
+        ..LossConfig::default()
+    };
+    let terms = only.forward(&out, &batch, &matches).terms;
+    assert!(
+        (terms.rotation_matrix - expected).abs() < 1e-3 * expected.max(1.0),
+        "{} vs {expected}",
+        terms.rotation_matrix
+    );
+    assert!((terms.total - expected).abs() < 1e-3 * expected.max(1.0));
+    // A half-turn about z: R − I = diag(−2, −2, 0).
+    let half_turn = Pose::from_array(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let identity = Pose::from_array(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+    assert!((frobenius(&half_turn, &identity) - 8.0).abs() < 1e-9);
+}

@@ -15,7 +15,7 @@ const H: u32 = 440;
 const WHITE: Rgb<u8> = Rgb([255, 255, 255]);
 const GREY: Rgb<u8> = Rgb([200, 200, 200]);
 const BLACK: Rgb<u8> = Rgb([0, 0, 0]);
-const COLOURS: [Rgb<u8>; 7] = [
+const COLOURS: [Rgb<u8>; 8] = [
     Rgb([0, 0, 0]),
     Rgb([31, 119, 180]),
     Rgb([214, 39, 40]),
@@ -23,6 +23,7 @@ const COLOURS: [Rgb<u8>; 7] = [
     Rgb([255, 127, 14]),
     Rgb([148, 103, 189]),
     Rgb([140, 86, 75]),
+    Rgb([227, 119, 194]),
 ];
 
 /// One panel: series of (epoch, value), drawn in `[x0, x0 + w] × [y0, y0 + h]`.
@@ -117,7 +118,7 @@ pub fn render(rows: &[EpochRow]) -> RgbImage {
     let first = rows.first().map_or(0.0, |r| r.epoch as f64);
     let last = rows.last().map_or(1.0, |r| r.epoch as f64);
     type Term = (&'static str, fn(&EpochRow) -> f64);
-    let terms: [Term; 7] = [
+    let terms: [Term; 8] = [
         ("total", |r| r.loss.total),
         ("L_c", |r| r.loss.classification),
         ("L_t", |r| r.loss.translation),
@@ -125,6 +126,7 @@ pub fn render(rows: &[EpochRow]) -> RgbImage {
         ("L_s", |r| r.loss.shape),
         ("L_sym", |r| r.loss.symmetry),
         ("L_rank", |r| r.loss.ranking),
+        ("L_R", |r| r.loss.rotation_matrix),
     ];
     let logs: Vec<f64> = rows
         .iter()

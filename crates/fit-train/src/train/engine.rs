@@ -150,6 +150,7 @@ pub fn train(
         .metric_train_numeric(MeanMetric::<LossShape>::default())
         .metric_train_numeric(MeanMetric::<LossSym>::default())
         .metric_train_numeric(MeanMetric::<LossRank>::default())
+        .metric_train_numeric(MeanMetric::<LossRotMat>::default())
         .metric_valid_numeric(MeanMetric::<ValMa>::default())
         .metric_valid_numeric(MeanMetric::<ValScd>::default())
         .metric_valid_numeric(MeanMetric::<ValPa>::default())

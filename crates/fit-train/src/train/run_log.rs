@@ -29,14 +29,13 @@ pub struct EpochRow {
     pub seconds: f64,
 }
 
-const CSV_HEADER: &str =
-    "epoch,loss,l_c,l_t,l_r,l_s,l_sym,val_ma,val_scd,val_pa,val_ca,val_samples,seconds,l_rank";
+const CSV_HEADER: &str = "epoch,loss,l_c,l_t,l_r,l_s,l_sym,val_ma,val_scd,val_pa,val_ca,val_samples,seconds,l_rank,l_rmat";
 
 impl EpochRow {
     fn csv(&self) -> String {
         let (l, v) = (&self.loss, &self.val);
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{},{}",
             self.epoch,
             l.total,
             l.classification,
@@ -50,7 +49,8 @@ impl EpochRow {
             v.ca,
             v.samples,
             self.seconds,
-            l.ranking
+            l.ranking,
+            l.rotation_matrix
         )
     }
 }
@@ -78,8 +78,9 @@ pub fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
                 .split(',')
                 .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
                 .collect();
-            // 13 columns: a file from before L_rank (appended last so old readers still work).
-            if !(f.len() == 13 || f.len() == 14) || f[0] as usize > epoch {
+            // 13 or 14 columns: a file from before L_rank or L_R (each appended last so
+            // older readers still work).
+            if !(13..=15).contains(&f.len()) || f[0] as usize > epoch {
                 return None;
             }
             Some(EpochRow {
@@ -92,6 +93,7 @@ pub fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
                     shape: f[5],
                     symmetry: f[6],
                     ranking: f.get(13).copied().unwrap_or(0.0),
+                    rotation_matrix: f.get(14).copied().unwrap_or(0.0),
                 },
                 val: Summary {
                     ma: f[7],
@@ -159,6 +161,7 @@ impl RunLog {
                 shape: t("l_s"),
                 symmetry: t("l_sym"),
                 ranking: t("l_rank"),
+                rotation_matrix: t("l_rmat"),
             },
             val: Summary {
                 ma: v("val_ma"),

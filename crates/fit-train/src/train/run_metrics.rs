@@ -138,6 +138,8 @@ quantity!(/// L_sym, symmetry.
     LossSym, "l_sym", false);
 quantity!(/// L_rank, listwise selection.
     LossRank, "l_rank", false);
+quantity!(/// L_R, rotation matrices.
+    LossRotMat, "l_rmat", false);
 quantity!(/// Validation match accuracy.
     ValMa, "val_ma", true);
 quantity!(/// Validation shape Chamfer distance.
@@ -169,6 +171,7 @@ loss_adaptor!(LossRot, rotation);
 loss_adaptor!(LossShape, shape);
 loss_adaptor!(LossSym, symmetry);
 loss_adaptor!(LossRank, ranking);
+loss_adaptor!(LossRotMat, rotation_matrix);
 
 fn sample_mean<K>(values: impl Iterator<Item = f64>) -> Mean<K> {
     let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
