@@ -306,11 +306,19 @@ fn loss_translation(m: &Matched) -> Tensor<1> {
     (dt * m.w.clone()).sum().div_scalar(m.n_missing)
 }
 
+/// The matched candidates' predicted and true rotation matrices, `[B·K, 3, 3]` each.
+fn rotations(m: &Matched) -> (Tensor<3>, Tensor<3>) {
+    let bk = m.pred.dims()[0];
+    let matrix = |pose: &Tensor<2>| {
+        quaternion_to_matrix(normalize_quaternion(pose.clone().slice([0..bk, 3..7])))
+    };
+    (matrix(&m.pred), matrix(&m.gt))
+}
+
 /// L_r (Eq. 7): Chamfer of the candidate's points under the predicted and true rotations.
 fn loss_rotation(m: &Matched) -> Tensor<1> {
     let [bk, n, _] = m.cand_pts.dims();
-    let r_pred = quaternion_to_matrix(normalize_quaternion(m.pred.clone().slice([0..bk, 3..7])));
-    let r_gt = quaternion_to_matrix(normalize_quaternion(m.gt.clone().slice([0..bk, 3..7])));
+    let (r_pred, r_gt) = rotations(m);
     // Nearest neighbours by k-d tree here too: the dense [B·K, n, n] matrix and its backward
     // were ~7 % of a paper-sized step.
     let all = vec![true; bk * n];
@@ -327,8 +335,7 @@ fn loss_rotation(m: &Matched) -> Tensor<1> {
 /// matrices (8 for a half-turn), mean over missing parts.
 fn loss_rotation_matrix(m: &Matched) -> Tensor<1> {
     let bk = m.pred.dims()[0];
-    let r_pred = quaternion_to_matrix(normalize_quaternion(m.pred.clone().slice([0..bk, 3..7])));
-    let r_gt = quaternion_to_matrix(normalize_quaternion(m.gt.clone().slice([0..bk, 3..7])));
+    let (r_pred, r_gt) = rotations(m);
     let d = (r_pred - r_gt)
         .square()
         .reshape([bk, 9])
