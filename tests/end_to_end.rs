@@ -238,6 +238,7 @@ fn resumed_run_equals_uninterrupted_run() {
         devices,
         &RunOptions {
             resume: false,
+            allow_changes: false,
             progress: false,
             stop_after: 0,
             ddp: false,
@@ -251,6 +252,7 @@ fn resumed_run_equals_uninterrupted_run() {
         devices,
         &RunOptions {
             resume: false,
+            allow_changes: false,
             progress: false,
             stop_after: 1,
             ddp: false,
@@ -269,6 +271,7 @@ fn resumed_run_equals_uninterrupted_run() {
         devices,
         &RunOptions {
             resume: true,
+            allow_changes: false,
             progress: false,
             stop_after: 0,
             ddp: false,
@@ -330,6 +333,7 @@ fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
         devices,
         &RunOptions {
             resume: false,
+            allow_changes: false,
             progress: false,
             stop_after: 1,
             ddp: false,
@@ -347,6 +351,7 @@ fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
         devices,
         &RunOptions {
             resume: true,
+            allow_changes: true,
             progress: false,
             stop_after: 0,
             ddp: false,
@@ -408,6 +413,7 @@ fn two_cpu_devices_follow_the_single_device_loss_curve() {
     let cpu = fit_train::device::parse("cpu").unwrap();
     let opts = RunOptions {
         resume: false,
+        allow_changes: false,
         progress: false,
         stop_after: 0,
         ddp: false,
@@ -580,6 +586,7 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
         std::slice::from_ref(&cpu),
         &RunOptions {
             resume: false,
+            allow_changes: false,
             progress: false,
             stop_after: 0,
             ddp: false,
@@ -830,6 +837,7 @@ fn ddp_off_cuda_is_a_clear_error() {
         &devices,
         &RunOptions {
             resume: false,
+            allow_changes: false,
             progress: false,
             stop_after: 0,
             ddp: true,
@@ -918,6 +926,22 @@ fn pose_only_run_with_known_parts_via_set() {
     );
     assert_eq!(checkpoint::best(&out), Some(best));
     again(&["--force"]).succeeds();
+    // Resuming with a setting the run was not trained with is refused, naming it, unless
+    // --allow-changes, which notes it in the run's config.toml.
+    let changed = ["--resume", "--set", "loss.symmetry=0.5"];
+    let refused = again(&changed).fails();
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        err.contains("loss.symmetry: 1.0 → 0.5") && err.contains("--allow-changes"),
+        "{err}"
+    );
+    again(&[&changed[..], &["--allow-changes"]].concat()).succeeds();
+    let recorded = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(
+        recorded.starts_with("# resumed after epoch 2 with loss.symmetry: 1.0 → 0.5\n"),
+        "{recorded}"
+    );
+    again(&["--resume", "--set", "loss.symmetry=0.5"]).succeeds();
     // A bad override is a one-line error naming it.
     let bad = bin("fit-train")
         .args(["--quiet", "--set", "loss.symetry=0", "--config"])

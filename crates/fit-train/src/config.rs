@@ -302,6 +302,7 @@ impl Config {
             l.shape,
             l.symmetry,
             l.ranking,
+            l.rotation_matrix,
         ]
         .iter()
         .any(|w| w.is_nan() || *w < 0.0)
@@ -310,6 +311,49 @@ impl Config {
         }
         Ok(())
     }
+}
+
+impl Config {
+    /// The settings that differ between `self` and `other` as `section.key: old → new`, in
+    /// key order; `[eval]` is left out (it does not touch training). What `--resume` checks.
+    pub fn training_changes(&self, other: &Config) -> Vec<String> {
+        let (a, b) = (flat(self), flat(other));
+        let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+        keys.sort();
+        keys.dedup();
+        let shown = |v: Option<&String>| v.cloned().unwrap_or_else(|| "(absent)".into());
+        keys.into_iter()
+            .filter(|k| !k.starts_with("eval.") && a.get(*k) != b.get(*k))
+            .map(|k| format!("{k}: {} → {}", shown(a.get(k)), shown(b.get(k))))
+            .collect()
+    }
+}
+
+/// A config as `section.key` → the value's TOML text.
+fn flat(config: &Config) -> std::collections::BTreeMap<String, String> {
+    fn walk(prefix: &str, v: &toml::Value, out: &mut std::collections::BTreeMap<String, String>) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, v) in t {
+                    let key = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
+                    walk(&key, v, out);
+                }
+            }
+            other => {
+                out.insert(prefix.to_string(), other.to_string());
+            }
+        }
+    }
+    let mut out = std::collections::BTreeMap::new();
+    // A parsed config always serialises (plain data: numbers, strings, paths, enums).
+    if let Ok(v) = toml::Value::try_from(config) {
+        walk("", &v, &mut out);
+    }
+    out
 }
 
 /// Sets `key.path = value` in a TOML table (see [`Config::parse_with_overrides`]).
@@ -376,6 +420,37 @@ mod tests {
         assert!(
             Config::parse_with_overrides(base, Path::new("c.toml"), &["data.prep.x=1".into()])
                 .is_err()
+        );
+    }
+
+    /// What `--resume` compares: every setting but `[eval]`, named with its old and new value.
+    #[test]
+    fn training_changes_name_each_setting_outside_eval() {
+        let base = "[data]\nprep = \"x\"\n";
+        let parse = |sets: &[&str]| {
+            let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+            Config::parse_with_overrides(base, Path::new("c.toml"), &sets)
+                .unwrap()
+                .0
+        };
+        let a = parse(&[]);
+        assert!(a.training_changes(&a).is_empty());
+        assert!(
+            a.training_changes(&parse(&["eval.ks=[1]", "eval.seed=3"]))
+                .is_empty()
+        );
+        let b = parse(&[
+            "loss.rotation_matrix=0.1",
+            "train.missing=\"mixed\"",
+            "data.prep=\"y\"",
+        ]);
+        assert_eq!(
+            a.training_changes(&b),
+            vec![
+                "data.prep: \"x\" → \"y\"".to_string(),
+                "loss.rotation_matrix: 0.0 → 0.1".into(),
+                "train.missing: \"parts\" → \"mixed\"".into(),
+            ]
         );
     }
 

@@ -40,6 +40,11 @@ struct Cli {
     /// it, such a folder is refused: resume it or pick another `train.out`).
     #[arg(long, conflicts_with = "resume")]
     force: bool,
+    /// With --resume: accept settings that differ from the run's recorded config.toml (each is
+    /// printed and noted in it); without it a resume with other [data], [loss] or [train]
+    /// settings is refused. A different [model] is always refused.
+    #[arg(long, requires = "resume")]
+    allow_changes: bool,
     /// Device, or a comma-separated list for data-parallel training (cpu, ndarray, wgpu[:N],
     /// cuda:N, …; e.g. cuda:0,cuda:1); default: BURN_DEVICE, else cpu.
     #[arg(long, visible_alias = "devices")]
@@ -113,6 +118,7 @@ fn run(cli: Cli) -> Result<()> {
         &devices,
         &RunOptions {
             resume: cli.resume,
+            allow_changes: cli.allow_changes,
             progress: !cli.quiet,
             stop_after: 0,
             ddp: cli.ddp,

@@ -48,6 +48,9 @@ use crate::train::trainee::Validation;
 pub struct RunOptions {
     /// Continue from the newest complete checkpoint in `OUT/checkpoint`.
     pub resume: bool,
+    /// With `resume`: accept settings outside `[model]` and `[eval]` that differ from the
+    /// run's recorded config (each is printed); without it such a resume is refused.
+    pub allow_changes: bool,
     /// Show progress bars.
     pub progress: bool,
     /// Stop after this many epochs of this invocation (for tests of resuming); 0 = no limit.
@@ -200,7 +203,7 @@ fn start(
     let (train_data, val_data) = load_splits(cfg)?;
     check_devices(t.batch_size, devices, opts.ddp)?;
     let device = &devices[0];
-    let (done, rows) = run_folder(cfg, config_text, opts.resume, device)?;
+    let (done, rows) = run_folder(cfg, config_text, opts.resume, opts.allow_changes, device)?;
     let last = if opts.stop_after > 0 {
         t.epochs.min(done + opts.stop_after)
     } else {
@@ -257,6 +260,9 @@ fn check_devices(batch_size: usize, devices: &[Device], ddp: bool) -> Result<()>
     Ok(())
 }
 
+/// How `config.toml` notes a setting changed by a resume (`--allow-changes`).
+const RESUMED_NOTE: &str = "# resumed after epoch ";
+
 /// Sets up the run folder: checks a resumed run against its recorded config, clears what an
 /// earlier run left after the resumed epoch, writes `config.toml` and the kept rows of
 /// `metrics.csv`. Returns the epochs already done and their rows.
@@ -264,6 +270,7 @@ fn run_folder(
     cfg: &Config,
     config_text: &str,
     resume: bool,
+    allow_changes: bool,
     device: &Device,
 ) -> Result<(usize, Vec<EpochRow>)> {
     let out = &cfg.train.out;
@@ -272,15 +279,41 @@ fn run_folder(
     } else {
         None
     };
+    let mut noted = String::new();
     if let Some(epoch) = resumed {
-        let saved = Config::load(&out.join("config.toml"))
+        let saved_path = out.join("config.toml");
+        let saved = Config::load(&saved_path)
             .with_context(|| format!("{}: cannot resume", out.display()))?;
+        // Changes noted by earlier resumes stay at the top of the file.
+        for line in std::fs::read_to_string(&saved_path)?.lines() {
+            if line.starts_with(RESUMED_NOTE) {
+                noted.push_str(line);
+                noted.push('\n');
+            }
+        }
         if saved.model != cfg.model {
             fail!(
                 Config,
                 "{}: the run was trained with a different [model]; resume with the config it was trained with",
                 out.join("config.toml").display()
             );
+        }
+        // A changed draw, loss weight or schedule resumed silently makes a run that no config
+        // describes (it happened: a preset resumed after its config had moved on).
+        let changes = saved.training_changes(cfg);
+        if !changes.is_empty() && !allow_changes {
+            fail!(
+                Config,
+                "{}: the run was trained with other settings ({}); resume with the config it was \
+                 trained with, or pass --allow-changes",
+                out.join("config.toml").display(),
+                changes.join("; ")
+            );
+        }
+        for change in &changes {
+            eprintln!("resuming with a changed setting: {change}");
+            // The recorded config says where it changed.
+            noted.push_str(&format!("{RESUMED_NOTE}{epoch} with {change}\n"));
         }
         checkpoint::check_resumable(out, epoch, &cfg.model, device)?;
     }
@@ -294,6 +327,7 @@ fn run_folder(
         Vec::new()
     };
     fit_data::io::write_atomic(&out.join("config.toml"), |w| {
+        w.write_all(noted.as_bytes())?;
         w.write_all(config_text.as_bytes())
     })?;
     write_rows(&csv_path, &rows).with_context(|| format!("writing {}", csv_path.display()))?;
