@@ -178,6 +178,20 @@ pub struct Resolved {
     pub frame: fit_data::frame::Frame,
 }
 
+impl Resolved {
+    /// Epoch `epoch` of the run in `run`, trained with `config`.
+    pub fn new(run: &Path, epoch: usize, config: &Config) -> Resolved {
+        Resolved {
+            run: run.to_path_buf(),
+            epoch,
+            model_file: file(run, "model", epoch),
+            model: config.model.clone(),
+            known_parts: config.eval.known_parts,
+            frame: config.train.frame,
+        }
+    }
+}
+
 /// Resolves a run folder (its best epoch) or a `RUN/checkpoint/model-E.bpk` file.
 pub fn resolve(path: &Path) -> Result<Resolved> {
     let (run, epoch) = if path.is_dir() {
@@ -224,14 +238,7 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
             path.display()
         )
     })?;
-    Ok(Resolved {
-        model_file: file(&run, "model", epoch),
-        run,
-        epoch,
-        model: cfg.model,
-        known_parts: cfg.eval.known_parts,
-        frame: cfg.train.frame,
-    })
+    Ok(Resolved::new(&run, epoch, &cfg))
 }
 
 /// The trainee as a fresh module (weights initialised on `device`), or the invalid field.
@@ -276,20 +283,10 @@ pub fn load(resolved: &Resolved, device: &Device) -> Result<Model> {
     Ok(t.fit)
 }
 
-/// Checks that the records of `epoch` read and fit `model`, so resuming fails with a message
+/// Checks that the records of `epoch` read and fit `config`'s model, so resuming fails with a message
 /// instead of burn-train's panic.
-pub fn check_resumable(run: &Path, epoch: usize, model: &FitConfig, device: &Device) -> Result<()> {
-    load(
-        &Resolved {
-            run: run.to_path_buf(),
-            epoch,
-            model_file: file(run, "model", epoch),
-            model: model.clone(),
-            known_parts: false,
-            frame: fit_data::frame::Frame::Shape,
-        },
-        device,
-    )?;
+pub fn check_resumable(run: &Path, epoch: usize, config: &Config, device: &Device) -> Result<()> {
+    load(&Resolved::new(run, epoch, config), device)?;
     for kind in ["optim", "scheduler"] {
         let path = file(run, kind, epoch);
         std::fs::metadata(&path)

@@ -315,7 +315,7 @@ fn run_folder(
             // The recorded config says where it changed.
             noted.push_str(&format!("{RESUMED_NOTE}{epoch} with {change}\n"));
         }
-        checkpoint::check_resumable(out, epoch, &cfg.model, device)?;
+        checkpoint::check_resumable(out, epoch, cfg, device)?;
     }
     let done = resumed.unwrap_or(0);
     checkpoint::clear_after(out, done)
@@ -385,15 +385,7 @@ fn calibrate_best(
     let t = &cfg.train;
     // The --k auto threshold of fit-complete, from the best checkpoint.
     if let Some(best) = checkpoint::best(out) {
-        let resolved = checkpoint::Resolved {
-            run: out.to_path_buf(),
-            epoch: best,
-            model_file: checkpoint::file(out, "model", best),
-            model: cfg.model.clone(),
-            known_parts: cfg.eval.known_parts,
-            frame: t.frame,
-        };
-        let fit = checkpoint::load(&resolved, device)?;
+        let fit = checkpoint::load(&checkpoint::Resolved::new(out, best, cfg), device)?;
         let cal = calibration::calibrate(
             &fit,
             device,
