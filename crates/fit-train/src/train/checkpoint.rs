@@ -283,8 +283,8 @@ pub fn load(resolved: &Resolved, device: &Device) -> Result<Model> {
     Ok(t.fit)
 }
 
-/// Checks that the records of `epoch` read and fit `config`'s model, so resuming fails with a message
-/// instead of burn-train's panic.
+/// Checks that the records of `epoch` read and fit `config`'s model, so resuming fails with a
+/// message instead of burn-train's panic.
 pub fn check_resumable(run: &Path, epoch: usize, config: &Config, device: &Device) -> Result<()> {
     load(&Resolved::new(run, epoch, config), device)?;
     for kind in ["optim", "scheduler"] {
