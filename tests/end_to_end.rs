@@ -533,6 +533,97 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
     assert!(rel < 1e-3, "loss: cpu {t_cpu:?} gpu {t_gpu:?}");
 }
 
+/// The GPU nearest-neighbour kernel (`fit_model::nearest`) against the CPU's k-d tree: the same
+/// indices for random clouds (distinct distances, so no ties), over more than one cube of
+/// threads and rows of different sizes; and `chamfer_nn` with padding masks gives the CPU's
+/// value on wgpu.
+#[cfg(feature = "wgpu")]
+#[test]
+fn gpu_parity_nearest_indices_equal_the_kd_tree() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let (b, n, m) = (3, 700, 450);
+    let from: Vec<f32> = (0..b * n * 3).map(|_| rng.random::<f32>()).collect();
+    let to: Vec<f32> = (0..b * m * 3).map(|_| rng.random::<f32>()).collect();
+    let gpu = fit_train::device::parse("wgpu").unwrap();
+    let t = |v: &[f32], rows: usize| {
+        burn::prelude::Tensor::<3>::from_data(
+            burn::tensor::TensorData::new(v.to_vec(), [b, rows, 3]),
+            &gpu,
+        )
+    };
+    let idx: Vec<i64> = fit_model::nearest::nearest_indices(t(&from, n), t(&to, m))
+        .into_data()
+        .convert::<i64>()
+        .try_to_vec()
+        .unwrap();
+    assert_eq!(idx.len(), b * n);
+    for bi in 0..b {
+        let pts: Vec<fit_data::Point> = (0..m)
+            .map(|j| {
+                let o = (bi * m + j) * 3;
+                [to[o], to[o + 1], to[o + 2]]
+            })
+            .collect();
+        let tree = fit_data::nn::NearestIndex::new(&pts);
+        for i in 0..n {
+            let o = (bi * n + i) * 3;
+            let (want, _) = tree.nearest(&[from[o], from[o + 1], from[o + 2]]).unwrap();
+            assert_eq!(idx[bi * n + i], want as i64, "row {bi} point {i}");
+        }
+    }
+    // Through chamfer_nn, with padding on both sides (and one row with no valid target).
+    let mut fv = vec![true; b * n];
+    let mut tv = vec![true; b * m];
+    fv[n - 100..n].iter_mut().for_each(|v| *v = false);
+    tv[m + 7..m + 300].iter_mut().for_each(|v| *v = false);
+    tv[2 * m..].iter_mut().for_each(|v| *v = false);
+    let cpu = fit_train::device::parse("cpu").unwrap();
+    let on = |device: &burn::prelude::Device| {
+        let x = burn::prelude::Tensor::<3>::from_data(
+            burn::tensor::TensorData::new(from.clone(), [b, n, 3]),
+            device,
+        );
+        let y = burn::prelude::Tensor::<3>::from_data(
+            burn::tensor::TensorData::new(to.clone(), [b, m, 3]),
+            device,
+        );
+        host(fit_model::chamfer::chamfer_nn(x, &fv, y, &tv))
+    };
+    let (c, g) = (on(&cpu), on(&gpu));
+    assert_eq!(c.len(), b);
+    assert_eq!(c[2], 0.0);
+    for (x, y) in c.iter().zip(&g) {
+        assert!(
+            (x - y).abs() <= 1e-5 * (1.0 + x.abs()),
+            "cpu {c:?} gpu {g:?}"
+        );
+    }
+}
+
+/// `fit-train --bench-step --device wgpu` runs through (a smoke run on CI's software Vulkan,
+/// not a timing).
+#[cfg(feature = "wgpu")]
+#[test]
+fn gpu_parity_bench_step_runs_on_wgpu() {
+    let out = bin("fit-train")
+        .args([
+            "--bench-step",
+            "--device",
+            "wgpu",
+            "--batch",
+            "2",
+            "--steps",
+            "1",
+            "--points",
+            "64",
+        ])
+        .succeeds();
+    let v: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
+    assert!(v["step_ms_median"].as_f64().unwrap() > 0.0, "{v}");
+}
+
 #[cfg(feature = "wgpu")]
 fn host<const D: usize>(t: burn::prelude::Tensor<D>) -> Vec<f32> {
     t.into_data().convert::<f32>().try_to_vec().unwrap()

@@ -5,8 +5,9 @@
 //! `d_c(X, Y) = mean_x min_y ‖x − y‖² + mean_y min_x ‖x − y‖²`.
 //!
 //! - [`chamfer_nn`], used by every loss term: nearest neighbours are found outside the autodiff
-//!   graph with a k-d tree on the CPU, then the neighbours are gathered and the distances
-//!   computed with tensor ops. Memory is linear in the points (whole assemblies of 10 000–20 000
+//!   graph — with a k-d tree on the CPU, or by the `nearest` kernel on the device when the
+//!   tensors live on a cubecl backend (wgpu, Vulkan, Metal, CUDA) — then the neighbours are
+//!   gathered and the distances computed with tensor ops. Memory is linear in the points (whole assemblies of 10 000–20 000
 //!   points would need gigabytes for the matrix). The value equals the dense form, and so does
 //!   the gradient (the min's gradient flows only through the arg-min pair in both forms).
 //! - [`chamfer_dense`] builds the full distance matrix: the reference of the tests and the
@@ -41,6 +42,20 @@ pub fn chamfer_dense(a: Tensor<3>, b: Tensor<3>) -> Tensor<1> {
     (ab + ba).reshape([n])
 }
 
+/// The weight of each valid point of `from[b]` in its mean, `1 / (valid count)`; 0 when either
+/// cloud of the row has no valid point.
+fn row_weight(from_valid: &[bool], to_valid: &[bool], b: usize, n: usize, m: usize) -> f32 {
+    let count = from_valid[b * n..(b + 1) * n]
+        .iter()
+        .filter(|&&v| v)
+        .count();
+    if count > 0 && to_valid[b * m..(b + 1) * m].iter().any(|&v| v) {
+        1.0 / count as f32
+    } else {
+        0.0
+    }
+}
+
 /// For each valid point of `from[b]`, the flat index `b·M + j` of its nearest valid point in
 /// `to[b]`, and the per-point weights `1 / (valid count)` (0 for invalid points).
 fn nearest_indices(
@@ -64,12 +79,7 @@ fn nearest_indices(
                 })
                 .collect();
             let index = NearestIndex::new(&pts);
-            let count = (0..n).filter(|&i| from_valid[bi * n + i]).count();
-            let w = if count > 0 && !keep.is_empty() {
-                1.0 / count as f32
-            } else {
-                0.0
-            };
+            let w = row_weight(from_valid, to_valid, bi, n, m);
             let fallback = (bi * m) as i64;
             (0..n)
                 .map(|i| {
@@ -125,6 +135,48 @@ fn one_direction(
     (d * w).sum_dim(1).reshape([b])
 }
 
+/// [`one_direction`] with the neighbours found on the device (`nearest.rs`): nothing is read
+/// back; the masks are host flags already, so the weights and the offset that puts invalid
+/// target points out of reach are uploaded (`B·N + B·M` floats).
+#[cfg(feature = "cube")]
+fn one_direction_on_device(
+    from: Tensor<3>,
+    from_valid: &[bool],
+    to: Tensor<3>,
+    to_valid: &[bool],
+) -> Tensor<1> {
+    /// Added to the coordinates of invalid target points: no query within the unit box of a
+    /// normalised shape finds them while a valid point exists (their weight is 0 otherwise).
+    const OUT_OF_REACH: f32 = 1.0e6;
+    let [b, n, _] = from.dims();
+    let [_, m, _] = to.dims();
+    let device = from.device();
+    if b * n == 0 || m == 0 {
+        return Tensor::zeros([b], &device);
+    }
+    let plain = device.clone().inner();
+    let w: Vec<f32> = (0..b)
+        .flat_map(|bi| {
+            let w = row_weight(from_valid, to_valid, bi, n, m);
+            (0..n).map(move |i| if from_valid[bi * n + i] { w } else { 0.0 })
+        })
+        .collect();
+    let w = Tensor::<2>::from_data(TensorData::new(w, [b, n]), &device);
+    let away: Vec<f32> = to_valid
+        .iter()
+        .map(|&v| if v { 0.0 } else { OUT_OF_REACH })
+        .collect();
+    let away = Tensor::<3>::from_data(TensorData::new(away, [b, m, 1]), &plain);
+    let idx = crate::nearest::nearest_indices(from.clone(), to.clone().inner() + away);
+    let rows = Tensor::<1, Int>::arange(0..b as i64, &plain)
+        .mul_scalar(m as i64)
+        .reshape([b, 1]);
+    let idx = (idx + rows).reshape([b * n]);
+    let nn = to.reshape([b * m, 3]).select(0, idx).reshape([b, n, 3]);
+    let d = (from - nn).square().sum_dim(2).reshape([b, n]);
+    (d * w).sum_dim(1).reshape([b])
+}
+
 /// Chamfer distance between masked clouds, neighbours by k-d tree (see the module docs).
 /// `x_valid` / `y_valid` are row-major `[B, N]` / `[B, M]` flags; a cloud with no valid point
 /// contributes 0.
@@ -132,6 +184,11 @@ fn one_direction(
 /// # Shapes
 /// - x: `[B, N, 3]`, y: `[B, M, 3]` → `[B]`
 pub fn chamfer_nn(x: Tensor<3>, x_valid: &[bool], y: Tensor<3>, y_valid: &[bool]) -> Tensor<1> {
+    #[cfg(feature = "cube")]
+    if crate::nearest::on_cube(&x.device()) {
+        return one_direction_on_device(x.clone(), x_valid, y.clone(), y_valid)
+            + one_direction_on_device(y, y_valid, x, x_valid);
+    }
     // Each cloud is read back from the device once and serves both directions.
     let (xh, yh) = (host(&x), host(&y));
     one_direction(x.clone(), &xh, x_valid, y.clone(), &yh, y_valid)

@@ -14,6 +14,8 @@
 //! - [`input`]: fit-data batches as tensors.
 //! - [`geometry`]: quaternions, poses and mirrors as differentiable tensor ops.
 //! - [`chamfer`]: part-level (dense) and shape-level (nearest neighbours + gather) Chamfer.
+//! - `nearest` (with a cubecl backend: `wgpu`, `vulkan`, `metal`, `cuda`): the neighbours'
+//!   indices from a `#[cube]` kernel, so Chamfer on a GPU stays on it.
 //! - [`matcher`]: bipartite part matching (Kuhn–Munkres: `fit_data::assignment`).
 //! - [`loss`]: L_c, L_t, L_r, L_s, L_sym and their weighted sum.
 
@@ -28,6 +30,8 @@ pub mod heads;
 pub mod input;
 pub mod loss;
 pub mod matcher;
+#[cfg(feature = "cube")]
+pub mod nearest;
 pub mod pointnet;
 pub mod position;
 pub mod relation;
