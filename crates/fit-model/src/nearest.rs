@@ -22,7 +22,7 @@ use burn::prelude::{Device, Int, Tensor};
 use burn::tensor::{IntDType, Shape};
 use burn_cubecl::CubeBackend;
 use burn_cubecl::kernel::into_contiguous;
-use burn_cubecl::ops::numeric::empty_device_dtype;
+use burn_cubecl::ops::numeric::empty_device_contiguous_dtype;
 use cubecl::calculate_cube_count_elemwise;
 use cubecl::prelude::CubeDim;
 
@@ -90,7 +90,7 @@ impl NearestOps for CubeBackend {
         let [b, n, _] = from.meta.shape().dims();
         let [_, m, _] = to.meta.shape().dims();
         let out_dtype: burn::tensor::DType = out_dtype.into();
-        let out = empty_device_dtype(
+        let out = empty_device_contiguous_dtype(
             from.client.clone(),
             from.device.clone(),
             Shape::new([b, n]),
