@@ -371,20 +371,7 @@ fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
 
 #[test]
 fn bench_step_prints_one_json_line() {
-    let out = bin("fit-train")
-        .args([
-            "--bench-step",
-            "--batch",
-            "2",
-            "--steps",
-            "1",
-            "--points",
-            "64",
-        ])
-        .succeeds();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(text.lines().count(), 1, "{text}");
-    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    let v = bench_step(&[]);
     for key in [
         "backend",
         "batch",
@@ -396,6 +383,26 @@ fn bench_step_prints_one_json_line() {
     }
     assert_eq!(v["batch"], 2);
     assert!(v["step_ms_median"].as_f64().unwrap() > 0.0);
+}
+
+/// `fit-train --bench-step` at a tiny size (2 assemblies, 64 points a part, one timed step) with
+/// `extra` arguments: its one line of JSON.
+fn bench_step(extra: &[&str]) -> serde_json::Value {
+    let out = bin("fit-train")
+        .args([
+            "--bench-step",
+            "--batch",
+            "2",
+            "--steps",
+            "1",
+            "--points",
+            "64",
+        ])
+        .args(extra)
+        .succeeds();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(text.lines().count(), 1, "{text}");
+    serde_json::from_str(text.trim()).unwrap()
 }
 
 /// The tiny config without dropout (so runs on several workers of one CPU device, which share
@@ -606,21 +613,7 @@ fn gpu_parity_nearest_indices_equal_the_kd_tree() {
 #[cfg(feature = "wgpu")]
 #[test]
 fn gpu_parity_bench_step_runs_on_wgpu() {
-    let out = bin("fit-train")
-        .args([
-            "--bench-step",
-            "--device",
-            "wgpu",
-            "--batch",
-            "2",
-            "--steps",
-            "1",
-            "--points",
-            "64",
-        ])
-        .succeeds();
-    let v: serde_json::Value =
-        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap();
+    let v = bench_step(&["--device", "wgpu"]);
     assert!(v["step_ms_median"].as_f64().unwrap() > 0.0, "{v}");
 }
 
