@@ -285,7 +285,9 @@ fn run_folder(
         let saved = Config::load(&saved_path)
             .with_context(|| format!("{}: cannot resume", out.display()))?;
         // Changes noted by earlier resumes stay at the top of the file.
-        for line in std::fs::read_to_string(&saved_path)?.lines() {
+        let saved_text = std::fs::read_to_string(&saved_path)
+            .with_context(|| format!("{}: cannot resume", saved_path.display()))?;
+        for line in saved_text.lines() {
             if line.starts_with(RESUMED_NOTE) {
                 noted.push_str(line);
                 noted.push('\n');
