@@ -553,13 +553,13 @@ fn gpu_parity_nearest_indices_equal_the_kd_tree() {
     let from: Vec<f32> = (0..b * n * 3).map(|_| rng.random::<f32>()).collect();
     let to: Vec<f32> = (0..b * m * 3).map(|_| rng.random::<f32>()).collect();
     let gpu = fit_train::device::parse("wgpu").unwrap();
-    let t = |v: &[f32], rows: usize| {
+    let t = |v: &[f32], rows: usize, device: &burn::prelude::Device| {
         burn::prelude::Tensor::<3>::from_data(
             burn::tensor::TensorData::new(v.to_vec(), [b, rows, 3]),
-            &gpu,
+            device,
         )
     };
-    let idx: Vec<i64> = fit_model::nearest::nearest_indices(t(&from, n), t(&to, m))
+    let idx: Vec<i64> = fit_model::nearest::nearest_indices(t(&from, n, &gpu), t(&to, m, &gpu))
         .into_data()
         .convert::<i64>()
         .try_to_vec()
@@ -587,15 +587,12 @@ fn gpu_parity_nearest_indices_equal_the_kd_tree() {
     tv[2 * m..].iter_mut().for_each(|v| *v = false);
     let cpu = fit_train::device::parse("cpu").unwrap();
     let on = |device: &burn::prelude::Device| {
-        let x = burn::prelude::Tensor::<3>::from_data(
-            burn::tensor::TensorData::new(from.clone(), [b, n, 3]),
-            device,
-        );
-        let y = burn::prelude::Tensor::<3>::from_data(
-            burn::tensor::TensorData::new(to.clone(), [b, m, 3]),
-            device,
-        );
-        host(fit_model::chamfer::chamfer_nn(x, &fv, y, &tv))
+        host(fit_model::chamfer::chamfer_nn(
+            t(&from, n, device),
+            &fv,
+            t(&to, m, device),
+            &tv,
+        ))
     };
     let (c, g) = (on(&cpu), on(&gpu));
     assert_eq!(c.len(), b);

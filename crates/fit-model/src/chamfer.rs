@@ -8,8 +8,9 @@
 //!   graph — with a k-d tree on the CPU, or by the `nearest` kernel on the device when the
 //!   tensors live on a cubecl backend (wgpu, Vulkan, Metal, CUDA) — then the neighbours are
 //!   gathered and the distances computed with tensor ops. Memory is linear in the points
-//!   (whole assemblies of 10 000–20 000 points would need gigabytes for the matrix). The value equals the dense form, and so does
-//!   the gradient (the min's gradient flows only through the arg-min pair in both forms).
+//!   (whole assemblies of 10 000–20 000 points would need gigabytes for the matrix). The value
+//!   equals the dense form, and so does the gradient (the min's gradient flows only through the
+//!   arg-min pair in both forms).
 //! - [`chamfer_dense`] builds the full distance matrix: the reference of the tests and the
 //!   benchmarks.
 

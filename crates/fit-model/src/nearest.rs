@@ -8,10 +8,11 @@
 //! k-d tree (`fit_data::nn`), which is faster there.
 //!
 //! The kernel is brute force, one thread per query point looping over its cloud's points: the
-//! clouds of one Chamfer call are a few hundred to a few thousand points, and nothing but the
-//! inputs and the `[B, N]` indices is ever allocated — no `[B, N, M]` distance matrix — so no
+//! clouds of one Chamfer call are a few hundred to tens of thousands of points, and nothing but
+//! the inputs and the `[B, N]` indices is ever allocated — no `[B, N, M]` distance matrix — so no
 //! buffer grows past the clouds themselves (Mesa's lavapipe refuses buffers over ~128–256 MB;
-//! the largest call at the paper's sizes, 8 × 30 clouds of 1 000 points, is 2.9 MB of input).
+//! the largest calls, L_s and L_sym at the paper's sizes, read two clouds of up to
+//! 8 × 20 000 points, 1.9 MB each).
 //! Invalid (padding) target points are moved out of reach by the caller; ties go to the lowest
 //! index.
 

@@ -311,16 +311,12 @@ impl Config {
         }
         Ok(())
     }
-}
 
-impl Config {
     /// The settings that differ between `self` and `other` as `section.key: old → new`, in
     /// key order; `[eval]` is left out (it does not touch training). What `--resume` checks.
     pub fn training_changes(&self, other: &Config) -> Vec<String> {
         let (a, b) = (flat(self), flat(other));
-        let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
-        keys.sort();
-        keys.dedup();
+        let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
         let shown = |v: Option<&String>| v.cloned().unwrap_or_else(|| "(absent)".into());
         keys.into_iter()
             .filter(|k| !k.starts_with("eval.") && a.get(*k) != b.get(*k))

@@ -282,11 +282,11 @@ fn run_folder(
     let mut noted = String::new();
     if let Some(epoch) = resumed {
         let saved_path = out.join("config.toml");
-        let saved = Config::load(&saved_path)
-            .with_context(|| format!("{}: cannot resume", out.display()))?;
-        // Changes noted by earlier resumes stay at the top of the file.
         let saved_text = std::fs::read_to_string(&saved_path)
             .with_context(|| format!("{}: cannot resume", saved_path.display()))?;
+        let saved = Config::parse(&saved_text, &saved_path)
+            .with_context(|| format!("{}: cannot resume", out.display()))?;
+        // Changes noted by earlier resumes stay at the top of the file.
         for line in saved_text.lines() {
             if line.starts_with(RESUMED_NOTE) {
                 noted.push_str(line);
