@@ -35,24 +35,104 @@ pub fn chamfer_indexed(a: &[Point], ia: &NearestIndex, b: &[Point], ib: &Nearest
 /// metrics' SCD, where the given parts are common to the completed and the true assembly.
 pub fn chamfer_with_shared(shared: &NearestIndex, a: &[Point], b: &[Point]) -> f64 {
     let (ia, ib) = (NearestIndex::new(a), NearestIndex::new(b));
-    let side = |from: &[Point], own: &NearestIndex| -> f64 {
+    let near = |from: &[Point], index: &NearestIndex| -> Vec<f32> {
+        from.iter()
+            .map(|p| index.nearest(p).map_or(f32::INFINITY, |(_, d)| d))
+            .collect()
+    };
+    chamfer_with_shared_near(shared, a, &near(a, &ib), b, &near(b, &ia))
+}
+
+/// [`chamfer_with_shared`] when each point's squared distance to the nearest of the other
+/// side's own points is known: `a_near[i]` from `a[i]` to `b`, `b_near[j]` from `b[j]` to `a`
+/// (`f32::INFINITY` when that side is empty), e.g. from [`nearest_both`] part by part.
+pub fn chamfer_with_shared_near(
+    shared: &NearestIndex,
+    a: &[Point],
+    a_near: &[f32],
+    b: &[Point],
+    b_near: &[f32],
+) -> f64 {
+    let side = |from: &[Point], near: &[f32]| -> f64 {
         let n = shared.len() + from.len();
         if n == 0 {
             return 0.0;
         }
-        let nearest =
-            |index: &NearestIndex, p: &Point| index.nearest(p).map_or(f32::INFINITY, |(_, d)| d);
         let total: f64 = from
             .iter()
-            .map(|p| {
-                let d = nearest(shared, p).min(nearest(own, p));
+            .zip(near)
+            .map(|(p, &own)| {
+                let d = shared.nearest(p).map_or(f32::INFINITY, |(_, d)| d).min(own);
                 // An empty other cloud contributes nothing, as in `one_sided`.
                 if d.is_finite() { d as f64 } else { 0.0 }
             })
             .sum();
         total / n as f64
     };
-    side(a, &ib) + side(b, &ia)
+    side(a, a_near) + side(b, b_near)
+}
+
+/// Per point of `a`, the squared distance to its nearest point of `b`, and per point of `b` to
+/// its nearest of `a`: both directions of a Chamfer distance from one pass over the N·M pairs.
+/// An empty other cloud gives `f32::INFINITY`.
+///
+/// For two part clouds (a few hundred points each) this is several times faster than two k-d
+/// trees: no tree is built and the inner loop runs on SIMD lanes (`b` is laid out per
+/// coordinate). The distances are [`dist2`]'s bit for bit and a minimum does not depend on the
+/// order it is taken in, so every Chamfer built from them equals the k-d tree's exactly.
+pub fn nearest_both(a: &[Point], b: &[Point]) -> (Vec<f32>, Vec<f32>) {
+    const LANES: usize = 16;
+    let split = b.len() - b.len() % LANES;
+    let coord = |c: usize| -> Vec<f32> { b.iter().map(|q| q[c]).collect() };
+    let (bx, by, bz) = (coord(0), coord(1), coord(2));
+    let mut b_near = vec![f32::INFINITY; b.len()];
+    let a_near = a
+        .iter()
+        .map(|p| {
+            let mut lanes = [f32::INFINITY; LANES];
+            for (((cx, cy), cz), near) in bx[..split]
+                .chunks_exact(LANES)
+                .zip(by[..split].chunks_exact(LANES))
+                .zip(bz[..split].chunks_exact(LANES))
+                .zip(b_near[..split].chunks_exact_mut(LANES))
+            {
+                for l in 0..LANES {
+                    let (dx, dy, dz) = (p[0] - cx[l], p[1] - cy[l], p[2] - cz[l]);
+                    let d = dx * dx + dy * dy + dz * dz;
+                    // `if` rather than `f32::min`: the compare-and-select vectorises.
+                    lanes[l] = if d < lanes[l] { d } else { lanes[l] };
+                    near[l] = if d < near[l] { d } else { near[l] };
+                }
+            }
+            let mut best = lanes.into_iter().fold(f32::INFINITY, f32::min);
+            for (q, near) in b[split..].iter().zip(&mut b_near[split..]) {
+                let d = dist2(p, q);
+                best = best.min(d);
+                *near = near.min(d);
+            }
+            best
+        })
+        .collect();
+    (a_near, b_near)
+}
+
+/// Mean of per-point nearest distances as [`one_sided`] takes it (an unmatched point, one with
+/// no other cloud to reach, counts 0).
+pub fn mean_nearest(near: &[f32]) -> f64 {
+    if near.is_empty() {
+        return 0.0;
+    }
+    near.iter()
+        .map(|&d| if d.is_finite() { d as f64 } else { 0.0 })
+        .sum::<f64>()
+        / near.len() as f64
+}
+
+/// Chamfer distance from [`nearest_both`]: equal to [`chamfer`] and [`chamfer_dense`], faster
+/// than either for part-sized clouds.
+pub fn chamfer_small(a: &[Point], b: &[Point]) -> f64 {
+    let (an, bn) = nearest_both(a, b);
+    mean_nearest(&an) + mean_nearest(&bn)
 }
 
 /// Chamfer distance by the double loop (O(N·M)); the reference for tests and small clouds.
@@ -134,5 +214,50 @@ mod tests {
             (chamfer(&a, &shuffled) - fast).abs() < 1e-12,
             "order invariant"
         );
+    }
+
+    #[test]
+    fn nearest_both_equals_the_double_loop_bit_for_bit() {
+        // Sizes below, at and off a multiple of the 16 lanes, and empty sides.
+        for (na, nb, seed) in [(300, 211, 3), (16, 32, 4), (5, 3, 5), (40, 0, 6), (0, 7, 7)] {
+            let (a, b) = (cloud(na, seed), cloud(nb, seed + 100));
+            let (an, bn) = nearest_both(&a, &b);
+            let near = |p: &Point, to: &[Point]| {
+                to.iter().map(|q| dist2(p, q)).fold(f32::INFINITY, f32::min)
+            };
+            assert!(
+                an.iter()
+                    .zip(&a)
+                    .all(|(&d, p)| d.to_bits() == near(p, &b).to_bits())
+            );
+            assert!(
+                bn.iter()
+                    .zip(&b)
+                    .all(|(&d, q)| d.to_bits() == near(q, &a).to_bits())
+            );
+            let small = chamfer_small(&a, &b);
+            assert_eq!(small.to_bits(), chamfer(&a, &b).to_bits(), "{na}/{nb}");
+            if na > 0 && nb > 0 {
+                assert_eq!(
+                    small.to_bits(),
+                    chamfer_dense(&a, &b).to_bits(),
+                    "{na}/{nb}"
+                );
+            }
+        }
+        // By hand: X = {(0,0,0)}, Y = {(1,0,0), (0,2,0)}.
+        let (xn, yn) = nearest_both(&[[0.0; 3]], &[[1.0, 0.0, 0.0], [0.0, 2.0, 0.0]]);
+        assert_eq!((xn, yn), (vec![1.0], vec![1.0, 4.0]));
+    }
+
+    #[test]
+    fn shared_with_known_nearest_equals_the_union() {
+        let (shared, a, b) = (cloud(200, 8), cloud(37, 9), cloud(52, 10));
+        let (an, bn) = nearest_both(&a, &b);
+        let index = NearestIndex::new(&shared);
+        let got = chamfer_with_shared_near(&index, &a, &an, &b, &bn);
+        assert_eq!(got.to_bits(), chamfer_with_shared(&index, &a, &b).to_bits());
+        let union = |x: &[Point]| shared.iter().chain(x).copied().collect::<Vec<_>>();
+        assert!((got - chamfer_dense(&union(&a), &union(&b))).abs() < 1e-9);
     }
 }

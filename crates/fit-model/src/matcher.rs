@@ -15,7 +15,7 @@ use rayon::prelude::*;
 
 use fit_data::assignment::hungarian_min;
 use fit_data::batch::Batch;
-use fit_data::chamfer::chamfer_dense;
+use fit_data::chamfer::chamfer_small;
 use fit_data::geometry::Pose;
 
 /// [`match_batch`] with the poses of a model output.
@@ -78,7 +78,7 @@ pub fn match_batch(batch: &Batch, poses: &[f32], points: usize) -> Vec<Vec<usize
                             let eligible = batch.cand_correct[b * c + j] > 0.5
                                 && batch.cand_class[b * c + j] == class;
                             if eligible {
-                                chamfer_dense(&truth, pl)
+                                chamfer_small(&truth, pl)
                             } else {
                                 INELIGIBLE
                             }

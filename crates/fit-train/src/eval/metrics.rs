@@ -21,7 +21,7 @@
 
 use std::collections::HashMap;
 
-use fit_data::chamfer::{chamfer, chamfer_with_shared};
+use fit_data::chamfer::{chamfer_with_shared_near, mean_nearest, nearest_both};
 use fit_data::geometry::{Pose, dist2};
 use fit_data::nn::NearestIndex;
 use fit_data::prepared::PreparedShape;
@@ -174,10 +174,23 @@ pub fn score_sample(
         .map(|&m| shape.posed_part(m))
         .collect();
 
-    // Pairing by Hungarian on Chamfer of the posed clouds.
-    let cost: Vec<Vec<f64>> = truth
+    // Per (missing part i, selected candidate j): each point's squared distance to the nearest
+    // point of the other cloud, both ways. Every Chamfer below is built from these (the
+    // nearest point of a union is the nearest of its parts' nearest), so the clouds are
+    // compared once; the values equal the k-d tree's bit for bit (`nearest_both`).
+    let near: Vec<Vec<(Vec<f32>, Vec<f32>)>> = truth
         .iter()
-        .map(|t| placed.iter().map(|p| chamfer(t, p)).collect())
+        .map(|t| placed.iter().map(|p| nearest_both(t, p)).collect())
+        .collect();
+
+    // Pairing by Hungarian on Chamfer of the posed clouds.
+    let cost: Vec<Vec<f64>> = near
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|(t_to_p, p_to_t)| mean_nearest(t_to_p) + mean_nearest(p_to_t))
+                .collect()
+        })
         .collect();
     let pairing = fit_data::assignment::hungarian_min(&cost);
     let pa = pairing
@@ -187,18 +200,44 @@ pub fn score_sample(
         .count() as f64
         / k.max(1) as f64;
 
+    // Each added point's distance to the true missing parts, and each true point's to the
+    // added parts (in the order of the flattened clouds below).
+    let placed_near: Vec<f32> = (0..placed.len())
+        .flat_map(|j| {
+            let n = placed[j].len();
+            let near = &near;
+            (0..n).map(move |q| {
+                near.iter()
+                    .map(|row| row[j].1[q])
+                    .fold(f32::INFINITY, f32::min)
+            })
+        })
+        .collect();
+    let truth_near: Vec<f32> = (0..truth.len())
+        .flat_map(|i| {
+            let row = &near[i];
+            (0..truth[i].len()).map(move |q| {
+                row.iter()
+                    .map(|(t_to_p, _)| t_to_p[q])
+                    .fold(f32::INFINITY, f32::min)
+            })
+        })
+        .collect();
+
     // SCD: the given parts are common to the completed and the true shape.
     let given: Vec<usize> = sample.given(shape.num_parts());
     let given_points: Vec<fit_data::Point> =
         given.iter().flat_map(|&g| shape.posed_part(g)).collect();
     let placed_points: Vec<fit_data::Point> = placed.iter().flatten().copied().collect();
     let truth_points: Vec<fit_data::Point> = truth.iter().flatten().copied().collect();
-    let scd = chamfer_with_shared(
+    let scd = chamfer_with_shared_near(
         &NearestIndex::new(&given_points),
         &placed_points,
+        &placed_near,
         &truth_points,
+        &truth_near,
     );
-    let scd_added = chamfer(&placed_points, &truth_points);
+    let scd_added = mean_nearest(&placed_near) + mean_nearest(&truth_near);
 
     let ca = connectivity_accuracy(shape, sample, poses, &selected, &pairing);
     Scored {
@@ -373,6 +412,65 @@ mod tests {
         let r = score_sample(&shapes, &sample, &[1.0], &[at(1.05)]);
         assert_eq!((r.metrics.pa, r.metrics.ca), (1.0, Some(1.0)));
         assert!((r.metrics.scd - 0.0025).abs() < 1e-6);
+    }
+
+    #[test]
+    fn chamfers_equal_the_double_loop_over_the_whole_clouds() {
+        use fit_data::chamfer::chamfer_dense;
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut shape = line_shape("a", &[0, 1, 2, 3, 4]);
+        // 5 parts of 37 random points each (not a multiple of the SIMD lanes), spread out.
+        shape.part_pcs = (0..5)
+            .map(|_| {
+                (0..37)
+                    .map(|_| [rng.random::<f32>() * 0.3, rng.random(), rng.random()])
+                    .collect()
+            })
+            .collect();
+        let sample = Sample {
+            shape: 0,
+            missing: vec![1, 3],
+            toolkit: [1, 3, 4]
+                .map(|part| Candidate {
+                    shape: 0,
+                    part,
+                    correct: true,
+                })
+                .to_vec(),
+        };
+        // Candidates 1 and 3 selected, each placed near (not at) one of the missing parts, the
+        // pairing crossed: candidate 1 lands on part 3's place and candidate 3 on part 1's.
+        let poses = [at(3.05), at(1.02), at(7.0)];
+        let r = score_sample(&[shape.clone()], &sample, &[0.9, 0.8, 0.1], &poses);
+        let placed: Vec<Vec<fit_data::Point>> = [0, 1]
+            .map(|j| poses[j].apply(&shape.part_pcs[[1, 3][j]]))
+            .to_vec();
+        let truth: Vec<Vec<fit_data::Point>> = [1, 3].map(|m| shape.posed_part(m)).to_vec();
+        let given: Vec<fit_data::Point> = [0, 2, 4]
+            .iter()
+            .flat_map(|&g| shape.posed_part(g))
+            .collect();
+        let cat = |x: &[Vec<fit_data::Point>]| x.concat();
+        let with_given = |x: &[Vec<fit_data::Point>]| [given.clone(), cat(x)].concat();
+        let scd = chamfer_dense(&with_given(&placed), &with_given(&truth));
+        let added = chamfer_dense(&cat(&placed), &cat(&truth));
+        assert!(
+            (r.metrics.scd - scd).abs() < 1e-9,
+            "{} vs {scd}",
+            r.metrics.scd
+        );
+        assert!((r.metrics.scd_added - added).abs() < 1e-9);
+        // Pairing: of the two assignments, the one of lower total Chamfer.
+        let c = |i: usize, j: usize| chamfer_dense(&truth[i], &placed[j]);
+        let crossed = c(0, 1) + c(1, 0) < c(0, 0) + c(1, 1);
+        assert!(crossed);
+        assert_eq!(r.pairing, vec![1, 0]);
+        let pa = [c(0, 1), c(1, 0)]
+            .iter()
+            .filter(|&&d| d < PART_THRESHOLD)
+            .count();
+        assert_eq!(r.metrics.pa, pa as f64 / 2.0);
     }
 
     #[test]
