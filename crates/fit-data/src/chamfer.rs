@@ -83,19 +83,21 @@ pub fn chamfer_with_shared_near(
 pub fn nearest_both(a: &[Point], b: &[Point]) -> (Vec<f32>, Vec<f32>) {
     const LANES: usize = 16;
     let split = b.len() - b.len() % LANES;
-    let coord = |c: usize| -> Vec<f32> { b.iter().map(|q| q[c]).collect() };
+    let coord = |c: usize| -> Vec<f32> { b[..split].iter().map(|q| q[c]).collect() };
     let (bx, by, bz) = (coord(0), coord(1), coord(2));
-    let mut b_near = vec![f32::INFINITY; b.len()];
+    // Fixed-size chunks, so the lane loop has no bounds checks and compiles to SIMD.
+    let (bx, by, bz) = (
+        bx.as_chunks::<LANES>().0,
+        by.as_chunks::<LANES>().0,
+        bz.as_chunks::<LANES>().0,
+    );
+    let mut head = vec![[f32::INFINITY; LANES]; split / LANES];
+    let mut tail = vec![f32::INFINITY; b.len() - split];
     let a_near = a
         .iter()
         .map(|p| {
             let mut lanes = [f32::INFINITY; LANES];
-            for (((cx, cy), cz), near) in bx[..split]
-                .chunks_exact(LANES)
-                .zip(by[..split].chunks_exact(LANES))
-                .zip(bz[..split].chunks_exact(LANES))
-                .zip(b_near[..split].chunks_exact_mut(LANES))
-            {
+            for (((cx, cy), cz), near) in bx.iter().zip(by).zip(bz).zip(&mut head) {
                 for l in 0..LANES {
                     let (dx, dy, dz) = (p[0] - cx[l], p[1] - cy[l], p[2] - cz[l]);
                     let d = dx * dx + dy * dy + dz * dz;
@@ -105,7 +107,7 @@ pub fn nearest_both(a: &[Point], b: &[Point]) -> (Vec<f32>, Vec<f32>) {
                 }
             }
             let mut best = lanes.into_iter().fold(f32::INFINITY, f32::min);
-            for (q, near) in b[split..].iter().zip(&mut b_near[split..]) {
+            for (q, near) in b[split..].iter().zip(&mut tail) {
                 let d = dist2(p, q);
                 best = best.min(d);
                 *near = near.min(d);
@@ -113,6 +115,7 @@ pub fn nearest_both(a: &[Point], b: &[Point]) -> (Vec<f32>, Vec<f32>) {
             best
         })
         .collect();
+    let b_near = head.into_iter().flatten().chain(tail).collect();
     (a_near, b_near)
 }
 

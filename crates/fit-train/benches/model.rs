@@ -1,5 +1,5 @@
 //! Model benchmarks at the paper's sizes (issue 7): part-level and shape-level Chamfer
-//! (forward, and forward + backward), PointNet forward, the whole train step, and evaluation
+//! (forward, and forward + backward; and the host-side part Chamfer of the metrics), PointNet forward, the whole train step, and evaluation
 //! throughput (assemblies/s, k = 1, original toolkit, scores and metrics included); and, in
 //! isolation, what a new tensor costs on the backend (`allocation`: Burn 0.22's flex zero-fills
 //! a `Vec<u8>` and then copies it into a 16-byte-aligned block for every `empty` / `zeros`,
@@ -64,6 +64,23 @@ fn chamfer(c: &mut Criterion) {
                     .sum()
                     .backward();
             })
+        });
+    }
+    // Host side (the metrics and the matcher): one pair of part clouds, two k-d trees against
+    // the dense pass of `nearest_both`, at the quickstart's and the paper's points a part.
+    for n in [256usize, 1000] {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut part = |dx: f32| -> Vec<fit_data::Point> {
+            (0..n)
+                .map(|_| [rng.random::<f32>() + dx, rng.random(), rng.random()])
+                .collect()
+        };
+        let (p, q) = (part(0.0), part(0.3));
+        group.bench_function(format!("host part pair {n} k-d trees"), |bn| {
+            bn.iter(|| fit_data::chamfer::chamfer(&p, &q))
+        });
+        group.bench_function(format!("host part pair {n} dense pass"), |bn| {
+            bn.iter(|| fit_data::chamfer::chamfer_small(&p, &q))
         });
     }
     group.finish();
