@@ -1006,7 +1006,14 @@ fn pose_only_run_with_known_parts_via_set() {
         "{err}"
     );
     assert_eq!(checkpoint::best(&out), Some(best));
-    again(&["--force"]).succeeds();
+    // --force replaces the model, and with it the old model's evaluations (said so).
+    assert!(out.join("eval").join("table1-test.json").is_file());
+    let replaced = again(&["--force"]).succeeds();
+    let err = String::from_utf8_lossy(&replaced.stderr);
+    assert!(
+        !out.join("eval").exists() && err.contains("evaluations of the replaced run"),
+        "{err}"
+    );
     // Resuming with a setting the run was not trained with is refused, naming it, unless
     // --allow-changes, which notes it in the run's config.toml.
     let changed = ["--resume", "--set", "loss.symmetry=0.5"];

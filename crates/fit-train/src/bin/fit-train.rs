@@ -36,8 +36,9 @@ struct Cli {
     /// Continue from the run's last checkpoint.
     #[arg(long)]
     resume: bool,
-    /// Start afresh in a run folder that already holds checkpoints, deleting them (without
-    /// it, such a folder is refused: resume it or pick another `train.out`).
+    /// Start afresh in a run folder that already holds checkpoints, deleting them and the
+    /// replaced run's evaluations (`eval/`); without it, such a folder is refused: resume it or
+    /// pick another `train.out`.
     #[arg(long, conflicts_with = "resume")]
     force: bool,
     /// With --resume: accept settings that differ from the run's recorded config.toml (each is

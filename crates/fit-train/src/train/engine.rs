@@ -322,6 +322,17 @@ fn run_folder(
     let done = resumed.unwrap_or(0);
     checkpoint::clear_after(out, done)
         .with_context(|| format!("clearing {} after epoch {done}", out.display()))?;
+    // A fresh start replaces the model, so the evaluations of the old one go with it (left,
+    // they made the next `fit-eval` of other settings refuse to write).
+    let old_eval = out.join("eval");
+    if done == 0 && old_eval.is_dir() {
+        std::fs::remove_dir_all(&old_eval)
+            .with_context(|| format!("removing {}", old_eval.display()))?;
+        eprintln!(
+            "removed {}: the evaluations of the replaced run",
+            old_eval.display()
+        );
+    }
     let csv_path = out.join("metrics.csv");
     let rows = if done > 0 {
         read_rows(&csv_path, done)
