@@ -454,6 +454,37 @@ fn two_cpu_devices_follow_the_single_device_loss_curve() {
     assert!(two.epochs[0].loss.total.is_finite());
 }
 
+#[test]
+fn two_cpu_devices_with_dropout_repeat_exactly() {
+    // The workers share the CPU backend's one random generator; each launch must still draw
+    // the same dropout masks for the same step.
+    let tmp = tempfile::tempdir().unwrap();
+    let prep = prepared(tmp.path());
+    let opts = RunOptions {
+        resume: false,
+        allow_changes: false,
+        progress: false,
+        stop_after: 0,
+        ddp: false,
+    };
+    let devices = fit_train::device::parse_list("cpu:0,cpu:1").unwrap();
+    let run = |name: &str| {
+        let (_, text) = tiny(&prep, &tmp.path().join(name), "");
+        assert!(
+            !text.contains("dropout = 0.0"),
+            "the tiny config trains with dropout"
+        );
+        let cfg = Config::parse(&text, Path::new("tiny.toml")).unwrap();
+        train(&cfg, &text, &devices, &opts).unwrap().epochs
+    };
+    let (a, b) = (run("a"), run("b"));
+    assert_eq!(a.len(), 2);
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.loss, y.loss, "epoch {}", x.epoch);
+        assert_eq!(x.val.ma.to_bits(), y.val.ma.to_bits(), "epoch {}", x.epoch);
+    }
+}
+
 /// CPU ↔ wgpu parity: the same weights (saved on the CPU, loaded on wgpu) and the same batch
 /// through forward, loss and one AdamW step. Run by `.ci/run` with `--features wgpu`.
 #[cfg(feature = "wgpu")]
