@@ -16,9 +16,7 @@ bin=target/release
 # A quickstart run again replaces the earlier one (fit-train refuses a run folder that holds
 # checkpoints unless told).
 [ -d "$work/train/checkpoint" ] && echo "replacing the earlier quickstart run in $work/train" >&2
-# Two CPU workers in one process, each half of every batch (the same updates; one process
-# keeps only ~1.2 of the 2 cores busy): 12 % shorter epochs here, docs/training.md section 14.
-"$bin/fit-train" --config configs/quickstart.toml --devices cpu:0,cpu:1 --force
+"$bin/fit-train" --config configs/quickstart.toml --force
 "$bin/fit-eval" --config configs/quickstart.toml --checkpoint "$work/train"
 "$bin/fit-eval" --config configs/quickstart.toml --baseline random --k 1 --toolkit original --out "$work/eval-random"
 end=$(date +%s)
