@@ -39,6 +39,17 @@ fn prepared(dir: &Path) -> PathBuf {
     prep
 }
 
+/// A fresh run without progress bars, to the end.
+fn fresh_run() -> RunOptions {
+    RunOptions {
+        resume: false,
+        allow_changes: false,
+        progress: false,
+        stop_after: 0,
+        ddp: false,
+    }
+}
+
 /// The tiny config pointed at `prep` and `out`, with extra TOML lines appended to [train].
 fn tiny(prep: &Path, out: &Path, train_extra: &str) -> (Config, String) {
     let text = std::fs::read_to_string(root().join("configs/tiny.toml")).unwrap();
@@ -418,13 +429,7 @@ fn two_cpu_devices_follow_the_single_device_loss_curve() {
     let tmp = tempfile::tempdir().unwrap();
     let prep = prepared(tmp.path());
     let cpu = fit_train::device::parse("cpu").unwrap();
-    let opts = RunOptions {
-        resume: false,
-        allow_changes: false,
-        progress: false,
-        stop_after: 0,
-        ddp: false,
-    };
+    let opts = fresh_run();
     let (one_cfg, one_text) = tiny_no_dropout(&prep, &tmp.path().join("one"));
     let one = train(&one_cfg, &one_text, std::slice::from_ref(&cpu), &opts).unwrap();
     let (two_cfg, two_text) = tiny_no_dropout(&prep, &tmp.path().join("two"));
@@ -460,13 +465,7 @@ fn two_cpu_devices_with_dropout_repeat_exactly() {
     // the same dropout masks for the same step.
     let tmp = tempfile::tempdir().unwrap();
     let prep = prepared(tmp.path());
-    let opts = RunOptions {
-        resume: false,
-        allow_changes: false,
-        progress: false,
-        stop_after: 0,
-        ddp: false,
-    };
+    let opts = fresh_run();
     let devices = fit_train::device::parse_list("cpu:0,cpu:1").unwrap();
     let run = |name: &str| {
         let (_, text) = tiny(&prep, &tmp.path().join(name), "");
