@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work=runs/quickstart
-count="${QUICKSTART_SHAPES:-1200}"
+count="${QUICKSTART_SHAPES:-600}"
 start=$(date +%s)
 cargo build --release -p fit-data -p fit-train
 built=$(date +%s)
