@@ -10,10 +10,10 @@ another shape) is a *duplicate* of the missing part when their canonical clouds 
 Chamfer TAU (the convention of `docs/metrics.md`: squared distances, mean per direction,
 summed), taking the best of the four proper PCA axis flips. The default TAU = 1e-4 sits above
 the resampling noise of identical parts: a missing part against an identical sibling of its own
-shape measures 3e-5 to 8e-5 (10th to 90th percentile) on the procedural chairs. Prints the share of samples with a duplicate, the
-expected MA of a selector that picks uniformly among the candidates it cannot tell from the
-missing part (the right ones and the duplicates), and how many of the dump's foreign picks were
-duplicates.
+shape measures 3e-5 to 8e-5 (10th to 90th percentile) on the procedural chairs. Prints the
+share of samples with a duplicate, the expected MA of a selector that picks uniformly among the
+candidates it cannot tell from the missing part (the right ones and the duplicates), and how
+many of the dump's foreign picks were duplicates.
 """
 import argparse
 import json
@@ -82,7 +82,8 @@ def main():
     if n == 0:
         raise SystemExit(f"{a.dump}: no blended k = 1 sample")
     print(f"{n} blended k = 1 samples, tau {a.tau:g}")
-    print(f"samples with a foreign duplicate of the missing part: {with_dup} ({100 * with_dup / n:.1f} %)")
+    share = 100 * with_dup / n
+    print(f"samples with a foreign duplicate of the missing part: {with_dup} ({share:.1f} %)")
     print(f"MA ceiling of a geometry-only selector: {100 * ceiling / n:.2f} %")
     print(f"foreign picks: {picked_foreign} ({100 * picked_foreign / n:.1f} % of the samples), "
           f"of them duplicates: {picked_dup}")

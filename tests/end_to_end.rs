@@ -243,30 +243,15 @@ fn resumed_run_equals_uninterrupted_run() {
     let device = fit_train::device::parse("cpu").unwrap();
     let devices = std::slice::from_ref(&device);
     let (a_cfg, a_text) = tiny(&prep, &tmp.path().join("a"), "");
-    let a = train(
-        &a_cfg,
-        &a_text,
-        devices,
-        &RunOptions {
-            resume: false,
-            allow_changes: false,
-            progress: false,
-            stop_after: 0,
-            ddp: false,
-        },
-    )
-    .unwrap();
+    let a = train(&a_cfg, &a_text, devices, &fresh_run()).unwrap();
     let (b_cfg, b_text) = tiny(&prep, &tmp.path().join("b"), "");
     train(
         &b_cfg,
         &b_text,
         devices,
         &RunOptions {
-            resume: false,
-            allow_changes: false,
-            progress: false,
             stop_after: 1,
-            ddp: false,
+            ..fresh_run()
         },
     )
     .unwrap();
@@ -282,10 +267,7 @@ fn resumed_run_equals_uninterrupted_run() {
         devices,
         &RunOptions {
             resume: true,
-            allow_changes: false,
-            progress: false,
-            stop_after: 0,
-            ddp: false,
+            ..fresh_run()
         },
     )
     .unwrap();
@@ -343,11 +325,8 @@ fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
         &text,
         devices,
         &RunOptions {
-            resume: false,
-            allow_changes: false,
-            progress: false,
             stop_after: 1,
-            ddp: false,
+            ..fresh_run()
         },
     )
     .unwrap();
@@ -363,9 +342,7 @@ fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
         &RunOptions {
             resume: true,
             allow_changes: true,
-            progress: false,
-            stop_after: 0,
-            ddp: false,
+            ..fresh_run()
         },
     )
     .unwrap_err()
@@ -691,19 +668,7 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
     let run = dir.join("run");
     let (cfg, text) = tiny(&prep, &run, "");
     let cpu = fit_train::device::parse("cpu").unwrap();
-    train(
-        &cfg,
-        &text,
-        std::slice::from_ref(&cpu),
-        &RunOptions {
-            resume: false,
-            allow_changes: false,
-            progress: false,
-            stop_after: 0,
-            ddp: false,
-        },
-    )
-    .unwrap();
+    train(&cfg, &text, std::slice::from_ref(&cpu), &fresh_run()).unwrap();
     assert!(
         fit_train::eval::calibration::path(&run).is_file(),
         "training writes the --k auto threshold"
@@ -947,11 +912,8 @@ fn ddp_off_cuda_is_a_clear_error() {
         &text,
         &devices,
         &RunOptions {
-            resume: false,
-            allow_changes: false,
-            progress: false,
-            stop_after: 0,
             ddp: true,
+            ..fresh_run()
         },
     )
     .unwrap_err()

@@ -1,5 +1,7 @@
-//! Chamfer distance on the CPU (no autodiff): used by preparation (symmetry residuals), the
-//! matcher costs at evaluation and the metrics.
+//! Chamfer distance on the CPU (no autodiff): one direction with a k-d tree for
+//! preparation's symmetry search ([`one_sided`]), and for part-sized clouds the dense pass
+//! [`nearest_both`] behind the training matcher's costs ([`chamfer_small`]) and every Chamfer
+//! of the metrics.
 //!
 //! Convention (DGL's): squared Euclidean distances, **mean** over the points of each cloud in
 //! each direction, the two directions summed:
@@ -31,8 +33,9 @@ pub fn chamfer_indexed(a: &[Point], ia: &NearestIndex, b: &[Point], ib: &Nearest
 
 /// `chamfer(shared ∪ a, shared ∪ b)` without searching from the shared points: each of them
 /// finds itself in the other cloud at distance 0, so only `a` and `b` are searched, against the
-/// shared points' index (built once by the caller) and the other side's own points. This is the
-/// metrics' SCD, where the given parts are common to the completed and the true assembly.
+/// shared points' index (built once by the caller) and the other side's own points. The
+/// metrics' SCD (the given parts common to the completed and the true assembly) takes the
+/// [`chamfer_with_shared_near`] form, the own sides' distances coming from [`nearest_both`].
 pub fn chamfer_with_shared(shared: &NearestIndex, a: &[Point], b: &[Point]) -> f64 {
     let (ia, ib) = (NearestIndex::new(a), NearestIndex::new(b));
     let near = |from: &[Point], index: &NearestIndex| -> Vec<f32> {

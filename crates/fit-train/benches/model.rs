@@ -1,9 +1,10 @@
 //! Model benchmarks at the paper's sizes (issue 7): part-level and shape-level Chamfer
-//! (forward, and forward + backward; and the host-side part Chamfer of the metrics), PointNet forward, the whole train step, and evaluation
-//! throughput (assemblies/s, k = 1, original toolkit, scores and metrics included); and, in
-//! isolation, what a new tensor costs on the backend (`allocation`: Burn 0.22's flex zero-fills
-//! a `Vec<u8>` and then copies it into a 16-byte-aligned block for every `empty` / `zeros`,
-//! matmul outputs and backward buffers included; `docs/performance.md`).
+//! (forward, and forward + backward; and the host-side part Chamfer of the metrics), PointNet
+//! forward, the whole train step, and evaluation throughput (assemblies/s, k = 1, original
+//! toolkit, scores and metrics included); and, in isolation, what a new tensor costs on the
+//! backend (`allocation`: Burn 0.22's flex zero-fills a `Vec<u8>` and then copies it into a
+//! 16-byte-aligned block for every `empty` / `zeros`, matmul outputs and backward buffers
+//! included; `docs/performance.md`).
 //!
 //! `cargo bench -p fit-train --bench model` (flex); add `--features ndarray` and set
 //! `FIT_BENCH_DEVICE=ndarray` for the other CPU backend.
