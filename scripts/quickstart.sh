@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 work=runs/quickstart
-count="${QUICKSTART_SHAPES:-600}"
+count="${QUICKSTART_SHAPES:-1200}"
 start=$(date +%s)
 cargo build --release -p fit-data -p fit-train
 built=$(date +%s)
@@ -16,7 +16,10 @@ bin=target/release
 # A quickstart run again replaces the earlier one (fit-train refuses a run folder that holds
 # checkpoints unless told).
 [ -d "$work/train/checkpoint" ] && echo "replacing the earlier quickstart run in $work/train" >&2
-"$bin/fit-train" --config configs/quickstart.toml --force
+# Two CPU workers in one process, each half of every batch (the same updates; one process
+# keeps only ~1.2 of the 2 cores busy), each drawing its dropout masks from its own seeded
+# generator (fit-model's dropout.rs), so the run repeats exactly: docs/training.md section 16.
+"$bin/fit-train" --config configs/quickstart.toml --devices cpu:0,cpu:1 --force
 "$bin/fit-eval" --config configs/quickstart.toml --checkpoint "$work/train"
 "$bin/fit-eval" --config configs/quickstart.toml --baseline random --k 1 --toolkit original --out "$work/eval-random"
 end=$(date +%s)

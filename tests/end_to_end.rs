@@ -438,8 +438,8 @@ fn two_cpu_devices_follow_the_single_device_loss_curve() {
 
 #[test]
 fn two_cpu_devices_with_dropout_repeat_exactly() {
-    // The workers share the CPU backend's one random generator; each launch must still draw
-    // the same dropout masks for the same step.
+    // The two workers step at once; each must still draw the same dropout masks for the same
+    // step in every launch (with the CPU backend's one generator per process they did not).
     let tmp = tempfile::tempdir().unwrap();
     let prep = prepared(tmp.path());
     let opts = fresh_run();

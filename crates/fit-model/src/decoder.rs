@@ -2,11 +2,12 @@
 //! cross-attention to the memory of the given parts, then a feed-forward block (post-norm).
 //! The DGL baseline has graph messages in place of both attentions (`relation.rs`).
 
+use burn::nn::LayerNorm;
 use burn::nn::attention::MultiHeadAttention;
 use burn::nn::transformer::PositionWiseFeedForward;
-use burn::nn::{Dropout, LayerNorm};
 use burn::prelude::*;
 
+use crate::dropout::{Dropout, feed_forward};
 use crate::encoder::{LayerShape, residual};
 use crate::relation::{GraphRelation, relate};
 
@@ -61,6 +62,7 @@ impl DecoderLayer {
                 let a = relate(
                     self.self_attention.as_ref(),
                     self.self_graph.as_ref(),
+                    &self.dropout,
                     h.clone(),
                     h,
                     q_pad,
@@ -73,6 +75,7 @@ impl DecoderLayer {
             let a = relate(
                 self.cross_attention.as_ref(),
                 self.cross_graph.as_ref(),
+                &self.dropout,
                 h,
                 memory.clone(),
                 memory_pad,
@@ -80,7 +83,8 @@ impl DecoderLayer {
             self.dropout.forward(a)
         });
         residual(self.norm_first, &self.norm_ffn, q, |h| {
-            self.dropout.forward(self.ffn.forward(h))
+            self.dropout
+                .forward(feed_forward(&self.ffn, &self.dropout, h))
         })
     }
 }

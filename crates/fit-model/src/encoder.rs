@@ -5,9 +5,10 @@
 
 use burn::nn::attention::MultiHeadAttention;
 use burn::nn::transformer::{PositionWiseFeedForward, PositionWiseFeedForwardConfig};
-use burn::nn::{Dropout, DropoutConfig, LayerNorm, LayerNormConfig, Linear, LinearConfig, Relu};
+use burn::nn::{LayerNorm, LayerNormConfig, Linear, LinearConfig, Relu};
 use burn::prelude::*;
 
+use crate::dropout::{Dropout, feed_forward};
 use crate::relation::{GraphRelation, RelationKind, relate, relation_modules};
 
 /// Shape of one encoder or decoder layer.
@@ -39,24 +40,19 @@ impl LayerShape {
         &self,
         device: &Device,
     ) -> (Option<MultiHeadAttention>, Option<GraphRelation>) {
-        relation_modules(
-            self.relation,
-            self.d_model,
-            self.heads,
-            self.dropout,
-            device,
-        )
+        relation_modules(self.relation, self.d_model, self.heads, device)
     }
     pub(crate) fn norm(&self, device: &Device) -> LayerNorm {
         LayerNormConfig::new(self.d_model).init(device)
     }
     pub(crate) fn ffn(&self, device: &Device) -> PositionWiseFeedForward {
+        // Burn's own dropout stays off: `feed_forward` applies the thread-seeded one.
         PositionWiseFeedForwardConfig::new(self.d_model, self.d_ff)
-            .with_dropout(self.dropout)
+            .with_dropout(0.0)
             .init(device)
     }
     pub(crate) fn dropout(&self) -> Dropout {
-        DropoutConfig::new(self.dropout).init()
+        Dropout::new(self.dropout)
     }
     /// Width of the pose as concatenated: 7 for the raw `[t, q]`, else the pose MLP's.
     pub(crate) fn pose_dim(&self) -> usize {
@@ -182,6 +178,7 @@ impl EncoderLayer {
             let a = relate(
                 self.attention.as_ref(),
                 self.graph.as_ref(),
+                &self.dropout,
                 h.clone(),
                 h,
                 pad,
@@ -189,7 +186,8 @@ impl EncoderLayer {
             self.dropout.forward(a)
         });
         residual(self.norm_first, &self.norm_ffn, x, |h| {
-            self.dropout.forward(self.ffn.forward(h))
+            self.dropout
+                .forward(feed_forward(&self.ffn, &self.dropout, h))
         })
     }
 }

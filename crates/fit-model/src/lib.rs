@@ -5,6 +5,8 @@
 //!
 //! - [`pointnet`]: the shared per-part PointNet.
 //! - [`position`]: part-aware positional encoding (inter- / intra-class), concatenated.
+//! - [`dropout`]: dropout with masks from a per-thread generator (two workers stay
+//!   deterministic), and the attention / feed-forward forwards that use it.
 //! - [`encoder`]: self-attention over the given parts, with pose concatenation.
 //! - [`decoder`]: candidates as queries, self-attention and cross-attention to the memory.
 //! - [`heads`]: score and pose predictors.
@@ -23,6 +25,7 @@ pub mod anchor;
 pub mod baselines;
 pub mod chamfer;
 pub mod decoder;
+pub mod dropout;
 pub mod encoder;
 pub mod fit;
 pub mod geometry;
@@ -36,6 +39,7 @@ pub mod pointnet;
 pub mod position;
 pub mod relation;
 
+pub use dropout::seed_dropout;
 pub use fit::{ClassScope, ConfigError, Fit, FitConfig, FitOutput, Model, ModelKind, Network};
 pub use input::FitInput;
 pub use loss::{FitLoss, LossConfig};

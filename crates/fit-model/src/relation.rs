@@ -4,10 +4,12 @@
 //! with GNNs"). Everything around the relation — residuals, norms, feed-forward blocks, the
 //! part-aware encoding, pose concatenation and the predictors — is the same for both.
 
-use burn::nn::attention::{MhaInput, MultiHeadAttention, MultiHeadAttentionConfig};
+use burn::nn::attention::{MultiHeadAttention, MultiHeadAttentionConfig};
 use burn::nn::{Linear, LinearConfig, Relu};
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
+
+use crate::dropout::{Dropout, attend};
 
 /// Which relation module the layers use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -27,14 +29,15 @@ pub(crate) fn relation_modules(
     kind: RelationKind,
     d: usize,
     heads: usize,
-    dropout: f64,
     device: &Device,
 ) -> (Option<MultiHeadAttention>, Option<GraphRelation>) {
     match kind {
         RelationKind::Attention => (
             Some(
+                // Burn's own dropout stays off: `relate` applies the thread-seeded one
+                // (`dropout.rs`) to the attention weights instead.
                 MultiHeadAttentionConfig::new(d, heads)
-                    .with_dropout(dropout)
+                    .with_dropout(0.0)
                     .init(device),
             ),
             None,
@@ -44,22 +47,21 @@ pub(crate) fn relation_modules(
 }
 
 /// What each query slot gathers from the real key slots (padded keys never contribute), with
-/// whichever relation module the slot has.
+/// whichever relation module the slot has; `dropout` acts on the attention weights (the graph
+/// relation has none).
 ///
 /// # Shapes
 /// - q: `[B, Q, d]`, keys: `[B, K, d]`, key_pad: `[B, K]` (true = padded) → `[B, Q, d]`
 pub(crate) fn relate(
     attention: Option<&MultiHeadAttention>,
     graph: Option<&GraphRelation>,
+    dropout: &Dropout,
     q: Tensor<3>,
     keys: Tensor<3>,
     key_pad: Tensor<2, Bool>,
 ) -> Tensor<3> {
     match (attention, graph) {
-        (Some(attn), _) => {
-            attn.forward(MhaInput::new(q, keys.clone(), keys).mask_pad(key_pad))
-                .context
-        }
+        (Some(attn), _) => attend(attn, dropout, q, keys, key_pad),
         (None, Some(graph)) => graph.forward(q, keys, key_pad),
         (None, None) => unreachable!("relation_modules builds one of the two"),
     }

@@ -13,7 +13,7 @@ use fit_data::frame::Frame;
 use fit_data::toolkit::ToolkitKind;
 use fit_model::loss::LossTerms;
 use fit_model::matcher::match_output;
-use fit_model::{FitInput, LossConfig, Model};
+use fit_model::{FitInput, LossConfig, Model, seed_dropout};
 
 use crate::eval::metrics::SampleMetrics;
 use crate::eval::{Predictor, predict_and_score};
@@ -88,14 +88,6 @@ impl Trainee {
     }
 }
 
-/// Held while a step seeds the backend's random generator and runs its forward pass. Flex (and
-/// ndarray) keep one generator per process, not per device, so the workers of a data-parallel
-/// CPU run (`--devices cpu:0,cpu:1`) seeding it and drawing dropout masks at the same time
-/// interleaved their draws: two launches of the same run gave different models (quickstart
-/// seed 0: validation MA 0.27 against 0.33 after the first epoch). Backward passes draw nothing
-/// and still overlap; on one device the lock is never contended.
-static FORWARD_DRAWS: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 impl TrainStep for Trainee {
     type Input = TrainItem;
     type Output = TrainStepOutput;
@@ -109,12 +101,11 @@ impl TrainStep for Trainee {
             };
         };
         let device = self.device();
-        let output = {
-            // Every dropout mask is drawn in the forward pass, from the backend's generator.
-            let _drawing = FORWARD_DRAWS.lock().unwrap_or_else(|e| e.into_inner());
-            device.seed(item.dropout_seed);
-            self.fit.forward(&FitInput::from_batch(&batch, &device))
-        };
+        // The step's dropout masks come from this thread's generator (`fit_model::dropout`),
+        // not the backend's one per process: the workers of a data-parallel CPU run
+        // (`--devices cpu:0,cpu:1`) step at once and each still draws exactly its own seed's.
+        seed_dropout(item.dropout_seed);
+        let output = self.fit.forward(&FitInput::from_batch(&batch, &device));
         let matches = match_output(&batch, &output, self.loss.match_points);
         let loss = self.loss.forward(&output, &batch, &matches);
         let out = TrainStepOutput {
