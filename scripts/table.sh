@@ -85,7 +85,7 @@ prep=$(sed -n 's/^prep *= *"\(.*\)"/\1/p' "$config" | head -1)
 # The built-in data a shipped config names, made as scripts/quickstart.sh / preset.sh make it.
 if [ ! -f "$prep/test/manifest.json" ]; then
   case "$config" in
-    configs/quickstart.toml) category=chair count="${QUICKSTART_SHAPES:-600}" ;;
+    configs/quickstart.toml) category=chair count="${QUICKSTART_SHAPES:-1200}" ;;
     configs/synth-*.toml) category="${config#configs/synth-}" category="${category%.toml}"
                           count="${PRESET_SHAPES:-2000}" ;;
     *) echo "table.sh: $prep (data.prep of $config) is not prepared" >&2; exit 1 ;;
