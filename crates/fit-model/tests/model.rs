@@ -114,6 +114,26 @@ fn seeded_forward_is_deterministic() {
     assert_eq!(run(), run());
 }
 
+/// Dropout (0.1 in the config) acts in a training forward only, with masks that follow the
+/// calling thread's dropout seed: on the autodiff device the same seed gives the same poses and
+/// another seed other poses; without autodiff (validation, evaluation) the seed changes nothing.
+#[test]
+fn training_forward_follows_the_dropout_seed_and_inference_ignores_it() {
+    let shapes = shapes();
+    let batch = Batch::collate(&shapes, &samples(&shapes, 1));
+    let poses = |device: &Device, dropout_seed: u64| {
+        device.seed(42);
+        let model = small_config().init(device);
+        fit_model::seed_dropout(dropout_seed);
+        host(model.forward(&FitInput::from_batch(&batch, device)).poses)
+    };
+    let training = Device::default().autodiff();
+    assert_eq!(poses(&training, 1), poses(&training, 1));
+    assert_ne!(poses(&training, 1), poses(&training, 2));
+    let inference = Device::default();
+    assert_eq!(poses(&inference, 1), poses(&inference, 2));
+}
+
 /// Every float parameter, flattened.
 struct Collect(Vec<Vec<f32>>);
 impl ModuleVisitor for Collect {
