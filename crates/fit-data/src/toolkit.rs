@@ -330,7 +330,7 @@ pub enum NegativeSource {
 }
 
 /// How one batch's training samples are drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrainingDraw {
     /// k is drawn uniformly from `1..=k_max` (and below the shape's part count).
     pub k_max: usize,
@@ -340,6 +340,9 @@ pub struct TrainingDraw {
     pub missing: MissingDraw,
     /// Where the foreign parts come from.
     pub source: NegativeSource,
+    /// The share of samples whose toolkit has no foreign parts (the original test toolkit's
+    /// form, `10 − k` own parts); 0 in the paper, where every training toolkit has 30.
+    pub no_negatives_share: f64,
 }
 
 impl TrainingDraw {
@@ -350,6 +353,7 @@ impl TrainingDraw {
             negatives,
             missing: MissingDraw::Parts,
             source: NegativeSource::Batch,
+            no_negatives_share: 0.0,
         }
     }
 }
@@ -422,6 +426,14 @@ pub fn training_samples_with(
             if draw.source == NegativeSource::OneShape && !others.is_empty() {
                 others = vec![others[rng.random_range(0..others.len())]];
             }
+            // Drawn only when asked for, so that the paper's draw keeps its random stream.
+            let negatives = if draw.no_negatives_share > 0.0
+                && rng.random_bool(draw.no_negatives_share.min(1.0))
+            {
+                0
+            } else {
+                negatives
+            };
             let toolkit = build_toolkit(
                 shapes,
                 si,

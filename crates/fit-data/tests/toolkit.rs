@@ -371,3 +371,36 @@ fn one_shape_negatives_come_from_a_single_other_assembly() {
     assert!(sources(NegativeSource::OneShape).iter().all(|&n| n == 1));
     assert!(sources(NegativeSource::Batch).iter().all(|&n| n > 1));
 }
+
+/// `no_negatives_share` gives that share of the samples a toolkit of own parts only, the
+/// original test toolkit's 10; the rest keep their 20 foreign parts. At 0 (the paper) no sample
+/// loses them.
+#[test]
+fn no_negatives_share_gives_that_share_original_sized_toolkits() {
+    let shapes = chairs(6);
+    let batch: Vec<usize> = (0..6).collect();
+    let draw = |share: f64, seed: u64| {
+        let d = TrainingDraw {
+            no_negatives_share: share,
+            ..TrainingDraw::paper(1, 20)
+        };
+        training_samples_with(&shapes, &batch, &d, &mut ChaCha8Rng::seed_from_u64(seed))
+    };
+    let own_only = |share: f64| {
+        let mut count = 0;
+        for seed in 0..200 {
+            for s in draw(share, seed) {
+                let foreign = s.toolkit.iter().filter(|c| c.shape != s.shape).count();
+                assert!(foreign == 0 || foreign == 20, "{foreign} foreign parts");
+                assert_eq!(s.toolkit.len(), if foreign == 0 { 10 } else { 30 });
+                count += usize::from(foreign == 0);
+            }
+        }
+        count
+    };
+    assert_eq!(own_only(0.0), 0);
+    assert_eq!(own_only(1.0), 1200);
+    // 1 200 samples at ½: sd 17, so 540..=660 is beyond 3.5 sd either way.
+    let half = own_only(0.5);
+    assert!((540..=660).contains(&half), "{half}");
+}

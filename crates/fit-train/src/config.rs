@@ -72,6 +72,10 @@ pub struct TrainConfig {
     /// The foreign parts pooled over the batch's other assemblies (`batch`, the paper) or
     /// taken from one of them per sample (`one_shape`, as the blended test toolkit does).
     pub negative_source: fit_data::toolkit::NegativeSource,
+    /// The share of training samples whose toolkit has no foreign parts, as the original test
+    /// toolkit (10 candidates) has none (0, the paper: every training toolkit has
+    /// 10 + `negatives`).
+    pub no_negatives_share: f64,
     /// The frame training and validation samples are shown in: `shape` (the prepared frame,
     /// the complete shape's box; the paper's) or `given` (each sample re-normalised by its
     /// given parts' box, the only frame `fit-complete` can compute for a user's assembly).
@@ -165,6 +169,7 @@ impl Default for TrainConfig {
             negatives: 20,
             missing: fit_data::toolkit::MissingDraw::Parts,
             negative_source: fit_data::toolkit::NegativeSource::Batch,
+            no_negatives_share: 0.0,
             frame: fit_data::frame::Frame::Shape,
             seed: 0,
             val_samples: 500,
@@ -286,6 +291,12 @@ impl Config {
             return Err(format!(
                 "train.learning_rate must be positive, got {}",
                 t.learning_rate
+            ));
+        }
+        if !(0.0..=1.0).contains(&t.no_negatives_share) {
+            return Err(format!(
+                "train.no_negatives_share must be in [0, 1], got {}",
+                t.no_negatives_share
             ));
         }
         if self.eval.ks.is_empty() || self.eval.ks.contains(&0) || self.eval.batch_size == 0 {

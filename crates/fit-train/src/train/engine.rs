@@ -438,6 +438,7 @@ fn loaders(
             negatives: t.negatives,
             missing: t.missing,
             source: t.negative_source,
+            no_negatives_share: t.no_negatives_share,
         },
         seed: t.seed,
         classes: cfg.model.class_scope,
