@@ -5,7 +5,8 @@
 //! one per process (burn-flex 0.22, `backend.rs`: `static SEED`): two workers stepping at once
 //! (`fit-train --devices cpu:0,cpu:1`) interleaved their draws by thread timing, and no two
 //! launches were alike (`docs/training.md` section 15). Serialising the forward passes fixed it
-//! but took the two workers' speed-up away (25.4 s an epoch against 21.5–23.1 s). Here each
+//! by making the workers take turns; here the workers' forward passes overlap again (measured no
+//! faster on this 2-core machine: section 16) and still repeat exactly. Each
 //! thread keeps its own ChaCha8 generator, seeded by [`seed_dropout`] at the start of a step;
 //! the mask is drawn on the host and uploaded as a constant (`0` or `1 / keep`), so it costs one
 //! upload and one multiplication on any backend and needs nothing from the backend's generator.
