@@ -3,6 +3,12 @@
 numbers in the page are the numbers the runs wrote.
 
     scripts/results.py [--template docs/results.in.md] [--out docs/results.md] [--check]
+    scripts/results.py --keep RUN_DIR results/NAME
+
+The result files the template names live under results/, which is in the repository (runs/,
+with the checkpoints, is not): --keep copies a run folder's small result files (*.csv, *.json,
+not its checkpoints or subfolders) to results/NAME, so that the page can be rebuilt from a
+clean checkout.
 
 The template is Markdown with two directives:
 
@@ -34,6 +40,10 @@ ROOT = Path(__file__).resolve().parent.parent
 PERCENT = {"ma", "pa", "ca"}
 HEADER = "| run | k | toolkit | seeds | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ |"
 METRICS = ["ma", "scd", "scd_added", "pa", "ca"]
+
+
+KEEP_SUFFIXES = {".csv", ".json"}
+KEEP_MAX_BYTES = 1 << 20
 
 
 class Missing(Exception):
@@ -76,8 +86,12 @@ def table(name, command=None):
     meta_file = dir_ / "meta.json"
     if not meta_file.is_file():
         t = dir_.name.removeprefix("table")
-        command = command or f"scripts/table.sh {t} --seeds 3 --out {Path(name).parent}"
-        return [f"*Not run yet:* no result in `{name}` (`{command}` writes it)."]
+        runs = Path("runs", *Path(name).parts[1:])
+        command = command or f"scripts/table.sh {t} --seeds 3 --out {runs.parent}"
+        return [
+            f"*Not run yet:* no result in `{name}` (`{command}` writes it to `{runs}`, then "
+            f"`scripts/results.py --keep {runs} {name}` keeps it)."
+        ]
     meta = json.loads(meta_file.read_text())
     minutes = int(meta["seconds"]) / 60
     return [
@@ -120,12 +134,43 @@ def render(template):
     return "\n".join(out) + "\n"
 
 
+def keep(src, dest):
+    """Copy src's result files (KEEP_SUFFIXES, each under KEEP_MAX_BYTES) into dest."""
+    if not src.is_dir():
+        raise Missing(f"{src}: not a folder")
+    files = sorted(
+        f for f in src.iterdir() if f.is_file() and f.suffix in KEEP_SUFFIXES
+    )
+    if not files:
+        raise Missing(f"{src}: no *.csv or *.json result files")
+    for f in files:
+        if f.stat().st_size > KEEP_MAX_BYTES:
+            raise Missing(f"{f}: {f.stat().st_size} bytes, larger than a result file should be")
+    dest.mkdir(parents=True, exist_ok=True)
+    for f in files:
+        target = dest / f.name
+        if target.is_file() and target.read_bytes() != f.read_bytes():
+            print(f"results.py: replacing {target}", file=sys.stderr)
+        tmp = target.with_name(target.name + ".tmp")
+        tmp.write_bytes(f.read_bytes())
+        tmp.replace(target)
+    print(f"kept {len(files)} file(s) of {src} in {dest}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--template", default=ROOT / "docs/results.in.md", type=Path)
     ap.add_argument("--out", default=ROOT / "docs/results.md", type=Path)
     ap.add_argument("--check", action="store_true")
+    ap.add_argument("--keep", nargs=2, type=Path, metavar=("RUN_DIR", "DEST"))
     args = ap.parse_args()
+    if args.keep:
+        try:
+            keep(*args.keep)
+        except (Missing, OSError) as e:
+            print(f"results.py: --keep: {e}", file=sys.stderr)
+            return 1
+        return 0
     try:
         text = render(args.template.read_text())
     except (Missing, OSError, KeyError, ValueError) as e:
