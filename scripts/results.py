@@ -6,7 +6,7 @@ numbers in the page are the numbers the runs wrote.
     scripts/results.py --keep RUN_DIR results/NAME
 
 The result files the template names live under results/, which is in the repository (runs/,
-with the checkpoints, is not): --keep copies a run folder's small result files (*.csv, *.json,
+with the checkpoints, is not): --keep copies a run folder's small result files (*.csv, *.json, *.toml,
 not its checkpoints or subfolders) to results/NAME, so that the page can be rebuilt from a
 clean checkout.
 
@@ -42,7 +42,7 @@ HEADER = "| run | k | toolkit | seeds | MA ↑ | SCD ↓ | SCD added ↓ | PA �
 METRICS = ["ma", "scd", "scd_added", "pa", "ca"]
 
 
-KEEP_SUFFIXES = {".csv", ".json"}
+KEEP_SUFFIXES = {".csv", ".json", ".toml"}
 KEEP_MAX_BYTES = 1 << 20
 
 
@@ -142,7 +142,7 @@ def keep(src, dest):
         f for f in src.iterdir() if f.is_file() and f.suffix in KEEP_SUFFIXES
     )
     if not files:
-        raise Missing(f"{src}: no *.csv or *.json result files")
+        raise Missing(f"{src}: no *.csv, *.json or *.toml result files")
     for f in files:
         if f.stat().st_size > KEEP_MAX_BYTES:
             raise Missing(f"{f}: {f.stat().st_size} bytes, larger than a result file should be")
