@@ -393,6 +393,37 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Strin
 mod tests {
     use super::*;
 
+    /// Every config the repository ships parses and validates (a typo in a key, or a value out
+    /// of range, would otherwise surface only when a user runs it).
+    #[test]
+    fn every_shipped_config_loads() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+        let mut names: Vec<String> = Vec::new();
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                Config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+                names.push(path.file_stem().unwrap().to_string_lossy().into_owned());
+            }
+        }
+        names.sort();
+        for expected in [
+            "chair",
+            "quickstart",
+            "synth-chair",
+            "synth-lamp",
+            "synth-table",
+            "tiny",
+        ] {
+            assert!(
+                names.iter().any(|n| n == expected),
+                "configs/{expected}.toml: {names:?}"
+            );
+        }
+        let quickstart = Config::load(&dir.join("quickstart.toml")).unwrap();
+        assert!(quickstart.train.no_negatives_share > 0.0 && quickstart.train.negatives > 0);
+    }
+
     #[test]
     fn overrides_set_dotted_keys_and_are_checked_like_the_file() {
         let base = "[data]\nprep = \"x\"\n[loss]\ntranslation = 10.0\n";
