@@ -82,8 +82,13 @@ pub struct TrainConfig {
     pub frame: fit_data::frame::Frame,
     /// Seed of initialisation, shuffling, sampling and dropout.
     pub seed: u64,
-    /// At most this many validation samples (k = 1, original toolkit) per epoch; 0 = all.
+    /// At most this many validation samples (k = 1) per epoch and toolkit of
+    /// `val_toolkits`; 0 = all.
     pub val_samples: usize,
+    /// The toolkits validation samples are drawn with (`["original"]`, the default; add
+    /// `"blended"` to choose the kept checkpoint on both). Validation MA, PA and CA are the
+    /// means over all of them, so the kept epoch is the best on their union.
+    pub val_toolkits: Vec<String>,
     /// Use at most this many training shapes; 0 = all.
     pub max_train_shapes: usize,
 }
@@ -173,6 +178,7 @@ impl Default for TrainConfig {
             frame: fit_data::frame::Frame::Shape,
             seed: 0,
             val_samples: 500,
+            val_toolkits: vec!["original".into()],
             max_train_shapes: 0,
         }
     }
@@ -205,6 +211,30 @@ impl Default for EvalConfig {
             batch_size: 32,
             known_parts: false,
         }
+    }
+}
+
+impl TrainConfig {
+    /// The validation toolkit kinds, checked: at least one, none twice.
+    pub fn val_toolkit_kinds(&self) -> Result<Vec<ToolkitKind>, String> {
+        let kinds = self
+            .val_toolkits
+            .iter()
+            .map(|t| {
+                t.parse::<ToolkitKind>()
+                    .map_err(|e| format!("train.val_toolkits: {e}"))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut unique = kinds.clone();
+        unique.sort();
+        unique.dedup();
+        if kinds.is_empty() || unique.len() != kinds.len() {
+            return Err(format!(
+                "train.val_toolkits must name each toolkit at most once and at least one, got {:?}",
+                self.val_toolkits
+            ));
+        }
+        Ok(kinds)
     }
 }
 
@@ -299,6 +329,7 @@ impl Config {
                 t.no_negatives_share
             ));
         }
+        self.train.val_toolkit_kinds()?;
         if self.eval.ks.is_empty() || self.eval.ks.contains(&0) || self.eval.batch_size == 0 {
             return Err(
                 "eval.ks must be non-empty positive numbers and eval.batch_size positive".into(),

@@ -416,8 +416,25 @@ fn calibrate_best(
     Ok(())
 }
 
-/// The training loader (from epoch `done + 1`) and the validation loader (k = 1, original
-/// toolkit, at most `train.val_samples`), with the validation shapes and sample count.
+/// The validation samples: k = 1, at most `train.val_samples` for each toolkit of
+/// `train.val_toolkits`, one toolkit after the other (validation metrics are their means).
+fn validation_samples(
+    cfg: &Config,
+    shapes: &[fit_data::prepared::PreparedShape],
+) -> Vec<fit_data::toolkit::Sample> {
+    let t = &cfg.train;
+    // Checked by `Config::validate`; the default when a config was built by hand.
+    let kinds = t
+        .val_toolkit_kinds()
+        .unwrap_or_else(|_| vec![ToolkitKind::Original]);
+    kinds
+        .into_iter()
+        .flat_map(|kind| limited_samples(shapes, 1, kind, cfg.eval.seed, t.val_samples))
+        .collect()
+}
+
+/// The training loader (from epoch `done + 1`) and the validation loader
+/// ([`validation_samples`]), with the validation shapes and sample count.
 fn loaders(
     cfg: &Config,
     train_data: Dataset,
@@ -450,15 +467,60 @@ fn loaders(
         done + 1,
         interrupter.clone(),
     );
-    let val_samples = limited_samples(
-        &val_data.shapes,
-        1,
-        ToolkitKind::Original,
-        cfg.eval.seed,
-        t.val_samples,
-    );
+    let val_samples = validation_samples(cfg, &val_data.shapes);
     let n_val = val_samples.len();
     let val_shapes = Arc::new(val_data.shapes);
     let val_loader = ValLoader::new(val_shapes.clone(), val_samples, cfg.eval.batch_size);
     (train_loader, val_loader, val_shapes, n_val)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use super::*;
+
+    /// `train.val_toolkits` decides which toolkits validation sees: the original ones by
+    /// default, then both, each limited to `val_samples` and in the order named.
+    #[test]
+    fn validation_samples_follow_val_toolkits() {
+        let shapes = crate::bench::shapes(6, 16, 3);
+        let text = "[data]\nprep = \"x\"\n[train]\nval_samples = 8\n";
+        let original = Config::parse(text, Path::new("c.toml")).unwrap();
+        let only = validation_samples(&original, &shapes);
+        assert_eq!(only.len(), 8);
+        assert!(
+            only.iter()
+                .all(|s| s.toolkit.iter().all(|c| c.shape == s.shape))
+        );
+
+        let both = Config::parse(
+            &format!("{text}val_toolkits = [\"original\", \"blended\"]\n"),
+            Path::new("c.toml"),
+        )
+        .unwrap();
+        let samples = validation_samples(&both, &shapes);
+        assert_eq!(samples.len(), 16);
+        assert_eq!(
+            samples[..8],
+            only[..],
+            "the original samples come first, unchanged"
+        );
+        // The blended ones hold other assemblies' parts.
+        assert!(
+            samples[8..]
+                .iter()
+                .all(|s| s.toolkit.iter().any(|c| c.shape != s.shape))
+        );
+
+        for bad in ["[]", "[\"blended\", \"blended\"]", "[\"mixed\"]"] {
+            let err = Config::parse(
+                &format!("{text}val_toolkits = {bad}\n"),
+                Path::new("c.toml"),
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(err.contains("train.val_toolkits"), "{bad}: {err}");
+        }
+    }
 }

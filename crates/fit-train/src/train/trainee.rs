@@ -142,6 +142,8 @@ impl InferenceStep for Trainee {
             &item.shapes,
             &item.samples,
             self.validation.batch,
+            // Only the records' label: the metrics do not depend on it, and validation
+            // samples may come from either toolkit (`train.val_toolkits`).
             ToolkitKind::Original,
             self.validation.known_parts,
             self.validation.frame,
