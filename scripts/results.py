@@ -89,8 +89,8 @@ def table(name, command=None):
         runs = Path("runs", *Path(name).parts[1:])
         command = command or f"scripts/table.sh {t} --seeds 3 --out {runs.parent}"
         return [
-            f"*Not run yet:* no result in `{name}` (`{command}` writes it to `{runs}`, then "
-            f"`scripts/results.py --keep {runs} {name}` keeps it)."
+            f"*Not run yet:* no result in `{name}` (`{command}` runs it in `{runs}` and keeps "
+            f"its result files here)."
         ]
     meta = json.loads(meta_file.read_text())
     minutes = int(meta["seconds"]) / 60

@@ -30,12 +30,14 @@
 # Output: OUT/tableT/VARIANT/ (a fit-train run with its eval/), OUT/tableT/compare-table1-test.csv
 # (one row per run and seed), with --seeds OUT/tableT/seeds-table1-test.csv (mean and std per
 # variant), OUT/tableT/meta.json (command, commit, config, seconds: what scripts/results.py
-# cites), and the Markdown table on stdout.
+# cites), and the Markdown table on stdout. For an OUT under runs/, those result files are
+# also copied to results/ (runs/X → results/X, `scripts/results.py --keep`), which is in the
+# repository and which docs/results.in.md names.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 table="${1:-}"
-[ -n "$table" ] || { sed -n '2,33p' "$0" >&2; exit 2; }
+[ -n "$table" ] || { sed -n '2,35p' "$0" >&2; exit 2; }
 shift
 config=configs/quickstart.toml epochs="" seeds="" out=runs/tables only="" force=0 kset=""
 command="scripts/table.sh $*"
@@ -143,4 +145,9 @@ git diff --quiet HEAD -- crates configs scripts || commit="$commit (uncommitted 
 printf '{"table": "%s", "command": "%s", "commit": "%s", "config": "%s", "seeds": %s, "seconds": %s, "finished": "%s"}\n' \
   "$table" "$command" "$commit" "$config" "${seeds:-1}" "$seconds" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
 mv "$dir/meta.json.tmp" "$dir/meta.json"
+# The result files (not the checkpoints) go into the repository's results/, where
+# docs/results.in.md reads them: runs/X is kept as results/X.
+case "$dir" in
+  runs/*) python3 scripts/results.py --keep "$dir" "results/${dir#runs/}" >&2 ;;
+esac
 echo "table $table: $seconds s; runs in $dir" >&2
