@@ -217,14 +217,7 @@ impl Default for EvalConfig {
 impl TrainConfig {
     /// The validation toolkit kinds, checked: at least one, none twice.
     pub fn val_toolkit_kinds(&self) -> Result<Vec<ToolkitKind>, String> {
-        let kinds = self
-            .val_toolkits
-            .iter()
-            .map(|t| {
-                t.parse::<ToolkitKind>()
-                    .map_err(|e| format!("train.val_toolkits: {e}"))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+        let kinds = toolkit_kinds(&self.val_toolkits, "train.val_toolkits")?;
         let mut unique = kinds.clone();
         unique.sort();
         unique.dedup();
@@ -241,14 +234,16 @@ impl TrainConfig {
 impl EvalConfig {
     /// The toolkit kinds, checked.
     pub fn toolkit_kinds(&self) -> Result<Vec<ToolkitKind>, String> {
-        self.toolkits
-            .iter()
-            .map(|t| {
-                t.parse::<ToolkitKind>()
-                    .map_err(|e| format!("eval.toolkits: {e}"))
-            })
-            .collect()
+        toolkit_kinds(&self.toolkits, "eval.toolkits")
     }
+}
+
+/// Toolkit names parsed, an error naming `key` for the first that is not one.
+fn toolkit_kinds(names: &[String], key: &str) -> Result<Vec<ToolkitKind>, String> {
+    names
+        .iter()
+        .map(|t| t.parse::<ToolkitKind>().map_err(|e| format!("{key}: {e}")))
+        .collect()
 }
 
 impl Config {
