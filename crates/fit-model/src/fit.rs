@@ -12,7 +12,7 @@ use crate::decoder::Decoder;
 use crate::encoder::{Encoder, LayerShape, PoseInputs};
 use crate::heads::{Mlp3, pose_from_raw};
 use crate::input::FitInput;
-use crate::pointnet::{PointNet, PointNetConfig, per_slot};
+use crate::pointnet::{PointNet, PointNetBackward, PointNetConfig, per_slot};
 use crate::position::PartPositionEncoding;
 use crate::relation::RelationKind;
 
@@ -77,6 +77,10 @@ pub struct FitConfig {
     pub kind: ModelKind,
     /// PointNet widths (paper: a vanilla PointNet to 256-d).
     pub pointnet: Vec<usize>,
+    /// Which points PointNet's pass with gradients runs on: `auto` (default: each cloud's
+    /// critical points when it has more than twice as many points as features), `dense` (every
+    /// point) or `critical`. The same features and gradients up to rounding; see `pointnet.rs`.
+    pub pointnet_backward: PointNetBackward,
     /// Channels of each of the two positional encodings (inter, intra); 0 disables them.
     pub position_dim: usize,
     /// Attention heads; must divide the model width `pointnet[-1] + 2·position_dim`.
@@ -121,6 +125,7 @@ impl Default for FitConfig {
     fn default() -> Self {
         FitConfig {
             pointnet: vec![64, 128, 256],
+            pointnet_backward: PointNetBackward::Auto,
             position_dim: 16,
             heads: 8,
             encoder_layers: 3,
@@ -380,6 +385,7 @@ impl Fit {
         Fit {
             pointnet: PointNetConfig {
                 widths: cfg.pointnet.clone(),
+                backward: cfg.pointnet_backward,
             }
             .init(device),
             encoder: Encoder::new(

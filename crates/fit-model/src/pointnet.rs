@@ -1,15 +1,40 @@
 //! The per-part PointNet (Qi et al. 2017, "vanilla"): a shared per-point MLP, then a max pool
 //! over the points, giving one permutation-invariant feature per part. No batch norm, so a
 //! padded part can never influence a real one.
+//!
+//! The max pool passes gradient to one point per feature channel only (its maximum), and the
+//! per-point MLP treats every point alone, so the backward pass of a cloud needs only those
+//! "critical points" (Qi et al.'s term). When gradients are tracked and a cloud has many more
+//! points than features, [`PointNet::forward`] first finds them with a forward pass that
+//! records no graph, then runs the recorded pass on those `d` points alone: the same feature,
+//! the same gradients up to rounding, a fraction of the backward's work and memory.
 
 use burn::nn::{Linear, LinearConfig, Relu};
 use burn::prelude::*;
+use burn::tensor::module::linear;
+use serde::{Deserialize, Serialize};
+
+/// How PointNet's pass with gradients treats the points (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PointNetBackward {
+    /// The critical points when a cloud has more than twice as many points as features (the
+    /// paper's 1 000 points and 256 features), every point otherwise.
+    #[default]
+    Auto,
+    /// Every point of every cloud through the recorded pass.
+    Dense,
+    /// Always the critical points (when gradients are tracked).
+    Critical,
+}
 
 /// PointNet widths, e.g. `[64, 128, 256]` for 3 → 64 → 128 → 256.
 #[derive(Debug, Clone)]
 pub struct PointNetConfig {
     /// Output width of each per-point layer; the last is the feature size.
     pub widths: Vec<usize>,
+    /// Which points the pass with gradients runs on.
+    pub backward: PointNetBackward,
 }
 
 impl PointNetConfig {
@@ -28,6 +53,7 @@ impl PointNetConfig {
         PointNet {
             layers,
             activation: Relu::new(),
+            backward: self.backward,
         }
     }
 }
@@ -37,6 +63,8 @@ impl PointNetConfig {
 pub struct PointNet {
     layers: Vec<Linear>,
     activation: Relu,
+    #[module(skip)]
+    backward: PointNetBackward,
 }
 
 impl PointNet {
@@ -46,14 +74,76 @@ impl PointNet {
     }
 
     /// One feature per part. The per-point layers run as one large matrix product over every
-    /// point of every part of the batch.
+    /// point of every part of the batch (or over each part's critical points, see the module
+    /// doc).
     ///
     /// # Shapes
     /// - points: `[B, P, n, 3]`
     /// - output: `[B, P, out_dim]`
     pub fn forward(&self, points: Tensor<4>) -> Tensor<3> {
         let [b, p, n, _] = points.dims();
-        let mut x = points.reshape([b * p * n, 3]);
+        let (u, d) = (b * p, self.out_dim());
+        let mut clouds = points.reshape([u, n, 3]);
+        let mut m = n;
+        if self.critical_points(n) {
+            let argmax = self.critical_indices(clouds.clone().detach());
+            clouds = clouds.gather(1, argmax.repeat_dim(2, 3));
+            m = d;
+        }
+        self.mlp(clouds.reshape([u * m, 3]))
+            .reshape([u, m, d])
+            .max_dim(1)
+            .reshape([b, p, d])
+    }
+
+    /// Whether a pass over clouds of `n` points runs on the critical points: gradients are
+    /// tracked and the mode asks for it.
+    pub fn critical_points(&self, n: usize) -> bool {
+        let Some(last) = self.layers.last() else {
+            return false;
+        };
+        let tracked = last.weight.val().is_require_grad();
+        match self.backward {
+            PointNetBackward::Dense => false,
+            PointNetBackward::Critical => tracked,
+            PointNetBackward::Auto => tracked && n > 2 * self.out_dim(),
+        }
+    }
+
+    /// For each cloud and feature channel, the index of the point where the channel peaks,
+    /// computed without recording the graph.
+    ///
+    /// The last layer is computed transposed, one `[d, n]` matrix per cloud, so the argmax
+    /// runs along contiguous rows (flex's SIMD path; along the point axis of `[U, n, d]` it
+    /// took a scalar loop). Its bias is left out: a constant per channel moves no maximum.
+    ///
+    /// # Shapes
+    /// - clouds: `[U, n, 3]` → `[U, d, 1]`
+    fn critical_indices(&self, clouds: Tensor<3>) -> Tensor<3, Int> {
+        let [u, n, _] = clouds.dims();
+        let (hidden, last) = self.layers.split_at(self.layers.len() - 1);
+        let mut x = clouds.reshape([u * n, 3]);
+        for layer in hidden {
+            let bias = layer.bias.as_ref().map(|b| b.val().detach());
+            x = self
+                .activation
+                .forward(linear(x, layer.weight.val().detach(), bias));
+        }
+        let c = x.dims()[1];
+        let w = last[0]
+            .weight
+            .val()
+            .detach()
+            .transpose()
+            .unsqueeze_dim::<3>(0);
+        w.matmul(x.reshape([u, n, c]).swap_dims(1, 2)).argmax(2)
+    }
+
+    /// The shared per-point MLP.
+    ///
+    /// # Shapes
+    /// - x: `[N, 3]` → `[N, out_dim]`
+    fn mlp(&self, mut x: Tensor<2>) -> Tensor<2> {
         let last = self.layers.len().saturating_sub(1);
         for (i, layer) in self.layers.iter().enumerate() {
             x = layer.forward(x);
@@ -61,8 +151,7 @@ impl PointNet {
                 x = self.activation.forward(x);
             }
         }
-        let d = self.out_dim();
-        x.reshape([b * p, n, d]).max_dim(1).reshape([b, p, d])
+        x
     }
 
     /// One feature per cloud of a stack of clouds (the distinct clouds of a batch, see
@@ -84,4 +173,84 @@ impl PointNet {
 pub fn per_slot(features: &Tensor<2>, index: Tensor<1, Int>, b: usize, s: usize) -> Tensor<3> {
     let [_, d] = features.dims();
     features.clone().select(0, index).reshape([b, s, d])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A batch of `u` clouds of `n` points, deterministic and spread over the unit cube.
+    fn clouds(u: usize, n: usize, device: &Device) -> Tensor<4> {
+        let values: Vec<f32> = (0..u * n * 3)
+            .map(|i| ((i as f32 * 0.618_034).fract() - 0.5) * 2.0)
+            .collect();
+        crate::input::float(&values, [1, u, n, 3], device)
+    }
+
+    fn net(backward: PointNetBackward, device: &Device) -> PointNet {
+        device.seed(7);
+        PointNetConfig {
+            widths: vec![16, 24, 8],
+            backward,
+        }
+        .init(device)
+    }
+
+    /// The critical-point pass gives the dense pass's features and weight gradients (a loss
+    /// that weights every feature differently, so each channel's maximum matters).
+    #[test]
+    fn critical_points_give_the_dense_features_and_gradients() {
+        let device = Device::default().autodiff();
+        let base = net(PointNetBackward::Dense, &device);
+        let run = |backward| {
+            let mut net = base.clone();
+            net.backward = backward;
+            let x = clouds(5, 100, &device);
+            assert_eq!(
+                net.critical_points(100),
+                backward == PointNetBackward::Critical
+            );
+            let features = net.forward(x);
+            let w: Vec<f32> = (0..5 * 8).map(|i| (i as f32 * 0.37).sin()).collect();
+            let loss = (features.clone() * crate::input::float(&w, [1, 5, 8], &device)).sum();
+            let grads = loss.backward();
+            let mut g: Vec<f32> = Vec::new();
+            for layer in &net.layers {
+                let gw = layer.weight.grad(&grads).expect("weight gradient");
+                g.extend(gw.into_data().iter::<f32>());
+            }
+            let f: Vec<f32> = features.into_data().iter::<f32>().collect();
+            (f, g)
+        };
+        let (fd, gd) = run(PointNetBackward::Dense);
+        let (fc, gc) = run(PointNetBackward::Critical);
+        assert_eq!(fd.len(), fc.len());
+        for (a, b) in fd.iter().zip(&fc) {
+            assert!((a - b).abs() < 1e-6, "feature {a} vs {b}");
+        }
+        assert_eq!(gd.len(), gc.len());
+        assert!(
+            gd.iter().any(|g| g.abs() > 1e-3),
+            "the loss reaches the weights"
+        );
+        for (a, b) in gd.iter().zip(&gc) {
+            assert!(
+                (a - b).abs() < 1e-4 * (1.0 + a.abs()),
+                "gradient {a} vs {b}"
+            );
+        }
+    }
+
+    /// `auto` takes the critical points only for clouds of more than twice the feature width,
+    /// and never without gradients.
+    #[test]
+    fn auto_takes_critical_points_for_large_tracked_clouds_only() {
+        let tracked = net(PointNetBackward::Auto, &Device::default().autodiff());
+        assert!(!tracked.critical_points(16));
+        assert!(tracked.critical_points(17));
+        let plain = net(PointNetBackward::Auto, &Device::default());
+        assert!(!plain.critical_points(1000));
+        let forced = net(PointNetBackward::Critical, &Device::default());
+        assert!(!forced.critical_points(1000));
+    }
 }

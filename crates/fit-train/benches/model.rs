@@ -91,6 +91,7 @@ fn pointnet(c: &mut Criterion) {
     let dev = device();
     let net = PointNetConfig {
         widths: vec![64, 128, 256],
+        backward: Default::default(),
     }
     .init(&dev);
     // One train batch's clouds before deduplication: 8 × (10 given + 30 candidates).

@@ -43,6 +43,7 @@ impl Complement {
         let net = || {
             PointNetConfig {
                 widths: cfg.pointnet.clone(),
+                backward: cfg.pointnet_backward,
             }
             .init(device)
         };

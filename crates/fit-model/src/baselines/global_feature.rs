@@ -28,6 +28,7 @@ impl GlobalFeature {
         let net = || {
             PointNetConfig {
                 widths: cfg.pointnet.clone(),
+                backward: cfg.pointnet_backward,
             }
             .init(device)
         };
