@@ -188,7 +188,6 @@ mod tests {
     }
 
     fn net(backward: PointNetBackward, device: &Device) -> PointNet {
-        device.seed(7);
         PointNetConfig {
             widths: vec![16, 24, 8],
             backward,
