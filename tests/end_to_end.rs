@@ -373,6 +373,34 @@ fn bench_step_prints_one_json_line() {
     assert!(v["step_ms_median"].as_f64().unwrap() > 0.0);
 }
 
+/// `fit-train --bench-eval` times evaluation (every k = 1 sample of 16 eleven-part assemblies)
+/// and prints one JSON line; the quickstart's model at 32 points a part keeps it small.
+#[test]
+fn bench_eval_prints_one_json_line() {
+    let out = bin("fit-train")
+        .args([
+            "--bench-eval",
+            "--steps",
+            "1",
+            "--points",
+            "32",
+            "--batch",
+            "16",
+        ])
+        .arg("--config")
+        .arg(root().join("configs/quickstart.toml"))
+        .succeeds();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(text.lines().count(), 1, "{text}");
+    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    assert_eq!(v["assemblies"], 16 * 11, "{v}");
+    assert_eq!(v["batch"], 16, "{v}");
+    assert!(v["assemblies_per_s"].as_f64().unwrap() > 0.0, "{v}");
+    for key in ["predict_ms_median", "score_ms_median", "peak_rss_mb"] {
+        assert!(v.get(key).is_some(), "no {key} in {v}");
+    }
+}
+
 /// `fit-train --bench-step` at a tiny size (2 assemblies, 64 points a part, one timed step) with
 /// `extra` arguments: its one line of JSON.
 fn bench_step(extra: &[&str]) -> serde_json::Value {

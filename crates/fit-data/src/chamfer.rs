@@ -43,21 +43,33 @@ pub fn chamfer_with_shared(shared: &NearestIndex, a: &[Point], b: &[Point]) -> f
             .map(|p| index.nearest(p).map_or(f32::INFINITY, |(_, d)| d))
             .collect()
     };
-    chamfer_with_shared_near(shared, a, &near(a, &ib), b, &near(b, &ia))
+    let shared_near = |p: &Point, own: f32| shared.nearest(p).map_or(own, |(_, d)| d.min(own));
+    chamfer_with_shared_near(
+        shared.len(),
+        shared_near,
+        a,
+        &near(a, &ib),
+        b,
+        &near(b, &ia),
+    )
 }
 
 /// [`chamfer_with_shared`] when each point's squared distance to the nearest of the other
 /// side's own points is known: `a_near[i]` from `a[i]` to `b`, `b_near[j]` from `b[j]` to `a`
-/// (`f32::INFINITY` when that side is empty), e.g. from [`nearest_both`] part by part.
+/// (`f32::INFINITY` when that side is empty), e.g. from [`nearest_both`] part by part. The
+/// shared points (`shared_len` of them) are searched by `shared_near(p, own)`, which returns
+/// `min(own, squared distance from p to the nearest shared point)` — a [`NearestIndex`] over
+/// them, or [`crate::nn::PartsIndex::nearest_among`] when they are some parts of a shape.
 pub fn chamfer_with_shared_near(
-    shared: &NearestIndex,
+    shared_len: usize,
+    shared_near: impl Fn(&Point, f32) -> f32,
     a: &[Point],
     a_near: &[f32],
     b: &[Point],
     b_near: &[f32],
 ) -> f64 {
     let side = |from: &[Point], near: &[f32]| -> f64 {
-        let n = shared.len() + from.len();
+        let n = shared_len + from.len();
         if n == 0 {
             return 0.0;
         }
@@ -65,7 +77,7 @@ pub fn chamfer_with_shared_near(
             .iter()
             .zip(near)
             .map(|(p, &own)| {
-                let d = shared.nearest(p).map_or(f32::INFINITY, |(_, d)| d).min(own);
+                let d = shared_near(p, own);
                 // An empty other cloud contributes nothing, as in `one_sided`.
                 if d.is_finite() { d as f64 } else { 0.0 }
             })
@@ -261,7 +273,8 @@ mod tests {
         let (shared, a, b) = (cloud(200, 8), cloud(37, 9), cloud(52, 10));
         let (an, bn) = nearest_both(&a, &b);
         let index = NearestIndex::new(&shared);
-        let got = chamfer_with_shared_near(&index, &a, &an, &b, &bn);
+        let near = |p: &Point, own: f32| index.nearest(p).map_or(own, |(_, d)| d.min(own));
+        let got = chamfer_with_shared_near(shared.len(), near, &a, &an, &b, &bn);
         assert_eq!(got.to_bits(), chamfer_with_shared(&index, &a, &b).to_bits());
         let union = |x: &[Point]| shared.iter().chain(x).copied().collect::<Vec<_>>();
         assert!((got - chamfer_dense(&union(&a), &union(&b))).abs() < 1e-9);

@@ -7,7 +7,9 @@
 //! "critical points" (Qi et al.'s term). When gradients are tracked and a cloud has many more
 //! points than features, [`PointNet::forward`] first finds them with a forward pass that
 //! records no graph, then runs the recorded pass on those `d` points alone: the same feature,
-//! the same gradients up to rounding, a fraction of the backward's work and memory.
+//! the same gradients up to rounding, a fraction of the backward's work and memory. Without
+//! gradients (evaluation, validation, `fit-complete`) the max pool runs over the last layer
+//! computed transposed, so it reduces contiguous rows.
 
 use burn::nn::{Linear, LinearConfig, Relu};
 use burn::prelude::*;
@@ -84,9 +86,22 @@ impl PointNet {
         let [b, p, n, _] = points.dims();
         let (u, d) = (b * p, self.out_dim());
         let mut clouds = points.reshape([u, n, 3]);
+        if let Some(last) = self.layers.last()
+            && !self.tracked()
+        {
+            // No graph to record: the max pool over the transposed last layer (see
+            // `peaks_transposed`), then the bias, which `max` commutes with exactly (rounding
+            // is monotonic).
+            let pooled = self.peaks_transposed(clouds).max_dim(2).reshape([u, d]);
+            let pooled = match &last.bias {
+                Some(bias) => pooled + bias.val().unsqueeze_dim::<2>(0),
+                None => pooled,
+            };
+            return pooled.reshape([b, p, d]);
+        }
         let mut m = n;
         if self.critical_points(n) {
-            let argmax = self.critical_indices(clouds.clone().detach());
+            let argmax = self.peaks_transposed(clouds.clone().detach()).argmax(2);
             clouds = clouds.gather(1, argmax.repeat_dim(2, 3));
             m = d;
         }
@@ -96,13 +111,17 @@ impl PointNet {
             .reshape([b, p, d])
     }
 
+    /// Whether the parameters track gradients (a training forward).
+    fn tracked(&self) -> bool {
+        self.layers
+            .last()
+            .is_some_and(|last| last.weight.val().is_require_grad())
+    }
+
     /// Whether a pass over clouds of `n` points runs on the critical points: gradients are
     /// tracked and the mode asks for it.
     pub fn critical_points(&self, n: usize) -> bool {
-        let Some(last) = self.layers.last() else {
-            return false;
-        };
-        let tracked = last.weight.val().is_require_grad();
+        let tracked = self.tracked();
         match self.backward {
             PointNetBackward::Dense => false,
             PointNetBackward::Critical => tracked,
@@ -110,16 +129,16 @@ impl PointNet {
         }
     }
 
-    /// For each cloud and feature channel, the index of the point where the channel peaks,
-    /// computed without recording the graph.
-    ///
-    /// The last layer is computed transposed, one `[d, n]` matrix per cloud, so the argmax
-    /// runs along contiguous rows (flex's SIMD path; along the point axis of `[U, n, d]` it
-    /// took a scalar loop). Its bias is left out: a constant per channel moves no maximum.
+    /// Each cloud's last-layer activations before the bias, computed transposed (one `[d, n]`
+    /// matrix per cloud) and without recording the graph: the critical points' argmax and the
+    /// untracked max pool then run along contiguous rows, flex's SIMD path. Along the point
+    /// axis of `[U, n, d]` flex takes a scalar strided loop, which was 15 % of a paper-sized
+    /// evaluation (perf, `fit-train --bench-eval`). The bias is left out: a constant per
+    /// channel moves no maximum.
     ///
     /// # Shapes
-    /// - clouds: `[U, n, 3]` → `[U, d, 1]`
-    fn critical_indices(&self, clouds: Tensor<3>) -> Tensor<3, Int> {
+    /// - clouds: `[U, n, 3]` → `[U, d, n]`
+    fn peaks_transposed(&self, clouds: Tensor<3>) -> Tensor<3> {
         let [u, n, _] = clouds.dims();
         let (hidden, last) = self.layers.split_at(self.layers.len() - 1);
         let mut x = clouds.reshape([u * n, 3]);
@@ -136,7 +155,7 @@ impl PointNet {
             .detach()
             .transpose()
             .unsqueeze_dim::<3>(0);
-        w.matmul(x.reshape([u, n, c]).swap_dims(1, 2)).argmax(2)
+        w.matmul(x.reshape([u, n, c]).swap_dims(1, 2))
     }
 
     /// The shared per-point MLP.
@@ -251,5 +270,37 @@ mod tests {
         assert!(!plain.critical_points(1000));
         let forced = net(PointNetBackward::Critical, &Device::default());
         assert!(!forced.critical_points(1000));
+    }
+
+    /// Without gradients the pool runs over the transposed last layer: the same features as
+    /// the per-point MLP followed by the max over the points (and a bias that matters: the
+    /// comparison fails if it is dropped).
+    #[test]
+    fn untracked_pool_equals_the_pool_over_the_point_axis() {
+        let device = Device::default();
+        let net = net(PointNetBackward::Auto, &device);
+        let (u, n) = (6, 70);
+        let x = clouds(u, n, &device);
+        let fast: Vec<f32> = net.forward(x.clone()).into_data().iter::<f32>().collect();
+        let plain: Vec<f32> = net
+            .mlp(x.reshape([u * n, 3]))
+            .reshape([u, n, 8])
+            .max_dim(1)
+            .into_data()
+            .iter::<f32>()
+            .collect();
+        assert_eq!(fast.len(), u * 8);
+        for (a, b) in fast.iter().zip(&plain) {
+            assert!((a - b).abs() < 1e-6, "feature {a} vs {b}");
+        }
+        let bias: Vec<f32> = net.layers[2]
+            .bias
+            .as_ref()
+            .unwrap()
+            .val()
+            .into_data()
+            .iter::<f32>()
+            .collect();
+        assert!(bias.iter().any(|b| b.abs() > 1e-3), "the bias is not zero");
     }
 }

@@ -13,17 +13,22 @@ use fit_train::train::engine::{RunOptions, train};
 #[derive(Parser)]
 #[command(name = "fit-train", version, about)]
 struct Cli {
-    /// TOML configuration (required to train; optional with --bench-step, whose default is
-    /// the paper's model).
-    #[arg(long, required_unless_present = "bench_step")]
+    /// TOML configuration (required to train; optional with --bench-step / --bench-eval,
+    /// whose default is the paper's model).
+    #[arg(long, required_unless_present_any = ["bench_step", "bench_eval"])]
     config: Option<PathBuf>,
     /// Time the train step at the paper's sizes instead of training; prints one JSON line.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "bench_eval")]
     bench_step: bool,
-    /// Assemblies per benchmarked step.
-    #[arg(long, default_value_t = 8)]
-    batch: usize,
-    /// Timed steps (after one warm-up step).
+    /// Time evaluation (k = 1, original toolkit, metrics included) at the paper's sizes:
+    /// 16 random 11-part assemblies, each part missing in turn; prints one JSON line.
+    #[arg(long)]
+    bench_eval: bool,
+    /// Assemblies per benchmarked step (--bench-step, default 8) or forward pass
+    /// (--bench-eval, default 32, fit-eval's).
+    #[arg(long)]
+    batch: Option<usize>,
+    /// Timed steps or evaluation repeats (after one warm-up).
     #[arg(long, default_value_t = 5)]
     steps: usize,
     /// Points per part in the benchmark.
@@ -63,7 +68,7 @@ fn run(cli: Cli) -> Result<()> {
     let (devices, name) =
         fit_train::device::select_list(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let device = devices[0].clone();
-    if cli.bench_step {
+    if cli.bench_step || cli.bench_eval {
         let (model, loss) = match &cli.config {
             Some(path) => {
                 let text = std::fs::read_to_string(path)
@@ -76,21 +81,34 @@ fn run(cli: Cli) -> Result<()> {
                 fit_model::LossConfig::default(),
             ),
         };
-        let report = fit_train::bench::bench_step(
-            &model,
-            &loss,
-            &device,
-            cli.batch.max(1),
-            cli.steps.max(1),
-            cli.points.max(1),
-        );
-        println!("{}", serde_json::to_string(&report)?);
+        let report = if cli.bench_eval {
+            let report = fit_train::bench::bench_eval(
+                &model,
+                &device,
+                16,
+                cli.points.max(1),
+                cli.batch.unwrap_or(32).max(1),
+                cli.steps.max(1),
+            );
+            serde_json::to_string(&report)?
+        } else {
+            let report = fit_train::bench::bench_step(
+                &model,
+                &loss,
+                &device,
+                cli.batch.unwrap_or(8).max(1),
+                cli.steps.max(1),
+                cli.points.max(1),
+            );
+            serde_json::to_string(&report)?
+        };
+        println!("{report}");
         return Ok(());
     }
     let config = cli
         .config
         .clone()
-        .expect("clap requires --config without --bench-step");
+        .expect("clap requires --config without --bench-step / --bench-eval");
     let text = std::fs::read_to_string(&config)
         .with_context(|| format!("reading {}", config.display()))?;
     let (cfg, text) = Config::parse_with_overrides(&text, &config, &cli.set)?;

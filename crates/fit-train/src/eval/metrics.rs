@@ -23,7 +23,7 @@ use std::collections::HashMap;
 
 use fit_data::chamfer::{chamfer_with_shared_near, mean_nearest, nearest_both};
 use fit_data::geometry::{Pose, dist2};
-use fit_data::nn::NearestIndex;
+use fit_data::nn::PartsIndex;
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::Sample;
 use serde::{Deserialize, Serialize};
@@ -134,10 +134,29 @@ fn connectivity_accuracy(
     (pairs > 0).then(|| good as f64 / pairs as f64)
 }
 
+/// The posed parts of a shape, each in its own k-d tree: what [`score_sample_indexed`] needs
+/// of the sample's assembly, built once for all of its samples.
+pub fn posed_parts_index(shape: &PreparedShape) -> PartsIndex {
+    PartsIndex::new((0..shape.num_parts()).map(|i| shape.posed_part(i)))
+}
+
 /// Scores one sample. `poses[j]` is the predicted pose of toolkit candidate `j` (only the
 /// selected ones are used).
 pub fn score_sample(
     shapes: &[PreparedShape],
+    sample: &Sample,
+    scores: &[f32],
+    poses: &[Pose],
+) -> Scored {
+    let parts = posed_parts_index(&shapes[sample.shape]);
+    score_sample_indexed(shapes, &parts, sample, scores, poses)
+}
+
+/// [`score_sample`] with the posed parts of the sample's assembly already indexed
+/// ([`posed_parts_index`]).
+pub fn score_sample_indexed(
+    shapes: &[PreparedShape],
+    parts: &PartsIndex,
     sample: &Sample,
     scores: &[f32],
     poses: &[Pose],
@@ -168,11 +187,7 @@ pub fn score_sample(
             poses[j].apply(&shapes[c.shape].part_pcs[c.part])
         })
         .collect();
-    let truth: Vec<Vec<fit_data::Point>> = sample
-        .missing
-        .iter()
-        .map(|&m| shape.posed_part(m))
-        .collect();
+    let truth: Vec<&[fit_data::Point]> = sample.missing.iter().map(|&m| parts.cloud(m)).collect();
 
     // Per (missing part i, selected candidate j): each point's squared distance to the nearest
     // point of the other cloud, both ways. Every Chamfer below is built from these (the
@@ -226,12 +241,12 @@ pub fn score_sample(
 
     // SCD: the given parts are common to the completed and the true shape.
     let given: Vec<usize> = sample.given(shape.num_parts());
-    let given_points: Vec<fit_data::Point> =
-        given.iter().flat_map(|&g| shape.posed_part(g)).collect();
+    let given_len = given.iter().map(|&g| parts.cloud(g).len()).sum();
     let placed_points: Vec<fit_data::Point> = placed.iter().flatten().copied().collect();
-    let truth_points: Vec<fit_data::Point> = truth.iter().flatten().copied().collect();
+    let truth_points: Vec<fit_data::Point> = truth.iter().flat_map(|t| t.iter()).copied().collect();
     let scd = chamfer_with_shared_near(
-        &NearestIndex::new(&given_points),
+        given_len,
+        |p, own| parts.nearest_among(p, &given, own),
         &placed_points,
         &placed_near,
         &truth_points,
@@ -347,6 +362,60 @@ mod tests {
         Pose {
             t: [x, 0.0, 0.0],
             ..Pose::IDENTITY
+        }
+    }
+
+    /// SCD through the per-part trees equals SCD with one k-d tree over each sample's given
+    /// points (the form it replaced) bit for bit, on 11-part assemblies of 64 points a part
+    /// with the candidates placed near, but not at, their true poses.
+    #[test]
+    fn scd_by_part_trees_equals_one_tree_over_the_given_points() {
+        use fit_data::chamfer::chamfer_with_shared;
+        use fit_data::nn::NearestIndex;
+        use fit_data::toolkit::{ToolkitKind, eval_samples};
+        let shapes = crate::bench::shapes(3, 64, 5);
+        for k in [1, 2] {
+            let samples = eval_samples(&shapes, k, ToolkitKind::Original, 0);
+            assert!(samples.len() > 10);
+            for (n, s) in samples.iter().enumerate() {
+                let shape = &shapes[s.shape];
+                let poses: Vec<Pose> = s
+                    .toolkit
+                    .iter()
+                    .map(|c| {
+                        let mut p = shapes[c.shape].part_poses[c.part];
+                        p.t[0] += 0.01 * (1 + n % 7) as f32;
+                        p
+                    })
+                    .collect();
+                let scores: Vec<f32> = s.toolkit.iter().map(|c| c.correct as u8 as f32).collect();
+                let r = score_sample(&shapes, s, &scores, &poses);
+                let given: Vec<fit_data::Point> = s
+                    .given(shape.num_parts())
+                    .iter()
+                    .flat_map(|&g| shape.posed_part(g))
+                    .collect();
+                let placed: Vec<fit_data::Point> = r
+                    .selected
+                    .iter()
+                    .flat_map(|&j| {
+                        let c = s.toolkit[j];
+                        poses[j].apply(&shapes[c.shape].part_pcs[c.part])
+                    })
+                    .collect();
+                let truth: Vec<fit_data::Point> = s
+                    .missing
+                    .iter()
+                    .flat_map(|&m| shape.posed_part(m))
+                    .collect();
+                let want = chamfer_with_shared(&NearestIndex::new(&given), &placed, &truth);
+                assert!(want > 0.0);
+                assert_eq!(
+                    r.metrics.scd.to_bits(),
+                    want.to_bits(),
+                    "k = {k}, sample {n}"
+                );
+            }
         }
     }
 

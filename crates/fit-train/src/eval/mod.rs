@@ -9,17 +9,20 @@ pub mod pictures;
 pub(crate) mod references;
 pub mod tables;
 
+use std::collections::HashMap;
+
 use burn::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
 
 use fit_data::frame::{Frame, in_frame, pose_to_shape_frame};
 use fit_data::geometry::Pose;
+use fit_data::nn::PartsIndex;
 use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::{Sample, ToolkitKind, eval_samples};
 use fit_model::{FitInput, Model};
 
-use crate::eval::metrics::{SampleMetrics, score_sample};
+use crate::eval::metrics::{SampleMetrics, posed_parts_index, score_sample_indexed};
 
 /// What produces scores and poses.
 pub enum Predictor<'a> {
@@ -258,18 +261,26 @@ pub fn evaluate(
     records
 }
 
-/// Scores predicted samples (in parallel) into records.
+/// Scores predicted samples (in parallel) into records. The posed parts of each assembly the
+/// samples come from are indexed once for all of its samples.
 pub fn score_chunk(
     shapes: &[PreparedShape],
     samples: &[Sample],
     preds: &[(Vec<f32>, Vec<Pose>)],
     kind: ToolkitKind,
 ) -> Vec<SampleRecord> {
+    let mut assemblies: Vec<usize> = samples.iter().map(|s| s.shape).collect();
+    assemblies.sort_unstable();
+    assemblies.dedup();
+    let indexes: HashMap<usize, PartsIndex> = assemblies
+        .into_par_iter()
+        .map(|i| (i, posed_parts_index(&shapes[i])))
+        .collect();
     samples
         .par_iter()
         .zip(preds.par_iter())
         .map(|(s, (scores, poses))| {
-            let r = score_sample(shapes, s, scores, poses);
+            let r = score_sample_indexed(shapes, &indexes[&s.shape], s, scores, poses);
             let geo = &shapes[s.shape].geo_part_ids;
             SampleRecord {
                 shape: shapes[s.shape].id.clone(),
