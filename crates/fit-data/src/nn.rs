@@ -108,8 +108,8 @@ impl PartsIndex {
     /// `min(bound, d)`, d the squared distance from `q` to the nearest point of the clouds
     /// `among` (`f32::INFINITY` when they hold none). Exactly the minimum a single tree over
     /// their union finds: a box's distance is computed in [`dist2`]'s order from coordinates
-    /// that bound each point's, so it never exceeds a point's distance, and only clouds whose
-    /// box lies at `bound` or beyond are skipped.
+    /// that bound each point's, so it never exceeds a point's distance, and a cloud is skipped
+    /// only when its box lies at the best distance found so far (at most `bound`) or beyond.
     pub fn nearest_among(&self, q: &Point, among: &[usize], bound: f32) -> f32 {
         // The clouds' box distances, visited nearest first so that the first tree searched
         // usually holds the answer and the rest are skipped (on the stack up to 64 clouds).
