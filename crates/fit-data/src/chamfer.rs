@@ -40,10 +40,10 @@ pub fn chamfer_with_shared(shared: &NearestIndex, a: &[Point], b: &[Point]) -> f
     let (ia, ib) = (NearestIndex::new(a), NearestIndex::new(b));
     let near = |from: &[Point], index: &NearestIndex| -> Vec<f32> {
         from.iter()
-            .map(|p| index.nearest(p).map_or(f32::INFINITY, |(_, d)| d))
+            .map(|p| index.nearest_dist2(p, f32::INFINITY))
             .collect()
     };
-    let shared_near = |p: &Point, own: f32| shared.nearest(p).map_or(own, |(_, d)| d.min(own));
+    let shared_near = |p: &Point, own: f32| shared.nearest_dist2(p, own);
     chamfer_with_shared_near(
         shared.len(),
         shared_near,
@@ -273,7 +273,7 @@ mod tests {
         let (shared, a, b) = (cloud(200, 8), cloud(37, 9), cloud(52, 10));
         let (an, bn) = nearest_both(&a, &b);
         let index = NearestIndex::new(&shared);
-        let near = |p: &Point, own: f32| index.nearest(p).map_or(own, |(_, d)| d.min(own));
+        let near = |p: &Point, own: f32| index.nearest_dist2(p, own);
         let got = chamfer_with_shared_near(shared.len(), near, &a, &an, &b, &bn);
         assert_eq!(got.to_bits(), chamfer_with_shared(&index, &a, &b).to_bits());
         let union = |x: &[Point]| shared.iter().chain(x).copied().collect::<Vec<_>>();

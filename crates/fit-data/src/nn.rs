@@ -41,6 +41,12 @@ impl NearestIndex {
         &self.points
     }
 
+    /// `min(bound, d)`, d the squared distance from `q` to the nearest indexed point
+    /// (`bound` when the index is empty; `f32::INFINITY` as the bound gives d alone).
+    pub fn nearest_dist2(&self, q: &Point, bound: f32) -> f32 {
+        self.nearest(q).map_or(bound, |(_, d)| d.min(bound))
+    }
+
     /// Index and squared distance of the nearest indexed point to `q`, or `None` when empty.
     pub fn nearest(&self, q: &Point) -> Option<(usize, f32)> {
         match &self.tree {
@@ -131,9 +137,7 @@ impl PartsIndex {
             if lower >= best {
                 break;
             }
-            if let Some((_, d)) = self.parts[i].0.nearest(q) {
-                best = best.min(d);
-            }
+            best = self.parts[i].0.nearest_dist2(q, best);
         }
         best
     }
