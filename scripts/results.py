@@ -94,12 +94,19 @@ def table(name, command=None):
         ]
     meta = json.loads(meta_file.read_text())
     minutes = int(meta["seconds"]) / 60
-    return [
+    line = (
         f"Command: `{meta['command']}` at commit `{meta['commit']}` (config "
         f"`{meta['config']}`, {meta['seeds']} seed{'s' if int(meta['seeds']) > 1 else ''}), "
-        f"finished {meta['finished']}, {minutes:.0f} min in that call.",
-        "",
-    ] + rows_table(name)
+        f"finished {meta['finished']}, {minutes:.0f} min in that call"
+    )
+    # Tables made over several calls (variants reused from earlier sessions) also say what
+    # their variants took as they ran, and at which commits.
+    if "variant_seconds" in meta:
+        line += (
+            f"; the variants' trainings and evaluations {int(meta['variant_seconds']) / 60:.0f}"
+            f" min in all (commits `{meta['variant_commits']}`)"
+        )
+    return [line + ".", ""] + rows_table(name)
 
 
 def rows_table(name):

@@ -23,24 +23,28 @@
 #              mean ± sample std over the seeds (fit-eval --compare --over-seeds); the test
 #              samples (eval.seed) stay the same for every seed
 #   --out      where the runs and the table go (default runs/tables); finished variants (with
-#              an evaluation) are reused unless --force; interrupted ones are resumed
+#              an evaluation in OUT, or kept in results/, below) are reused unless --force;
+#              interrupted ones are resumed
 #   --only     train and evaluate only these variants (names as printed)
 #   --set      an extra override for every variant (repeatable)
 #
 # Output: OUT/tableT/VARIANT/ (a fit-train run with its eval/), OUT/tableT/compare-table1-test.csv
 # (one row per run and seed), with --seeds OUT/tableT/seeds-table1-test.csv (mean and std per
-# variant), OUT/tableT/meta.json (command, commit, config, seconds: what scripts/results.py
+# variant), OUT/tableT/meta.json (command, commit, config, seconds of the call and of the
+# variants, each variant's own in OUT/tableT/VARIANT/variant.json: what scripts/results.py
 # cites), and the Markdown table on stdout. For an OUT under runs/, those result files are
 # also copied to results/ (runs/X → results/X, `scripts/results.py --keep`), which is in the
-# repository and which docs/results.in.md names.
+# repository and which docs/results.in.md names, and so is each variant's evaluation
+# (results/X/tableT/VARIANT/: metrics.csv, config.toml, eval/table1-test.*) as it finishes: a
+# later call, from a clean checkout, reuses those instead of training them again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 table="${1:-}"
-[ -n "$table" ] || { sed -n '2,35p' "$0" >&2; exit 2; }
+[ -n "$table" ] || { sed -n '2,39p' "$0" >&2; exit 2; }
 shift
 config=configs/quickstart.toml epochs="" seeds="" out=runs/tables only="" force=0 kset=""
-command="scripts/table.sh $*"
+command="scripts/table.sh $table $*"
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -85,20 +89,29 @@ cargo build --release --quiet -p fit-data -p fit-train
 bin=target/release
 prep=$(sed -n 's/^prep *= *"\(.*\)"/\1/p' "$config" | head -1)
 # The built-in data a shipped config names, made as scripts/quickstart.sh / preset.sh make it.
-if [ ! -f "$prep/test/manifest.json" ]; then
-  case "$config" in
-    configs/quickstart.toml) category=chair count="${QUICKSTART_SHAPES:-1200}" ;;
-    configs/synth-*.toml) category="${config#configs/synth-}" category="${category%.toml}"
-                          count="${PRESET_SHAPES:-2000}" ;;
-    *) echo "table.sh: $prep (data.prep of $config) is not prepared" >&2; exit 1 ;;
-  esac
-  echo "== making $count procedural ${category}s ($prep)" >&2
-  "$bin/fit-data" synth --category "$category" --count "$count" --seed 0 --out "$(dirname "$prep")/partnet"
-  "$bin/fit-data" prepare --partnet "$(dirname "$prep")/partnet" --category "$category" --out "$prep" --points 256
-fi
+source scripts/builtin-data.sh
+case "$config" in
+  configs/synth-*.toml)
+    category="${config#configs/synth-}" category="${category%.toml}"
+    make_data "$bin" "$category" "$(preset_shapes "$category")" "$(dirname "$prep")" ;;
+  *)
+    if [ ! -f "$prep/test/manifest.json" ]; then
+      case "$config" in
+        configs/quickstart.toml)
+          make_data "$bin" chair "${QUICKSTART_SHAPES:-1200}" "$(dirname "$prep")" ;;
+        *) echo "table.sh: $prep (data.prep of $config) is not prepared" >&2; exit 1 ;;
+      esac
+    fi ;;
+esac
 
+commit=$(git rev-parse --short HEAD)
+git diff --quiet HEAD -- crates configs scripts || commit="$commit (uncommitted changes)"
 dir="$out/table$table"
 mkdir -p "$dir"
+# For an OUT under runs/, the result files are kept in the repository's results/ (runs/X →
+# results/X): the table's, and each variant's as soon as it is evaluated.
+kept=""
+case "$dir" in runs/*) kept="results/${dir#runs/}" ;; esac
 runs=()
 start=$(date +%s)
 # One run per variant, or one per variant and seed with --seeds.
@@ -113,11 +126,17 @@ for v in "${expanded[@]}"; do
   name="${v%%|*}" sets="${v#*|}"
   if [ -n "$only" ] && ! [[ ",$only," == *",${name%-seed*},"* || ",$only," == *",$name,"* ]]; then continue; fi
   run="$dir/$name"
-  runs+=("$run")
   if [ "$force" = 0 ] && [ -f "$run/eval/table1-test.json" ]; then
     echo "== $name: finished earlier, reused" >&2
+    runs+=("$run")
     continue
   fi
+  if [ "$force" = 0 ] && [ -n "$kept" ] && [ -f "$kept/$name/eval/table1-test.json" ]; then
+    echo "== $name: finished in an earlier session, its evaluation reused from $kept/$name" >&2
+    runs+=("$kept/$name")
+    continue
+  fi
+  runs+=("$run")
   args=(--quiet --config "$config" --set "train.out=\"$run\"")
   [ -n "$epochs" ] && args+=(--set "train.epochs=$epochs")
   for s in $sets; do args+=(--set "$s"); done
@@ -129,7 +148,17 @@ for v in "${expanded[@]}"; do
   [ "$force" = 1 ] && rm -rf "$run"
   "$bin/fit-train" "${args[@]}" "${resume[@]}"
   "$bin/fit-eval" --quiet --config "$config" --checkpoint "$run" --k "$ks" --toolkit "$toolkits" >/dev/null
-  echo "== $name: $(( $(date +%s) - t0 )) s" >&2
+  t1=$(date +%s)
+  echo "== $name: $(( t1 - t0 )) s" >&2
+  printf '{"variant": "%s", "seconds": %s, "commit": "%s", "finished": "%s"}\n' \
+    "$name" "$(( t1 - t0 ))" "$commit" "$(date -u +%FT%TZ)" > "$run/variant.json.tmp"
+  mv "$run/variant.json.tmp" "$run/variant.json"
+  # Kept at once (metrics.csv, config.toml, variant.json, eval/table1-test.*), so that a table whose session
+  # ends half-way continues from its finished variants even when runs/ is gone.
+  if [ -n "$kept" ]; then
+    python3 scripts/results.py --keep "$run" "$kept/$name" >&2
+    python3 scripts/results.py --keep "$run/eval" "$kept/$name/eval" >&2
+  fi
 done
 for r in $refs; do
   "$bin/fit-eval" --quiet --config "$config" --baseline "$r" --k "$ks" --toolkit "$toolkits" --out "$dir/$r" >/dev/null
@@ -138,16 +167,20 @@ done
 "$bin/fit-eval" --compare "${runs[@]}" --out "$dir"
 [ -n "$seeds" ] && "$bin/fit-eval" --compare "${runs[@]}" --out "$dir" --over-seeds
 seconds=$(( $(date +%s) - start ))
-# What the results page cites: the command, the code it ran, the time (runs reused from an
-# earlier call count 0 s here; their own times are in their metrics.csv).
-commit=$(git rev-parse --short HEAD)
-git diff --quiet HEAD -- crates configs scripts || commit="$commit (uncommitted changes)"
-printf '{"table": "%s", "command": "%s", "commit": "%s", "config": "%s", "seeds": %s, "seconds": %s, "finished": "%s"}\n' \
-  "$table" "$command" "$commit" "$config" "${seeds:-1}" "$seconds" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
+# What the results page cites: the command, the code it ran, the time of this call (runs
+# reused from an earlier call count 0 s here) and of every variant as it ran (each one's
+# variant.json: training and evaluation, with the commit it ran at).
+variant_seconds=0 commits=""
+for r in "${runs[@]}"; do
+  [ -f "$r/variant.json" ] || continue
+  variant_seconds=$(( variant_seconds + $(sed -n 's/.*"seconds": \([0-9]*\).*/\1/p' "$r/variant.json") ))
+  c=$(sed -n 's/.*"commit": "\([^"]*\)".*/\1/p' "$r/variant.json")
+  [[ ",$commits," == *",$c,"* ]] || commits="${commits:+$commits,}$c"
+done
+printf '{"table": "%s", "command": "%s", "commit": "%s", "config": "%s", "seeds": %s, "seconds": %s, "variant_seconds": %s, "variant_commits": "%s", "finished": "%s"}\n' \
+  "$table" "$command" "$commit" "$config" "${seeds:-1}" "$seconds" "$variant_seconds" "$commits" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
 mv "$dir/meta.json.tmp" "$dir/meta.json"
 # The result files (not the checkpoints) go into the repository's results/, where
 # docs/results.in.md reads them: runs/X is kept as results/X.
-case "$dir" in
-  runs/*) python3 scripts/results.py --keep "$dir" "results/${dir#runs/}" >&2 ;;
-esac
+[ -n "$kept" ] && python3 scripts/results.py --keep "$dir" "$kept" >&2
 echo "table $table: $seconds s; runs in $dir" >&2
