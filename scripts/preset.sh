@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# A longer preset on built-in data: 2 000 procedural shapes of CATEGORY in PartNet's layout →
+# A longer preset on built-in data: procedural shapes of CATEGORY in PartNet's layout (5 000
+# chairs, 2 000 tables or lamps; scripts/builtin-data.sh) →
 # prepared parts (256 points) → fit-train configs/synth-CATEGORY.toml (about an hour on 2 CPU
 # cores) → fit-eval (Table 1: k = 1, 2, 3, original and blended toolkits, test split).
 #
@@ -14,18 +15,16 @@ cd "$(dirname "$0")/.."
 category="${1:-}"
 case "$category" in
   chair|table|lamp) shift ;;
-  *) sed -n '2,11p' "$0" >&2; exit 2 ;;
+  *) sed -n '2,12p' "$0" >&2; exit 2 ;;
 esac
 work="runs/synth-$category"
-count="${PRESET_SHAPES:-2000}"
+source scripts/builtin-data.sh
+count=$(preset_shapes "$category")
 start=$(date +%s)
 cargo build --release -p fit-data -p fit-train
 built=$(date +%s)
 bin=target/release
-if [ ! -d "$work/partnet" ]; then
-  "$bin/fit-data" synth --category "$category" --count "$count" --seed 0 --out "$work/partnet"
-fi
-"$bin/fit-data" prepare --partnet "$work/partnet" --category "$category" --out "$work/prep" --points 256
+make_data "$bin" "$category" "$count" "$work"
 "$bin/fit-train" --config "configs/synth-$category.toml" "$@"
 # The run folder the overrides name (train.out), else the config's.
 run="$work/train"
