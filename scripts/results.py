@@ -106,6 +106,9 @@ def table(name, command=None):
             f"; the variants' trainings and evaluations {int(meta['variant_seconds']) / 60:.0f}"
             f" min in all (commits `{meta['variant_commits']}`)"
         )
+    # A call with --only made part of the table: its rows are only those variants.
+    if meta.get("only"):
+        line += f"; **partial**: only `{meta['only']}` so far"
     return [line + ".", ""] + rows_table(name)
 
 

@@ -177,8 +177,8 @@ for r in "${runs[@]}"; do
   c=$(sed -n 's/.*"commit": "\([^"]*\)".*/\1/p' "$r/variant.json")
   [[ ",$commits," == *",$c,"* ]] || commits="${commits:+$commits,}$c"
 done
-printf '{"table": "%s", "command": "%s", "commit": "%s", "config": "%s", "seeds": %s, "seconds": %s, "variant_seconds": %s, "variant_commits": "%s", "finished": "%s"}\n' \
-  "$table" "$command" "$commit" "$config" "${seeds:-1}" "$seconds" "$variant_seconds" "$commits" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
+printf '{"table": "%s", "command": "%s", "commit": "%s", "config": "%s", "seeds": %s, "only": "%s", "seconds": %s, "variant_seconds": %s, "variant_commits": "%s", "finished": "%s"}\n' \
+  "$table" "$command" "$commit" "$config" "${seeds:-1}" "$only" "$seconds" "$variant_seconds" "$commits" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
 mv "$dir/meta.json.tmp" "$dir/meta.json"
 # The result files (not the checkpoints) go into the repository's results/, where
 # docs/results.in.md reads them: runs/X is kept as results/X.
