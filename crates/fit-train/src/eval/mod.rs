@@ -49,8 +49,7 @@ pub fn predict(
             // forward is independent). One forward keeps only ~1.3 of the 2 cores busy — flex
             // runs element-wise ops on the calling thread, GEMM and the k-d tree on the pool —
             // so two at a time fill the gaps.
-            let chunks: Vec<&[Sample]> = samples.chunks(batch_size.max(1)).collect();
-            chunks
+            assembly_batches(samples, batch_size)
                 .par_iter()
                 .map(|chunk| predict_batch(model, device, shapes, chunk))
                 .collect::<Vec<_>>()
@@ -59,6 +58,37 @@ pub fn predict(
                 .collect()
         }
     }
+}
+
+/// Consecutive samples cut into batches of at most `batch_size` that keep the samples of one
+/// assembly together: a batch runs PointNet once per distinct cloud, and an assembly's samples
+/// share their clouds (the given parts at the same poses, the same candidates), so one cut
+/// through an assembly encodes its clouds twice. With `samples.chunks(32)`, k = 1 on 11-part
+/// assemblies cut through 5 of every 16. Only an assembly with more samples than a batch is
+/// cut (into full batches; its rest opens the next one).
+fn assembly_batches(samples: &[Sample], batch_size: usize) -> Vec<&[Sample]> {
+    let size = batch_size.max(1);
+    let mut batches = Vec::new();
+    let (mut start, mut i) = (0, 0);
+    while i < samples.len() {
+        let end = i + samples[i..]
+            .iter()
+            .take_while(|s| s.shape == samples[i].shape)
+            .count();
+        if i > start && end - start > size {
+            batches.push(&samples[start..i]);
+            start = i;
+        }
+        while end - start > size {
+            batches.push(&samples[start..start + size]);
+            start += size;
+        }
+        i = end;
+    }
+    if start < samples.len() {
+        batches.push(&samples[start..]);
+    }
+    batches
 }
 
 /// [`predict`] for one batch with a model.
@@ -246,7 +276,8 @@ pub fn evaluate(
     let samples = limited_samples(shapes, k, kind, seed, limit);
     progress.set_length(progress.length().unwrap_or(0) + samples.len() as u64);
     let mut records = Vec::with_capacity(samples.len());
-    for chunk in samples.chunks(batch_size.max(1) * 4) {
+    // Chunks of whole assemblies too: `score_chunk` indexes each assembly's parts once a chunk.
+    for chunk in assembly_batches(&samples, batch_size.max(1) * 4) {
         records.extend(predict_and_score(
             predictor,
             shapes,
@@ -303,4 +334,67 @@ pub fn score_chunk(
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn samples(runs: &[usize]) -> Vec<Sample> {
+        runs.iter()
+            .enumerate()
+            .flat_map(|(shape, &n)| {
+                (0..n).map(move |m| Sample {
+                    shape,
+                    missing: vec![m],
+                    toolkit: Vec::new(),
+                })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn assembly_batches_keep_each_assembly_whole_unless_it_outgrows_a_batch() {
+        // Runs of samples per assembly, against batches of 32 and of 5.
+        for (runs, size) in [
+            (vec![11; 16], 32),
+            (vec![11, 3, 40, 1, 32, 33, 7], 32),
+            (vec![1; 9], 5),
+            (vec![6, 4, 5, 12], 5),
+            (vec![], 4),
+        ] {
+            let all = samples(&runs);
+            let batches = assembly_batches(&all, size);
+            // In order, nothing lost or repeated, none empty or over the size.
+            let flat: Vec<(usize, usize)> = batches
+                .iter()
+                .flat_map(|b| b.iter().map(|s| (s.shape, s.missing[0])))
+                .collect();
+            let want: Vec<(usize, usize)> = all.iter().map(|s| (s.shape, s.missing[0])).collect();
+            assert_eq!(flat, want, "{runs:?}");
+            assert!(batches.iter().all(|b| !b.is_empty() && b.len() <= size));
+            // An assembly spans several batches only when it has more samples than a batch.
+            for (shape, &n) in runs.iter().enumerate() {
+                let spans = batches
+                    .iter()
+                    .filter(|b| b.iter().any(|s| s.shape == shape))
+                    .count();
+                assert!(spans == 1 || n > size, "{runs:?}: assembly {shape} cut");
+            }
+            // Greedy: a batch closes only when the next assembly does not fit in it, or
+            // inside an assembly that outgrows a batch.
+            for w in batches.windows(2) {
+                let next = w[1].iter().take_while(|s| s.shape == w[1][0].shape).count();
+                let same = w[0].last().map(|s| s.shape) == Some(w[1][0].shape);
+                assert!(
+                    w[0].len() + next > size || same,
+                    "{runs:?}: batches not filled"
+                );
+            }
+        }
+        // 16 assemblies of 11 samples in batches of 32: 8 batches of 22, none cut.
+        let all = samples(&[11; 16]);
+        let b = assembly_batches(&all, 32);
+        assert_eq!(b.iter().map(|b| b.len()).collect::<Vec<_>>(), vec![22; 8]);
+    }
 }
