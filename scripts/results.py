@@ -77,7 +77,8 @@ def cell_text(row, metric, seeded):
     if metric not in METRICS:
         raise Missing(f"no metric '{metric}' (one of {', '.join(METRICS)})")
     mean = float(row[metric])
-    std = float(row[f"{metric}_std"]) if seeded else None
+    # One seed has no spread: its std (written as 0) is not shown.
+    std = float(row[f"{metric}_std"]) if seeded and int(row["seeds"]) > 1 else None
     return fmt(metric, mean, std)
 
 
