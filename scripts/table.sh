@@ -94,14 +94,12 @@ case "$config" in
   configs/synth-*.toml)
     category="${config#configs/synth-}" category="${category%.toml}"
     make_data "$bin" "$category" "$(preset_shapes "$category")" "$(dirname "$prep")" ;;
+  configs/quickstart.toml)
+    [ -f "$prep/test/manifest.json" ] \
+      || make_data "$bin" chair "${QUICKSTART_SHAPES:-1200}" "$(dirname "$prep")" ;;
   *)
-    if [ ! -f "$prep/test/manifest.json" ]; then
-      case "$config" in
-        configs/quickstart.toml)
-          make_data "$bin" chair "${QUICKSTART_SHAPES:-1200}" "$(dirname "$prep")" ;;
-        *) echo "table.sh: $prep (data.prep of $config) is not prepared" >&2; exit 1 ;;
-      esac
-    fi ;;
+    [ -f "$prep/test/manifest.json" ] \
+      || { echo "table.sh: $prep (data.prep of $config) is not prepared" >&2; exit 1; } ;;
 esac
 
 commit=$(git rev-parse --short HEAD)
@@ -153,8 +151,8 @@ for v in "${expanded[@]}"; do
   printf '{"variant": "%s", "seconds": %s, "commit": "%s", "finished": "%s"}\n' \
     "$name" "$(( t1 - t0 ))" "$commit" "$(date -u +%FT%TZ)" > "$run/variant.json.tmp"
   mv "$run/variant.json.tmp" "$run/variant.json"
-  # Kept at once (metrics.csv, config.toml, variant.json, eval/table1-test.*), so that a table whose session
-  # ends half-way continues from its finished variants even when runs/ is gone.
+  # Kept at once (metrics.csv, config.toml, variant.json, eval/table1-test.*), so that a table
+  # whose session ends half-way continues from its finished variants even when runs/ is gone.
   if [ -n "$kept" ]; then
     python3 scripts/results.py --keep "$run" "$kept/$name" >&2
     python3 scripts/results.py --keep "$run/eval" "$kept/$name/eval" >&2
