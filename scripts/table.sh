@@ -141,15 +141,20 @@ for v in "${expanded[@]}"; do
   args+=("${extra[@]}")
   resume=()
   if [ "$force" = 0 ] && ls "$run"/checkpoint/model-*.bpk >/dev/null 2>&1; then resume=(--resume); fi
-  t0=$(date +%s)
   echo "== $name: fit-train ${sets:-(config as is)} ${resume[*]}" >&2
   [ "$force" = 1 ] && rm -rf "$run"
   "$bin/fit-train" "${args[@]}" "${resume[@]}"
+  t0=$(date +%s)
   "$bin/fit-eval" --quiet --config "$config" --checkpoint "$run" --k "$ks" --toolkit "$toolkits" >/dev/null
   t1=$(date +%s)
-  echo "== $name: $(( t1 - t0 )) s" >&2
-  printf '{"variant": "%s", "seconds": %s, "commit": "%s", "finished": "%s"}\n' \
-    "$name" "$(( t1 - t0 ))" "$commit" "$(date -u +%FT%TZ)" > "$run/variant.json.tmp"
+  # The training's time is its epochs' own (metrics.csv), so that a run resumed over several
+  # sessions counts every epoch once and a wait between them not at all.
+  train_seconds=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "seconds") c = i; next }
+    c { s += $c } END { printf "%d", s + 0.5 }' "$run/metrics.csv")
+  echo "== $name: $train_seconds s of training, $(( t1 - t0 )) s of evaluation" >&2
+  printf '{"variant": "%s", "seconds": %s, "train_seconds": %s, "eval_seconds": %s, "commit": "%s", "finished": "%s"}\n' \
+    "$name" "$(( train_seconds + t1 - t0 ))" "$train_seconds" "$(( t1 - t0 ))" "$commit" \
+    "$(date -u +%FT%TZ)" > "$run/variant.json.tmp"
   mv "$run/variant.json.tmp" "$run/variant.json"
   # Kept at once (metrics.csv, config.toml, variant.json, eval/table1-test.*), so that a table
   # whose session ends half-way continues from its finished variants even when runs/ is gone.
