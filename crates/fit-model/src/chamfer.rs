@@ -58,12 +58,16 @@ fn row_weight(from_valid: &[bool], to_valid: &[bool], b: usize, n: usize, m: usi
 }
 
 /// For each valid point of `from[b]`, the flat index `b·M + j` of its nearest valid point in
-/// `to[b]`, and the per-point weights `1 / (valid count)` (0 for invalid points).
+/// `to[b]`, and the per-point weights `1 / (valid count)` (0 for invalid points). A point
+/// flagged in `common` (`[B, N]`, only when `N = M`) is the same point in both clouds, at the
+/// same index: it is its own nearest neighbour, at distance 0, and is not searched.
+#[allow(clippy::too_many_arguments)]
 fn nearest_indices(
     from: &[f32],
     from_valid: &[bool],
     to: &[f32],
     to_valid: &[bool],
+    common: Option<&[bool]>,
     b: usize,
     n: usize,
     m: usize,
@@ -86,6 +90,9 @@ fn nearest_indices(
                 .map(|i| {
                     if !from_valid[bi * n + i] {
                         return (fallback, 0.0);
+                    }
+                    if common.is_some_and(|c| c[bi * n + i]) {
+                        return ((bi * m + i) as i64, w);
                     }
                     let o = (bi * n + i) * 3;
                     match index.nearest(&[from[o], from[o + 1], from[o + 2]]) {
@@ -116,7 +123,8 @@ fn host(t: &Tensor<3>) -> Vec<f32> {
 
 /// One direction: mean over valid `from` points of the squared distance to the nearest valid
 /// `to` point, with the neighbours found on the CPU and the distances in tensor ops.
-/// `from_host` / `to_host` are the clouds' values already on the host.
+/// `from_host` / `to_host` are the clouds' values already on the host; `common` as in
+/// [`nearest_indices`].
 fn one_direction(
     from: Tensor<3>,
     from_host: &[f32],
@@ -124,11 +132,12 @@ fn one_direction(
     to: Tensor<3>,
     to_host: &[f32],
     to_valid: &[bool],
+    common: Option<&[bool]>,
 ) -> Tensor<1> {
     let [b, n, _] = from.dims();
     let [_, m, _] = to.dims();
     let device = from.device();
-    let (idx, w) = nearest_indices(from_host, from_valid, to_host, to_valid, b, n, m);
+    let (idx, w) = nearest_indices(from_host, from_valid, to_host, to_valid, common, b, n, m);
     let idx = Tensor::<1, Int>::from_data(TensorData::new(idx, [b * n]), &device);
     let w = Tensor::<2>::from_data(TensorData::new(w, [b, n]), &device);
     let nn = to.reshape([b * m, 3]).select(0, idx).reshape([b, n, 3]);
@@ -185,15 +194,40 @@ fn one_direction_on_device(
 /// # Shapes
 /// - x: `[B, N, 3]`, y: `[B, M, 3]` → `[B]`
 pub fn chamfer_nn(x: Tensor<3>, x_valid: &[bool], y: Tensor<3>, y_valid: &[bool]) -> Tensor<1> {
+    chamfer_nn_sharing(x, x_valid, y, y_valid, None)
+}
+
+/// [`chamfer_nn`] of two clouds that share some points: `common[b·N + i]` says that point `i`
+/// of row `b` is the same point in `x` and `y` (equal coordinates; `x` and `y` have the same
+/// number of points). Such a point is its own nearest neighbour in the other cloud, at
+/// distance 0, so it is not searched; value and gradient are [`chamfer_nn`]'s (a search finds
+/// a point at distance 0 too, whose term and gradient are 0 either way). L_s compares two
+/// assemblies that share their given parts: most of their points.
+///
+/// # Shapes
+/// - x, y: `[B, N, 3]` → `[B]`
+pub fn chamfer_nn_sharing(
+    x: Tensor<3>,
+    x_valid: &[bool],
+    y: Tensor<3>,
+    y_valid: &[bool],
+    common: Option<&[bool]>,
+) -> Tensor<1> {
     #[cfg(feature = "cube")]
     if crate::nearest::on_cube(&x.device()) {
         return one_direction_on_device(x.clone(), x_valid, y.clone(), y_valid)
             + one_direction_on_device(y, y_valid, x, x_valid);
     }
+    if let Some(c) = common {
+        assert!(
+            x.dims() == y.dims() && c.len() == x_valid.len(),
+            "common points need equal shapes"
+        );
+    }
     // Each cloud is read back from the device once and serves both directions.
     let (xh, yh) = (host(&x), host(&y));
-    one_direction(x.clone(), &xh, x_valid, y.clone(), &yh, y_valid)
-        + one_direction(y, &yh, y_valid, x, &xh, x_valid)
+    one_direction(x.clone(), &xh, x_valid, y.clone(), &yh, y_valid, common)
+        + one_direction(y, &yh, y_valid, x, &xh, x_valid, common)
 }
 
 #[cfg(test)]
@@ -286,5 +320,47 @@ mod tests {
         for (p, q) in dx.iter().chain(&dy).zip(nx.iter().chain(&ny)) {
             assert!((p - q).abs() < 1e-4, "{p} vs {q}");
         }
+    }
+
+    /// Points common to both clouds, skipped by the search, give the searched value and
+    /// gradients bit for bit (two assemblies that share a prefix of points, as L_s's do).
+    #[test]
+    fn common_points_give_the_searched_value_and_gradients() {
+        let device = Device::default().autodiff();
+        let shared = cloud(80, 7);
+        let (a, b) = (cloud(30, 8), cloud(30, 9));
+        let x_pts: Vec<_> = shared.iter().chain(&a).copied().collect();
+        let y_pts: Vec<_> = shared.iter().chain(&b).copied().collect();
+        let mut valid = vec![true; 110];
+        valid[75..80].iter_mut().for_each(|v| *v = false);
+        let common: Vec<bool> = (0..110).map(|i| i < 80 && valid[i]).collect();
+        let run = |common: Option<&[bool]>| {
+            let x = tensor(&x_pts, &device).require_grad();
+            let y = tensor(&y_pts, &device).require_grad();
+            let loss = chamfer_nn_sharing(x.clone(), &valid, y.clone(), &valid, common);
+            let value = loss
+                .clone()
+                .into_data()
+                .iter::<f32>()
+                .next()
+                .unwrap()
+                .to_bits();
+            let g = loss.sum().backward();
+            let bits = |t: Tensor<3>| -> Vec<u32> {
+                t.grad(&g)
+                    .unwrap()
+                    .into_data()
+                    .iter::<f32>()
+                    .map(f32::to_bits)
+                    .collect()
+            };
+            (value, bits(x), bits(y))
+        };
+        let searched = run(None);
+        assert!(
+            f32::from_bits(searched.0) > 1e-3,
+            "the other points are apart"
+        );
+        assert_eq!(run(Some(&common)), searched);
     }
 }

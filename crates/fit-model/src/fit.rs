@@ -79,7 +79,7 @@ pub struct FitConfig {
     pub pointnet: Vec<usize>,
     /// Which points PointNet's pass with gradients runs on: `auto` (default: each cloud's
     /// critical points when it has more than twice as many points as features), `dense` (every
-    /// point) or `critical`. The same features and gradients up to rounding; see `pointnet.rs`.
+    /// point) or `critical`. The same features and gradients up to rounding; see `pointnet/mod.rs`.
     pub pointnet_backward: PointNetBackward,
     /// Channels of each of the two positional encodings (inter, intra); 0 disables them.
     pub position_dim: usize,

@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 
 use fit_data::batch::Batch;
 
-use crate::chamfer::chamfer_nn;
+use crate::chamfer::{chamfer_nn, chamfer_nn_sharing};
 use crate::fit::FitOutput;
 use crate::geometry::{apply_pose, mirror, normalize_quaternion, quaternion_to_matrix, rotate};
 use crate::input::float;
@@ -380,7 +380,13 @@ fn loss_shape(
     )
     .reshape([b, k * n, 3]);
     let truth = Tensor::cat(vec![given, truth], 1);
-    chamfer_nn(completed, valid, truth, valid)
+    // The given parts are the same points in both assemblies (their first `g·n` points).
+    let (gn, row) = (batch.max_given * n, (batch.max_given + k) * n);
+    let common: Vec<bool> = valid
+        .chunks(row.max(1))
+        .flat_map(|row| row.iter().enumerate().map(|(i, &v)| v && i < gn))
+        .collect();
+    chamfer_nn_sharing(completed, valid, truth, valid, Some(&common))
         .sum()
         .div_scalar(b as f64)
 }

@@ -11,6 +11,8 @@
 //! gradients (evaluation, validation, `fit-complete`) the max pool runs over the last layer
 //! computed transposed, so it reduces contiguous rows.
 
+mod host;
+
 use burn::nn::{Linear, LinearConfig, Relu};
 use burn::prelude::*;
 use burn::tensor::module::linear;
@@ -56,6 +58,7 @@ impl PointNetConfig {
             layers,
             activation: Relu::new(),
             backward: self.backward,
+            host: true,
         }
     }
 }
@@ -67,6 +70,10 @@ pub struct PointNet {
     activation: Relu,
     #[module(skip)]
     backward: PointNetBackward,
+    /// Whether the pass without a graph runs on the host when the device is flex's
+    /// (`host.rs`; on by default, off to compare with the tensor ops).
+    #[module(skip)]
+    host: bool,
 }
 
 impl PointNet {
@@ -86,6 +93,10 @@ impl PointNet {
         let [b, p, n, _] = points.dims();
         let (u, d) = (b * p, self.out_dim());
         let mut clouds = points.reshape([u, n, 3]);
+        let on_host = self.host && host::on_flex(&clouds.device());
+        if on_host && !self.tracked() {
+            return host::pooled(&self.layers, clouds).reshape([b, p, d]);
+        }
         if let Some(last) = self.layers.last()
             && !self.tracked()
         {
@@ -101,7 +112,11 @@ impl PointNet {
         }
         let mut m = n;
         if self.critical_points(n) {
-            let argmax = self.peaks_transposed(clouds.clone().detach()).argmax(2);
+            let argmax = if on_host {
+                host::critical(&self.layers, clouds.clone())
+            } else {
+                self.peaks_transposed(clouds.clone().detach()).argmax(2)
+            };
             clouds = clouds.gather(1, argmax.repeat_dim(2, 3));
             m = d;
         }
@@ -109,6 +124,13 @@ impl PointNet {
             .reshape([u, m, d])
             .max_dim(1)
             .reshape([b, p, d])
+    }
+
+    /// This PointNet with the host pass (`host.rs`) on or off; the features and critical
+    /// points are the same either way.
+    pub fn with_host_pass(mut self, on: bool) -> Self {
+        self.host = on;
+        self
     }
 
     /// Whether the parameters track gradients (a training forward).
@@ -302,5 +324,59 @@ mod tests {
             .iter::<f32>()
             .collect();
         assert!(bias.iter().any(|b| b.abs() > 1e-3), "the bias is not zero");
+    }
+
+    /// The paper's widths (64, 128, 256), so that every layer's products have the sizes the
+    /// host pass meets in use.
+    fn paper_net(backward: PointNetBackward, device: &Device) -> PointNet {
+        PointNetConfig {
+            widths: vec![64, 128, 256],
+            backward,
+        }
+        .init(device)
+    }
+
+    fn bits(t: Tensor<3>) -> Vec<u32> {
+        t.into_data().iter::<f32>().map(f32::to_bits).collect()
+    }
+
+    /// The host pass (flex) gives the tensor ops' features bit for bit, over clouds that take
+    /// several tiles and a partial one.
+    #[test]
+    fn host_pass_equals_the_tensor_ops_bit_for_bit() {
+        let device = Device::default();
+        // The pass under test is the one taken (flex is the default device without a GPU).
+        #[cfg(not(feature = "cube"))]
+        assert!(host::on_flex(&device));
+        let net = paper_net(PointNetBackward::Auto, &device);
+        let x = clouds(5, 2 * host::TILE + 44, &device);
+        let fast = bits(net.clone().forward(x.clone()));
+        let plain = bits(net.with_host_pass(false).forward(x));
+        assert_eq!(fast.len(), 5 * 256);
+        assert_eq!(fast, plain);
+    }
+
+    /// With gradients, the critical points found on the host are the tensor ops' argmax: the
+    /// same features and the same weight gradients, bit for bit.
+    #[test]
+    fn host_critical_points_give_the_tensor_ops_features_and_gradients() {
+        let device = Device::default().autodiff();
+        let base = paper_net(PointNetBackward::Critical, &device);
+        let run = |host: bool| {
+            let net = base.clone().with_host_pass(host);
+            let features = net.forward(clouds(3, 600, &device));
+            let w: Vec<f32> = (0..3 * 256).map(|i| (i as f32 * 0.37).sin()).collect();
+            let loss = (features.clone() * crate::input::float(&w, [1, 3, 256], &device)).sum();
+            let grads = loss.backward();
+            let mut g: Vec<u32> = Vec::new();
+            for layer in &net.layers {
+                let gw = layer.weight.grad(&grads).expect("weight gradient");
+                g.extend(gw.into_data().iter::<f32>().map(f32::to_bits));
+            }
+            (bits(features), g)
+        };
+        let (features, grads) = run(true);
+        assert!(grads.iter().any(|&g| f32::from_bits(g).abs() > 1e-3));
+        assert_eq!((features, grads), run(false));
     }
 }
