@@ -236,8 +236,24 @@ mod tests {
         .init(device)
     }
 
-    /// The critical-point pass gives the dense pass's features and weight gradients (a loss
-    /// that weights every feature differently, so each channel's maximum matters).
+    /// The features of `x` and the gradients of the layers' weights under a loss that weights
+    /// every feature differently (so each channel's maximum matters).
+    fn features_and_gradients(net: &PointNet, x: Tensor<4>) -> (Vec<f32>, Vec<f32>) {
+        let device = x.device();
+        let features = net.forward(x);
+        let [b, p, d] = features.dims();
+        let w: Vec<f32> = (0..b * p * d).map(|i| (i as f32 * 0.37).sin()).collect();
+        let loss = (features.clone() * crate::input::float(&w, [b, p, d], &device)).sum();
+        let grads = loss.backward();
+        let mut g: Vec<f32> = Vec::new();
+        for layer in &net.layers {
+            let gw = layer.weight.grad(&grads).expect("weight gradient");
+            g.extend(gw.into_data().iter::<f32>());
+        }
+        (features.into_data().iter::<f32>().collect(), g)
+    }
+
+    /// The critical-point pass gives the dense pass's features and weight gradients.
     #[test]
     fn critical_points_give_the_dense_features_and_gradients() {
         let device = Device::default().autodiff();
@@ -250,17 +266,7 @@ mod tests {
                 net.critical_points(100),
                 backward == PointNetBackward::Critical
             );
-            let features = net.forward(x);
-            let w: Vec<f32> = (0..5 * 8).map(|i| (i as f32 * 0.37).sin()).collect();
-            let loss = (features.clone() * crate::input::float(&w, [1, 5, 8], &device)).sum();
-            let grads = loss.backward();
-            let mut g: Vec<f32> = Vec::new();
-            for layer in &net.layers {
-                let gw = layer.weight.grad(&grads).expect("weight gradient");
-                g.extend(gw.into_data().iter::<f32>());
-            }
-            let f: Vec<f32> = features.into_data().iter::<f32>().collect();
-            (f, g)
+            features_and_gradients(&net, x)
         };
         let (fd, gd) = run(PointNetBackward::Dense);
         let (fc, gc) = run(PointNetBackward::Critical);
@@ -364,16 +370,9 @@ mod tests {
         let base = paper_net(PointNetBackward::Critical, &device);
         let run = |host: bool| {
             let net = base.clone().with_host_pass(host);
-            let features = net.forward(clouds(3, 600, &device));
-            let w: Vec<f32> = (0..3 * 256).map(|i| (i as f32 * 0.37).sin()).collect();
-            let loss = (features.clone() * crate::input::float(&w, [1, 3, 256], &device)).sum();
-            let grads = loss.backward();
-            let mut g: Vec<u32> = Vec::new();
-            for layer in &net.layers {
-                let gw = layer.weight.grad(&grads).expect("weight gradient");
-                g.extend(gw.into_data().iter::<f32>().map(f32::to_bits));
-            }
-            (bits(features), g)
+            let (f, g) = features_and_gradients(&net, clouds(3, 600, &device));
+            let bits = |v: Vec<f32>| -> Vec<u32> { v.into_iter().map(f32::to_bits).collect() };
+            (bits(f), bits(g))
         };
         let (features, grads) = run(true);
         assert!(grads.iter().any(|&g| f32::from_bits(g).abs() > 1e-3));
