@@ -230,6 +230,29 @@ pub fn chamfer_nn_sharing(
         + one_direction(y, &yh, y_valid, x, &xh, x_valid, common)
 }
 
+/// [`chamfer_nn`]`(x, mirror(x))`: the Chamfer distance between each cloud and its own mirror
+/// image across `planes` (L_sym), as twice one direction.
+///
+/// A mirror image `M` is an isometry and its own inverse, so `‖x − M(y)‖ = ‖M(x) − y‖` for
+/// every pair: the direction from `M(X)` to `X` pairs the same points at the same squared
+/// distances as the direction from `X` to `M(X)`, as functions of the points (not only in
+/// value), and so has the same gradient. One direction — one tree over `X`, queried at
+/// `M(X)` — gives the value and gradient of both with half the queries; they differ from
+/// [`chamfer_nn`]'s by rounding only (and the choice between equidistant neighbours). At the
+/// paper's sizes L_sym asked about 22 000 of a sample's 26 000 queries (docs/performance.md).
+///
+/// # Shapes
+/// - x: `[B, N, 3]`, planes: `[B, 4]` (unit normal, offset) → `[B]`
+pub fn chamfer_nn_mirror(x: Tensor<3>, x_valid: &[bool], planes: Tensor<2>) -> Tensor<1> {
+    let mirrored = crate::geometry::mirror(x.clone(), planes);
+    #[cfg(feature = "cube")]
+    if crate::nearest::on_cube(&x.device()) {
+        return one_direction_on_device(mirrored, x_valid, x, x_valid).mul_scalar(2.0);
+    }
+    let (mh, xh) = (host(&mirrored), host(&x));
+    one_direction(mirrored, &mh, x_valid, x, &xh, x_valid, None).mul_scalar(2.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -320,6 +343,49 @@ mod tests {
         for (p, q) in dx.iter().chain(&dy).zip(nx.iter().chain(&ny)) {
             assert!((p - q).abs() < 1e-4, "{p} vs {q}");
         }
+    }
+
+    /// One direction doubled gives both directions' value and gradient, with masked points
+    /// and two rows whose planes differ (an oblique one included).
+    #[test]
+    fn mirror_chamfer_equals_both_directions() {
+        let device = Device::default().autodiff();
+        let pts: Vec<_> = cloud(70, 10).into_iter().chain(cloud(70, 11)).collect();
+        let mut valid = vec![true; 140];
+        valid[60..70].iter_mut().for_each(|v| *v = false);
+        valid[135..].iter_mut().for_each(|v| *v = false);
+        let s = 1.0 / 3f32.sqrt();
+        let planes = crate::input::float(&[1.0, 0.0, 0.0, -0.5, s, s, -s, -0.1], [2, 4], &device);
+        let run = |halved: bool| {
+            let x = crate::input::float(
+                &pts.iter().flatten().copied().collect::<Vec<_>>(),
+                [2, 70, 3],
+                &device,
+            )
+            .require_grad();
+            let loss = if halved {
+                chamfer_nn_mirror(x.clone(), &valid, planes.clone())
+            } else {
+                let m = crate::geometry::mirror(x.clone(), planes.clone());
+                chamfer_nn(x.clone(), &valid, m, &valid)
+            };
+            let value: Vec<f32> = loss.clone().into_data().try_to_vec().unwrap();
+            let g = loss.sum().backward();
+            let gx: Vec<f32> = x.grad(&g).unwrap().into_data().try_to_vec().unwrap();
+            (value, gx)
+        };
+        let (v_both, g_both) = run(false);
+        let (v_half, g_half) = run(true);
+        assert!(v_both.iter().all(|&v| v > 1e-2), "{v_both:?}");
+        for (p, q) in v_both.iter().zip(&v_half) {
+            assert!((p - q).abs() < 1e-6, "{p} vs {q}");
+        }
+        assert!(g_both.iter().any(|g| g.abs() > 1e-3));
+        for (p, q) in g_both.iter().zip(&g_half) {
+            assert!((p - q).abs() < 1e-5, "{p} vs {q}");
+        }
+        // The masked points get no gradient.
+        assert!(g_half[60 * 3..70 * 3].iter().all(|&g| g == 0.0));
     }
 
     /// Points common to both clouds, skipped by the search, give the searched value and

@@ -36,9 +36,9 @@ use serde::{Deserialize, Serialize};
 
 use fit_data::batch::Batch;
 
-use crate::chamfer::{chamfer_nn, chamfer_nn_sharing};
+use crate::chamfer::{chamfer_nn, chamfer_nn_mirror, chamfer_nn_sharing};
 use crate::fit::FitOutput;
-use crate::geometry::{apply_pose, mirror, normalize_quaternion, quaternion_to_matrix, rotate};
+use crate::geometry::{apply_pose, normalize_quaternion, quaternion_to_matrix, rotate};
 use crate::input::float;
 
 /// How candidates are labelled for L_c (paper Table 6).
@@ -396,8 +396,8 @@ fn loss_shape(
 fn loss_symmetry(batch: &Batch, completed: Tensor<3>, valid: &[bool]) -> Tensor<1> {
     let device = completed.device();
     let b = batch.size;
-    let mirrored = mirror(completed.clone(), float(&batch.sym_plane, [b, 4], &device));
-    chamfer_nn(completed, valid, mirrored, valid)
+    let planes = float(&batch.sym_plane, [b, 4], &device);
+    chamfer_nn_mirror(completed, valid, planes)
         .sum()
         .div_scalar(b as f64)
 }
