@@ -20,6 +20,8 @@ use rayon::prelude::*;
 
 use fit_data::nn::NearestIndex;
 
+use crate::input::host_values;
+
 /// Squared distances between every pair of points.
 ///
 /// # Shapes
@@ -110,15 +112,6 @@ fn nearest_indices(
         wts.extend(w);
     }
     (idx, wts)
-}
-
-fn host(t: &Tensor<3>) -> Vec<f32> {
-    t.clone()
-        .detach()
-        .into_data()
-        .convert::<f32>()
-        .try_to_vec::<f32>()
-        .expect("float data")
 }
 
 /// One direction: mean over valid `from` points of the squared distance to the nearest valid
@@ -225,7 +218,7 @@ pub fn chamfer_nn_sharing(
         );
     }
     // Each cloud is read back from the device once and serves both directions.
-    let (xh, yh) = (host(&x), host(&y));
+    let (xh, yh) = (host_values(x.clone()), host_values(y.clone()));
     one_direction(x.clone(), &xh, x_valid, y.clone(), &yh, y_valid, common)
         + one_direction(y, &yh, y_valid, x, &xh, x_valid, common)
 }
@@ -249,7 +242,7 @@ pub fn chamfer_nn_mirror(x: Tensor<3>, x_valid: &[bool], planes: Tensor<2>) -> T
     if crate::nearest::on_cube(&x.device()) {
         return one_direction_on_device(mirrored, x_valid, x, x_valid).mul_scalar(2.0);
     }
-    let (mh, xh) = (host(&mirrored), host(&x));
+    let (mh, xh) = (host_values(mirrored.clone()), host_values(x.clone()));
     one_direction(mirrored, &mh, x_valid, x, &xh, x_valid, None).mul_scalar(2.0)
 }
 

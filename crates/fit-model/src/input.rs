@@ -47,6 +47,16 @@ pub(crate) fn float<const D: usize>(v: &[f32], shape: [usize; D], device: &Devic
     Tensor::from_data(TensorData::new(v.to_vec(), shape), device)
 }
 
+/// A float tensor's values on the host, row-major (the way back of [`float`]); nothing is
+/// recorded for autodiff.
+pub(crate) fn host_values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.detach()
+        .into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .expect("float data")
+}
+
 fn int<const D: usize>(v: &[i64], shape: [usize; D], device: &Device) -> Tensor<D, Int> {
     Tensor::from_data(TensorData::new(v.to_vec(), shape), device)
 }

@@ -20,14 +20,7 @@ use fit_data::geometry::Pose;
 
 /// [`match_batch`] with the poses of a model output.
 pub fn match_output(batch: &Batch, out: &crate::FitOutput, points: usize) -> Vec<Vec<usize>> {
-    let poses: Vec<f32> = out
-        .poses
-        .clone()
-        .detach()
-        .into_data()
-        .convert::<f32>()
-        .try_to_vec()
-        .expect("float poses");
+    let poses = crate::input::host_values(out.poses.clone());
     match_batch(batch, &poses, points)
 }
 

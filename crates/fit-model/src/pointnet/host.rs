@@ -18,6 +18,8 @@ use burn::nn::Linear;
 use burn::prelude::*;
 use rayon::prelude::*;
 
+use crate::input::host_values;
+
 /// Points per tile: at the paper's widths (64, 128, 256) a tile's activations take 230 KB,
 /// inside a core's L2 cache.
 pub(super) const TILE: usize = 128;
@@ -28,13 +30,6 @@ struct Layer {
     bias: Option<Vec<f32>>,
     input: usize,
     output: usize,
-}
-
-fn host(t: Tensor<1>) -> Vec<f32> {
-    t.into_data()
-        .convert::<f32>()
-        .try_to_vec::<f32>()
-        .expect("float data")
 }
 
 /// Whether `device` is flex's, whose tensors live in host memory.
@@ -53,13 +48,25 @@ fn layers(linear: &[Linear]) -> Vec<Layer> {
         .map(|l| {
             let [input, output] = l.weight.dims();
             Layer {
-                weight: host(l.weight.val().detach().reshape([input * output])),
-                bias: l.bias.as_ref().map(|b| host(b.val().detach())),
+                weight: host_values(l.weight.val()),
+                bias: l.bias.as_ref().map(|b| host_values(b.val())),
                 input,
                 output,
             }
         })
         .collect()
+}
+
+/// The feature size: the last layer's width (3, the coordinates, without layers).
+fn width(layers: &[Layer]) -> usize {
+    layers.last().map_or(3, |l| l.output)
+}
+
+/// Adds `bias` to every row of the row-major `rows` (rows of `bias.len()` values).
+fn add_bias(rows: &mut [f32], bias: &[f32]) {
+    for row in rows.chunks_exact_mut(bias.len()) {
+        row.iter_mut().zip(bias).for_each(|(v, b)| *v += b);
+    }
 }
 
 /// `out[m × n] = a[m × k] · b[k × n]`, row-major, on the calling thread.
@@ -96,7 +103,7 @@ fn matmul(out: &mut [f32], a: &[f32], b: &[f32], m: usize, k: usize, n: usize) {
 /// layer's output **before its bias**, and the first point that reaches it (the critical point
 /// of that channel). Clouds are row-major `[U, n, 3]`; both results are `[U, d]`.
 fn peaks(layers: &[Layer], clouds: &[f32], u: usize, n: usize) -> (Vec<f32>, Vec<i64>) {
-    let d = layers.last().map_or(3, |l| l.output);
+    let d = width(layers);
     let widest = layers.iter().map(|l| l.output).max().unwrap_or(3);
     let mut best = vec![f32::NEG_INFINITY; u * d];
     let mut at = vec![0i64; u * d];
@@ -118,9 +125,7 @@ fn peaks(layers: &[Layer], clouds: &[f32], u: usize, n: usize) -> (Vec<f32>, Vec
                         }
                         let activations = &mut y[..rows * output];
                         if let Some(bias) = &layer.bias {
-                            for row in activations.chunks_exact_mut(output) {
-                                row.iter_mut().zip(bias).for_each(|(v, b)| *v += b);
-                            }
+                            add_bias(activations, bias);
                         }
                         // flex's ReLU: NaN passes through.
                         for v in activations.iter_mut() {
@@ -144,22 +149,15 @@ fn peaks(layers: &[Layer], clouds: &[f32], u: usize, n: usize) -> (Vec<f32>, Vec
     (best, at)
 }
 
-fn clouds_on_host(clouds: Tensor<3>) -> Vec<f32> {
-    let [u, n, _] = clouds.dims();
-    host(clouds.detach().reshape([u * n * 3]))
-}
-
 /// The max-pooled features of `[U, n, 3]` clouds, `[U, d]`, bias included.
 pub(super) fn pooled(linear: &[Linear], clouds: Tensor<3>) -> Tensor<2> {
     let [u, n, _] = clouds.dims();
     let device = clouds.device();
     let layers = layers(linear);
-    let (mut best, _) = peaks(&layers, &clouds_on_host(clouds), u, n);
-    let d = layers.last().map_or(3, |l| l.output);
+    let (mut best, _) = peaks(&layers, &host_values(clouds), u, n);
+    let d = width(&layers);
     if let Some(bias) = layers.last().and_then(|l| l.bias.as_ref()) {
-        for row in best.chunks_exact_mut(d) {
-            row.iter_mut().zip(bias).for_each(|(v, b)| *v += b);
-        }
+        add_bias(&mut best, bias);
     }
     Tensor::from_data(TensorData::new(best, [u, d]), &device)
 }
@@ -169,7 +167,7 @@ pub(super) fn critical(linear: &[Linear], clouds: Tensor<3>) -> Tensor<3, Int> {
     let [u, n, _] = clouds.dims();
     let device = clouds.device();
     let layers = layers(linear);
-    let (_, at) = peaks(&layers, &clouds_on_host(clouds), u, n);
-    let d = layers.last().map_or(3, |l| l.output);
+    let (_, at) = peaks(&layers, &host_values(clouds), u, n);
+    let d = width(&layers);
     Tensor::from_data(TensorData::new(at, [u, d, 1]), &device)
 }
