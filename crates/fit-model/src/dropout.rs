@@ -41,18 +41,17 @@ fn draw_mask(count: usize, keep: f64) -> Vec<f32> {
     // A draw below keep · 2³² keeps the element; exact to 2⁻³² in probability.
     let threshold = (keep * 4_294_967_296.0) as u64;
     let scale = (1.0 / keep) as f32;
-    MASKS.with(|g| {
-        let rng = &mut *g.borrow_mut();
-        (0..count)
-            .map(|_| {
-                if u64::from(rng.random::<u32>()) < threshold {
-                    scale
-                } else {
-                    0.0
-                }
-            })
-            .collect()
-    })
+    // The words in one `fill` (ChaCha's blocks copied out whole) and then compared in a loop
+    // that vectorises: the same words in the same order as one `random::<u32>()` per element
+    // (test `masks_are_the_per_element_draws`), without a call and a block-index check per
+    // element (3.6 % of the chair preset's training in a `perf` profile, on the thread that
+    // bounds the step: `docs/performance.md`).
+    let mut words = vec![0u32; count];
+    MASKS.with(|g| g.borrow_mut().fill(&mut words[..]));
+    words
+        .into_iter()
+        .map(|w| if u64::from(w) < threshold { scale } else { 0.0 })
+        .collect()
 }
 
 /// Inverted dropout with probability `prob`, active only on an autodiff device (training);
@@ -132,6 +131,29 @@ mod tests {
 
     fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
         t.into_data().try_to_vec::<f32>().unwrap()
+    }
+
+    /// The masks are the stream one `random::<u32>()` per element gives, across calls whose
+    /// counts leave ChaCha's blocks part-used.
+    #[test]
+    fn masks_are_the_per_element_draws() {
+        seed_dropout(9);
+        let mut reference = ChaCha8Rng::seed_from_u64(9);
+        let keep = 0.9;
+        let threshold = (keep * 4_294_967_296.0) as u64;
+        for count in [1, 7, 64, 65, 0, 1000, 3] {
+            let want: Vec<f32> = (0..count)
+                .map(|_| {
+                    let w = u64::from(reference.random::<u32>());
+                    if w < threshold {
+                        (1.0 / keep) as f32
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            assert_eq!(draw_mask(count, keep), want, "count {count}");
+        }
     }
 
     /// Without dropout, `attend` is Burn's attention and `feed_forward` Burn's block, to the
