@@ -130,28 +130,31 @@ fn nearest_both_portable(a: &[Point], b: &[Point]) -> (Vec<f32>, Vec<f32>) {
     );
     let mut head = vec![[f32::INFINITY; LANES]; split / LANES];
     let mut tail = vec![f32::INFINITY; b.len() - split];
-    let a_near = a
-        .iter()
-        .map(|p| {
-            let mut lanes = [f32::INFINITY; LANES];
-            for (((cx, cy), cz), near) in bx.iter().zip(by).zip(bz).zip(&mut head) {
-                for l in 0..LANES {
-                    let (dx, dy, dz) = (p[0] - cx[l], p[1] - cy[l], p[2] - cz[l]);
-                    let d = dx * dx + dy * dy + dz * dz;
-                    // `if` rather than `f32::min`: the compare-and-select vectorises.
-                    lanes[l] = if d < lanes[l] { d } else { lanes[l] };
-                    near[l] = if d < near[l] { d } else { near[l] };
-                }
+    // Plain loops, no iterator adaptor with a closure: a `map(…).collect()` put the hot loop
+    // in `Vec::from_iter`, a function of its own compiled without AVX2 (seen in `objdump`).
+    let mut a_near = Vec::with_capacity(a.len());
+    for p in a {
+        let mut lanes = [f32::INFINITY; LANES];
+        for (((cx, cy), cz), near) in bx.iter().zip(by).zip(bz).zip(&mut head) {
+            for l in 0..LANES {
+                let (dx, dy, dz) = (p[0] - cx[l], p[1] - cy[l], p[2] - cz[l]);
+                let d = dx * dx + dy * dy + dz * dz;
+                // `if` rather than `f32::min`: the compare-and-select vectorises.
+                lanes[l] = if d < lanes[l] { d } else { lanes[l] };
+                near[l] = if d < near[l] { d } else { near[l] };
             }
-            let mut best = lanes.into_iter().fold(f32::INFINITY, f32::min);
-            for (q, near) in b[split..].iter().zip(&mut tail) {
-                let d = dist2(p, q);
-                best = best.min(d);
-                *near = near.min(d);
-            }
-            best
-        })
-        .collect();
+        }
+        let mut best = f32::INFINITY;
+        for d in lanes {
+            best = best.min(d);
+        }
+        for (q, near) in b[split..].iter().zip(&mut tail) {
+            let d = dist2(p, q);
+            best = best.min(d);
+            *near = near.min(d);
+        }
+        a_near.push(best);
+    }
     let b_near = head.into_iter().flatten().chain(tail).collect();
     (a_near, b_near)
 }
