@@ -25,7 +25,8 @@
 #   --out      where the runs and the table go (default runs/tables); finished variants (with
 #              an evaluation in OUT, or kept in results/, below) are reused unless --force;
 #              interrupted ones are resumed
-#   --only     train and evaluate only these variants (names as printed)
+#   --only     train and evaluate only these variants (names as printed); the others join the
+#              table if they finished earlier (in OUT or results/), and are left out if not
 #   --set      an extra override for every variant (repeatable)
 #
 # Output: OUT/tableT/VARIANT/ (a fit-train run with its eval/), OUT/tableT/compare-table1-test.csv
@@ -41,7 +42,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 table="${1:-}"
-[ -n "$table" ] || { sed -n '2,39p' "$0" >&2; exit 2; }
+[ -n "$table" ] || { sed -n '2,40p' "$0" >&2; exit 2; }
 shift
 config=configs/quickstart.toml epochs="" seeds="" out=runs/tables only="" force=0 kset=""
 command="scripts/table.sh $table $*"
@@ -122,18 +123,24 @@ for v in "${variants[@]}"; do
 done
 for v in "${expanded[@]}"; do
   name="${v%%|*}" sets="${v#*|}"
-  if [ -n "$only" ] && ! [[ ",$only," == *",${name%-seed*},"* || ",$only," == *",$name,"* ]]; then continue; fi
+  wanted=1
+  if [ -n "$only" ] && ! [[ ",$only," == *",${name%-seed*},"* || ",$only," == *",$name,"* ]]; then wanted=0; fi
   run="$dir/$name"
-  if [ "$force" = 0 ] && [ -f "$run/eval/table1-test.json" ]; then
+  # A variant that --only leaves out is neither trained nor evaluated, but joins the table
+  # when it finished earlier (a table grows by whole variants across sessions).
+  reuse=0
+  [ "$force" = 0 ] || [ "$wanted" = 0 ] && reuse=1
+  if [ "$reuse" = 1 ] && [ -f "$run/eval/table1-test.json" ]; then
     echo "== $name: finished earlier, reused" >&2
     runs+=("$run")
     continue
   fi
-  if [ "$force" = 0 ] && [ -n "$kept" ] && [ -f "$kept/$name/eval/table1-test.json" ]; then
+  if [ "$reuse" = 1 ] && [ -n "$kept" ] && [ -f "$kept/$name/eval/table1-test.json" ]; then
     echo "== $name: finished in an earlier session, its evaluation reused from $kept/$name" >&2
     runs+=("$kept/$name")
     continue
   fi
+  [ "$wanted" = 1 ] || continue
   runs+=("$run")
   args=(--quiet --config "$config" --set "train.out=\"$run\"")
   [ -n "$epochs" ] && args+=(--set "train.epochs=$epochs")
