@@ -95,29 +95,7 @@ pub fn chamfer_with_shared_near(
 /// trees: no tree is built and the inner loop runs on SIMD lanes (`b` is laid out per
 /// coordinate). The distances are [`dist2`]'s bit for bit and a minimum does not depend on the
 /// order it is taken in, so every Chamfer built from them equals the k-d tree's exactly.
-///
-/// On x86-64 with AVX2 (checked at run time) the same code is compiled for AVX2: eight lanes a
-/// register instead of SSE2's four, the same operations in the same order on each lane, so
-/// the same bits (no FMA is enabled, and Rust never fuses a multiply and an add on its own).
 pub fn nearest_both(a: &[Point], b: &[Point]) -> (Vec<f32>, Vec<f32>) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports the feature the function is compiled for.
-            return unsafe { nearest_both_avx2(a, b) };
-        }
-    }
-    nearest_both_portable(a, b)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn nearest_both_avx2(a: &[Point], b: &[Point]) -> (Vec<f32>, Vec<f32>) {
-    nearest_both_portable(a, b)
-}
-
-#[inline(always)]
-fn nearest_both_portable(a: &[Point], b: &[Point]) -> (Vec<f32>, Vec<f32>) {
     const LANES: usize = 16;
     let split = b.len() - b.len() % LANES;
     let coord = |c: usize| -> Vec<f32> { b[..split].iter().map(|q| q[c]).collect() };
@@ -130,31 +108,28 @@ fn nearest_both_portable(a: &[Point], b: &[Point]) -> (Vec<f32>, Vec<f32>) {
     );
     let mut head = vec![[f32::INFINITY; LANES]; split / LANES];
     let mut tail = vec![f32::INFINITY; b.len() - split];
-    // Plain loops, no iterator adaptor with a closure: a `map(…).collect()` put the hot loop
-    // in `Vec::from_iter`, a function of its own compiled without AVX2 (seen in `objdump`).
-    let mut a_near = Vec::with_capacity(a.len());
-    for p in a {
-        let mut lanes = [f32::INFINITY; LANES];
-        for (((cx, cy), cz), near) in bx.iter().zip(by).zip(bz).zip(&mut head) {
-            for l in 0..LANES {
-                let (dx, dy, dz) = (p[0] - cx[l], p[1] - cy[l], p[2] - cz[l]);
-                let d = dx * dx + dy * dy + dz * dz;
-                // `if` rather than `f32::min`: the compare-and-select vectorises.
-                lanes[l] = if d < lanes[l] { d } else { lanes[l] };
-                near[l] = if d < near[l] { d } else { near[l] };
+    let a_near = a
+        .iter()
+        .map(|p| {
+            let mut lanes = [f32::INFINITY; LANES];
+            for (((cx, cy), cz), near) in bx.iter().zip(by).zip(bz).zip(&mut head) {
+                for l in 0..LANES {
+                    let (dx, dy, dz) = (p[0] - cx[l], p[1] - cy[l], p[2] - cz[l]);
+                    let d = dx * dx + dy * dy + dz * dz;
+                    // `if` rather than `f32::min`: the compare-and-select vectorises.
+                    lanes[l] = if d < lanes[l] { d } else { lanes[l] };
+                    near[l] = if d < near[l] { d } else { near[l] };
+                }
             }
-        }
-        let mut best = f32::INFINITY;
-        for d in lanes {
-            best = best.min(d);
-        }
-        for (q, near) in b[split..].iter().zip(&mut tail) {
-            let d = dist2(p, q);
-            best = best.min(d);
-            *near = near.min(d);
-        }
-        a_near.push(best);
-    }
+            let mut best = lanes.into_iter().fold(f32::INFINITY, f32::min);
+            for (q, near) in b[split..].iter().zip(&mut tail) {
+                let d = dist2(p, q);
+                best = best.min(d);
+                *near = near.min(d);
+            }
+            best
+        })
+        .collect();
     let b_near = head.into_iter().flatten().chain(tail).collect();
     (a_near, b_near)
 }
@@ -265,10 +240,6 @@ mod tests {
         for (na, nb, seed) in [(300, 211, 3), (16, 32, 4), (5, 3, 5), (40, 0, 6), (0, 7, 7)] {
             let (a, b) = (cloud(na, seed), cloud(nb, seed + 100));
             let (an, bn) = nearest_both(&a, &b);
-            // The run-time dispatch (AVX2 where the CPU has it) and the portable build agree.
-            let (pa, pb) = nearest_both_portable(&a, &b);
-            let bits = |v: &[f32]| v.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
-            assert_eq!((bits(&an), bits(&bn)), (bits(&pa), bits(&pb)), "{na}/{nb}");
             let near = |p: &Point, to: &[Point]| {
                 to.iter().map(|q| dist2(p, q)).fold(f32::INFINITY, f32::min)
             };

@@ -41,11 +41,11 @@ fn draw_mask(count: usize, keep: f64) -> Vec<f32> {
     // A draw below keep · 2³² keeps the element; exact to 2⁻³² in probability.
     let threshold = (keep * 4_294_967_296.0) as u64;
     let scale = (1.0 / keep) as f32;
-    // The words in one `fill` (ChaCha's blocks copied out whole) and then compared in a loop
-    // that vectorises: the same words in the same order as one `random::<u32>()` per element
-    // (test `masks_are_the_per_element_draws`), without a call and a block-index check per
-    // element (3.6 % of the chair preset's training in a `perf` profile, on the thread that
-    // bounds the step: `docs/performance.md`).
+    // The words in one `fill` (ChaCha's blocks copied out whole), then compared in a loop that
+    // vectorises: the same words in the same order as one `random::<u32>()` per element (test
+    // `masks_are_the_per_element_draws`), without a call and a block-index check per element.
+    // The masks were about 3.6 % of a `perf` profile of the chair preset's training; the
+    // change is not separable from the machine's noise in a step A/B (`docs/performance.md`).
     let mut words = vec![0u32; count];
     MASKS.with(|g| g.borrow_mut().fill(&mut words[..]));
     words
