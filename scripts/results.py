@@ -107,9 +107,16 @@ def table(name, command=None):
             f"; the variants' trainings and evaluations {int(meta['variant_seconds']) / 60:.0f}"
             f" min in all (commits `{meta['variant_commits']}`)"
         )
-    # A call with --only made part of the table: its rows are only those variants.
+    # A call with --only made part of the table: its rows are the variants finished so far
+    # (that call's and earlier ones', table.sh joins them).
     if meta.get("only"):
-        line += f"; **partial**: only `{meta['only']}` so far"
+        runs = []
+        with open(ROOT / name / "compare-table1-test.csv", newline="") as f:
+            for r in csv.DictReader(f):
+                if r["run"] not in runs:
+                    runs.append(r["run"])
+        done = ", ".join(f"`{r}`" for r in runs)
+        line += f"; **partial**: the runs so far are {done}"
     return [line + ".", ""] + rows_table(name)
 
 
