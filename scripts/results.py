@@ -110,11 +110,8 @@ def table(name, command=None):
     # A call with --only made part of the table: its rows are the variants finished so far
     # (that call's and earlier ones', table.sh joins them).
     if meta.get("only"):
-        runs = []
-        with open(ROOT / name / "compare-table1-test.csv", newline="") as f:
-            for r in csv.DictReader(f):
-                if r["run"] not in runs:
-                    runs.append(r["run"])
+        with (dir_ / "compare-table1-test.csv").open(newline="") as f:
+            runs = dict.fromkeys(r["run"] for r in csv.DictReader(f))
         done = ", ".join(f"`{r}`" for r in runs)
         line += f"; **partial**: the runs so far are {done}"
     return [line + ".", ""] + rows_table(name)
