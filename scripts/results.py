@@ -107,9 +107,10 @@ def table(name, command=None):
             f"; the variants' trainings and evaluations {int(meta['variant_seconds']) / 60:.0f}"
             f" min in all (commits `{meta['variant_commits']}`)"
         )
-    # A call with --only made part of the table: its rows are the variants finished so far
-    # (that call's and earlier ones', table.sh joins them).
-    if meta.get("only"):
+    # A table with variants not run yet (`missing`, written by table.sh; older tables have
+    # only `only`, the --only of the call that made them): its rows are the variants finished
+    # so far (that call's and earlier ones', table.sh joins them).
+    if meta.get("missing", meta.get("only")):
         with (dir_ / "compare-table1-test.csv").open(newline="") as f:
             runs = dict.fromkeys(r["run"] for r in csv.DictReader(f))
         done = ", ".join(f"`{r}`" for r in runs)

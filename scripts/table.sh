@@ -111,7 +111,7 @@ mkdir -p "$dir"
 # results/X): the table's, and each variant's as soon as it is evaluated.
 kept=""
 case "$dir" in runs/*) kept="results/${dir#runs/}" ;; esac
-runs=()
+runs=() missing=""
 start=$(date +%s)
 # One run per variant, or one per variant and seed with --seeds.
 expanded=()
@@ -140,7 +140,7 @@ for v in "${expanded[@]}"; do
     runs+=("$kept/$name")
     continue
   fi
-  [ "$wanted" = 1 ] || continue
+  [ "$wanted" = 1 ] || { missing="${missing:+$missing,}$name"; continue; }
   runs+=("$run")
   args=(--quiet --config "$config" --set "train.out=\"$run\"")
   [ -n "$epochs" ] && args+=(--set "train.epochs=$epochs")
@@ -187,8 +187,8 @@ for r in "${runs[@]}"; do
   c=$(sed -n 's/.*"commit": "\([^"]*\)".*/\1/p' "$r/variant.json")
   [[ ",$commits," == *",$c,"* ]] || commits="${commits:+$commits,}$c"
 done
-printf '{"table": "%s", "command": "%s", "commit": "%s", "config": "%s", "seeds": %s, "only": "%s", "seconds": %s, "variant_seconds": %s, "variant_commits": "%s", "finished": "%s"}\n' \
-  "$table" "$command" "$commit" "$config" "${seeds:-1}" "$only" "$seconds" "$variant_seconds" "$commits" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
+printf '{"table": "%s", "command": "%s", "commit": "%s", "config": "%s", "seeds": %s, "only": "%s", "missing": "%s", "seconds": %s, "variant_seconds": %s, "variant_commits": "%s", "finished": "%s"}\n' \
+  "$table" "$command" "$commit" "$config" "${seeds:-1}" "$only" "$missing" "$seconds" "$variant_seconds" "$commits" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
 mv "$dir/meta.json.tmp" "$dir/meta.json"
 # The result files (not the checkpoints) go into the repository's results/, where
 # docs/results.in.md reads them: runs/X is kept as results/X.
