@@ -15,7 +15,7 @@ cd "$(dirname "$0")/.."
 category="${1:-}"
 case "$category" in
   chair|table|lamp) shift ;;
-  *) sed -n '2,12p' "$0" >&2; exit 2 ;;
+  *) sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0" >&2; exit 2 ;;
 esac
 work="runs/synth-$category"
 source scripts/builtin-data.sh

@@ -42,7 +42,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 table="${1:-}"
-[ -n "$table" ] || { sed -n '2,40p' "$0" >&2; exit 2; }
+[ -n "$table" ] || { sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0" >&2; exit 2; }
 shift
 config=configs/quickstart.toml epochs="" seeds="" out=runs/tables only="" force=0 kset=""
 command="scripts/table.sh $table $*"
