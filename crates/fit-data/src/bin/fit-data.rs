@@ -12,7 +12,7 @@ use fit_data::prepared::{Dataset, PrepareSettings};
 
 /// Data tools of fit-rs: procedural PartNet-layout furniture, preparation, statistics.
 #[derive(Parser)]
-#[command(name = "fit-data", version, about)]
+#[command(name = "fit-data", version)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -17,7 +17,7 @@ use fit_train::complete::{Completion, KChoice, Request, complete, read_assembly,
 
 /// Complete an assembly with a trained FiT model.
 #[derive(Parser)]
-#[command(name = "fit-complete", version, about)]
+#[command(name = "fit-complete", version)]
 struct Cli {
     /// A run folder (its best epoch) or a RUN/checkpoint/model-E.bpk file.
     #[arg(long)]

@@ -22,7 +22,7 @@ use fit_train::eval::{EvalRun, Predictor, SampleRecord, evaluate};
 
 /// Evaluate FiT (or a reference) on every missing-part combination and toolkit.
 #[derive(Parser)]
-#[command(name = "fit-eval", version, about)]
+#[command(name = "fit-eval", version)]
 struct Cli {
     /// TOML configuration (data location, evaluation defaults) [default with --checkpoint:
     /// the run's own RUN/config.toml].

@@ -11,7 +11,7 @@ use fit_train::train::engine::{RunOptions, train};
 
 /// Train FiT on prepared data.
 #[derive(Parser)]
-#[command(name = "fit-train", version, about)]
+#[command(name = "fit-train", version)]
 struct Cli {
     /// TOML configuration (required to train; optional with --bench-step / --bench-eval,
     /// whose default is the paper's model).
