@@ -107,6 +107,9 @@ def table(name, command=None):
             f"; the variants' trainings and evaluations {int(meta['variant_seconds']) / 60:.0f}"
             f" min in all (commits `{meta['variant_commits']}`)"
         )
+    # Variants trained side by side (table.sh --jobs) took longer each than alone.
+    if int(meta.get("jobs", 1)) > 1:
+        line += f"; {meta['jobs']} variants at a time (`--jobs`), each timed beside the others"
     # A table with variants not run yet (`missing`, written by table.sh; older tables have
     # only `only`, the --only of the call that made them): its rows are the variants finished
     # so far (that call's and earlier ones', table.sh joins them).

@@ -3,7 +3,7 @@
 # same fit-train binary, switches set with --set), evaluates each with fit-eval, and prints the
 # table (Markdown) with a CSV beside it, via `fit-eval --compare`.
 #
-#   scripts/table.sh TABLE [--config FILE] [--epochs N] [--seeds N] [--k LIST] [--out DIR] [--only a,b] [--set K=V]… [--force]
+#   scripts/table.sh TABLE [--config FILE] [--epochs N] [--seeds N] [--k LIST] [--out DIR] [--only a,b] [--set K=V]… [--jobs N] [--force]
 #
 #   TABLE      1   FiT on the config's data (use a preset: --config configs/synth-table.toml)
 #                                                               (k = 1, 2, 3, 5; both toolkits)
@@ -28,6 +28,11 @@
 #   --only     train and evaluate only these variants (names as printed); the others join the
 #              table if they finished earlier (in OUT or results/), and are left out if not
 #   --set      an extra override for every variant (repeatable)
+#   --jobs     train and evaluate N variants at a time (default 1), each with RAYON_NUM_THREADS
+#              = cores / N unless it is set; the numbers do not depend on it. Two at a time on
+#              2 cores: about 1.6x the throughput of one at the quickstart's size
+#              (docs/performance.md); each variant's time is then that of runs sharing the
+#              machine (variant.json and meta.json record jobs)
 #
 # Output: OUT/tableT/VARIANT/ (a fit-train run with its eval/), OUT/tableT/compare-table1-test.csv
 # (one row per run and seed), with --seeds OUT/tableT/seeds-table1-test.csv (mean and std per
@@ -44,7 +49,7 @@ cd "$(dirname "$0")/.."
 table="${1:-}"
 [ -n "$table" ] || { sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0" >&2; exit 2; }
 shift
-config=configs/quickstart.toml epochs="" seeds="" out=runs/tables only="" force=0 kset=""
+config=configs/quickstart.toml epochs="" seeds="" out=runs/tables only="" force=0 kset="" jobs=1
 command="scripts/table.sh $table $*"
 extra=()
 while [ $# -gt 0 ]; do
@@ -56,11 +61,13 @@ while [ $# -gt 0 ]; do
     --out) out="$2"; shift ;;
     --only) only="$2"; shift ;;
     --set) extra+=(--set "$2"); shift ;;
+    --jobs) jobs="$2"; shift ;;
     --force) force=1 ;;
     *) echo "table.sh: unknown argument '$1'" >&2; exit 2 ;;
   esac
   shift
 done
+[[ "$jobs" =~ ^[1-9][0-9]*$ ]] || { echo "table.sh: --jobs wants a positive number, not '$jobs'" >&2; exit 2; }
 
 # Variants: "name|override override …" (overrides are --set values; none = the config as is).
 ks=1 toolkits=original refs=""
@@ -103,6 +110,12 @@ case "$config" in
       || { echo "table.sh: $prep (data.prep of $config) is not prepared" >&2; exit 1; } ;;
 esac
 
+# Variants side by side share the cores: each gets its part of them (flex and the k-d trees
+# run on rayon's pool; the results do not depend on its size).
+if [ "$jobs" != 1 ] && [ -z "${RAYON_NUM_THREADS:-}" ]; then
+  cores=$(nproc)
+  export RAYON_NUM_THREADS=$(( cores / jobs > 0 ? cores / jobs : 1 ))
+fi
 commit=$(git rev-parse --short HEAD)
 git diff --quiet HEAD -- crates configs scripts || commit="$commit (uncommitted changes)"
 dir="$out/table$table"
@@ -111,7 +124,33 @@ mkdir -p "$dir"
 # results/X): the table's, and each variant's as soon as it is evaluated.
 kept=""
 case "$dir" in runs/*) kept="results/${dir#runs/}" ;; esac
-runs=() missing=""
+# Trains one variant (fit-train's arguments after NAME RUN), evaluates it, writes its
+# variant.json and keeps its result files; run in the background by --jobs.
+run_variant() {
+  local name="$1" run="$2" t0 t1 train_seconds
+  shift 2
+  "$bin/fit-train" "$@"
+  t0=$(date +%s)
+  "$bin/fit-eval" --quiet --config "$config" --checkpoint "$run" --k "$ks" --toolkit "$toolkits" >/dev/null
+  t1=$(date +%s)
+  # The training's time is its epochs' own (metrics.csv), so that a run resumed over several
+  # sessions counts every epoch once and a wait between them not at all.
+  train_seconds=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "seconds") c = i; next }
+    c { s += $c } END { printf "%d", s + 0.5 }' "$run/metrics.csv")
+  echo "== $name: $train_seconds s of training, $(( t1 - t0 )) s of evaluation" >&2
+  printf '{"variant": "%s", "seconds": %s, "train_seconds": %s, "eval_seconds": %s, "jobs": %s, "commit": "%s", "finished": "%s"}\n' \
+    "$name" "$(( train_seconds + t1 - t0 ))" "$train_seconds" "$(( t1 - t0 ))" "$jobs" "$commit" \
+    "$(date -u +%FT%TZ)" > "$run/variant.json.tmp"
+  mv "$run/variant.json.tmp" "$run/variant.json"
+  # Kept at once (metrics.csv, config.toml, variant.json, eval/table1-test.*), so that a table
+  # whose session ends half-way continues from its finished variants even when runs/ is gone.
+  if [ -n "$kept" ]; then
+    python3 scripts/results.py --keep "$run" "$kept/$name" >&2
+    python3 scripts/results.py --keep "$run/eval" "$kept/$name/eval" >&2
+  fi
+}
+
+runs=() missing="" failed=0 pids=()
 start=$(date +%s)
 # One run per variant, or one per variant and seed with --seeds.
 expanded=()
@@ -150,26 +189,17 @@ for v in "${expanded[@]}"; do
   if [ "$force" = 0 ] && ls "$run"/checkpoint/model-*.bpk >/dev/null 2>&1; then resume=(--resume); fi
   echo "== $name: fit-train ${sets:-(config as is)} ${resume[*]}" >&2
   [ "$force" = 1 ] && rm -rf "$run"
-  "$bin/fit-train" "${args[@]}" "${resume[@]}"
-  t0=$(date +%s)
-  "$bin/fit-eval" --quiet --config "$config" --checkpoint "$run" --k "$ks" --toolkit "$toolkits" >/dev/null
-  t1=$(date +%s)
-  # The training's time is its epochs' own (metrics.csv), so that a run resumed over several
-  # sessions counts every epoch once and a wait between them not at all.
-  train_seconds=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "seconds") c = i; next }
-    c { s += $c } END { printf "%d", s + 0.5 }' "$run/metrics.csv")
-  echo "== $name: $train_seconds s of training, $(( t1 - t0 )) s of evaluation" >&2
-  printf '{"variant": "%s", "seconds": %s, "train_seconds": %s, "eval_seconds": %s, "commit": "%s", "finished": "%s"}\n' \
-    "$name" "$(( train_seconds + t1 - t0 ))" "$train_seconds" "$(( t1 - t0 ))" "$commit" \
-    "$(date -u +%FT%TZ)" > "$run/variant.json.tmp"
-  mv "$run/variant.json.tmp" "$run/variant.json"
-  # Kept at once (metrics.csv, config.toml, variant.json, eval/table1-test.*), so that a table
-  # whose session ends half-way continues from its finished variants even when runs/ is gone.
-  if [ -n "$kept" ]; then
-    python3 scripts/results.py --keep "$run" "$kept/$name" >&2
-    python3 scripts/results.py --keep "$run/eval" "$kept/$name/eval" >&2
+  if [ "$jobs" = 1 ]; then
+    run_variant "$name" "$run" "${args[@]}" "${resume[@]}"
+  else
+    # At most $jobs at a time; each one's status is collected by its pid once all have ended.
+    while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || true; done
+    run_variant "$name" "$run" "${args[@]}" "${resume[@]}" &
+    pids+=($!)
   fi
 done
+for p in "${pids[@]}"; do wait "$p" || failed=1; done
+[ "$failed" = 0 ] || { echo "table.sh: a variant failed (its messages are above)" >&2; exit 1; }
 for r in $refs; do
   "$bin/fit-eval" --quiet --config "$config" --baseline "$r" --k "$ks" --toolkit "$toolkits" --out "$dir/$r" >/dev/null
   runs+=("$dir/$r/table1-test.json")
@@ -187,8 +217,8 @@ for r in "${runs[@]}"; do
   c=$(sed -n 's/.*"commit": "\([^"]*\)".*/\1/p' "$r/variant.json")
   [[ ",$commits," == *",$c,"* ]] || commits="${commits:+$commits,}$c"
 done
-printf '{"table": "%s", "command": "%s", "commit": "%s", "config": "%s", "seeds": %s, "only": "%s", "missing": "%s", "seconds": %s, "variant_seconds": %s, "variant_commits": "%s", "finished": "%s"}\n' \
-  "$table" "$command" "$commit" "$config" "${seeds:-1}" "$only" "$missing" "$seconds" "$variant_seconds" "$commits" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
+printf '{"table": "%s", "command": "%s", "commit": "%s", "config": "%s", "seeds": %s, "only": "%s", "missing": "%s", "jobs": %s, "seconds": %s, "variant_seconds": %s, "variant_commits": "%s", "finished": "%s"}\n' \
+  "$table" "$command" "$commit" "$config" "${seeds:-1}" "$only" "$missing" "$jobs" "$seconds" "$variant_seconds" "$commits" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
 mv "$dir/meta.json.tmp" "$dir/meta.json"
 # The result files (not the checkpoints) go into the repository's results/, where
 # docs/results.in.md reads them: runs/X is kept as results/X.

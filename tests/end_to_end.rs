@@ -313,6 +313,55 @@ fn resumed_run_equals_uninterrupted_run() {
 }
 
 #[test]
+fn the_thread_count_does_not_change_the_numbers() {
+    // `scripts/table.sh --jobs N` trains N variants side by side, each with rayon's pool cut
+    // to cores / N: the same config must give the same run on a pool of any size.
+    let tmp = tempfile::tempdir().unwrap();
+    let prep = prepared(tmp.path());
+    let device = fit_train::device::parse("cpu").unwrap();
+    let run = |threads: &str| {
+        let out = tmp.path().join(format!("threads-{threads}"));
+        let (_, text) = tiny(&prep, &out, "");
+        let cfg_path = tmp.path().join(format!("tiny-{threads}.toml"));
+        std::fs::write(&cfg_path, text).unwrap();
+        bin("fit-train")
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["--quiet", "--config"])
+            .arg(&cfg_path)
+            .succeeds();
+        // Every column of metrics.csv but the epoch's wall-clock seconds.
+        let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+        let seconds = csv
+            .lines()
+            .next()
+            .unwrap()
+            .split(',')
+            .position(|c| c == "seconds")
+            .unwrap();
+        let rows: Vec<Vec<String>> = csv
+            .lines()
+            .map(|l| {
+                l.split(',')
+                    .enumerate()
+                    .filter(|&(i, _)| i != seconds)
+                    .map(|(_, c)| c.to_string())
+                    .collect()
+            })
+            .collect();
+        let model = checkpoint::load(
+            &checkpoint::resolve(&checkpoint::file(&out, "model", 2)).unwrap(),
+            &device,
+        )
+        .unwrap();
+        (rows, parameters(&model))
+    };
+    let (one, three) = (run("1"), run("3"));
+    assert_eq!(one.0.len(), 3, "header + 2 epochs: {:?}", one.0);
+    assert_eq!(one.0, three.0);
+    assert_eq!(one.1, three.1);
+}
+
+#[test]
 fn non_finite_loss_stops_and_keeps_the_last_good_checkpoint() {
     let tmp = tempfile::tempdir().unwrap();
     let prep = prepared(tmp.path());
