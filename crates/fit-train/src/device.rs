@@ -74,6 +74,26 @@ pub fn select_list(arg: Option<&str>) -> Result<(Vec<Device>, String), String> {
     parse_list(&name).map(|d| (d, name))
 }
 
+/// The size of rayon's pool for a data-parallel run of several CPU workers in one process
+/// (`names` as given to [`parse_list`]), or `None` when the default pool (one thread a core)
+/// is kept: a single device, or any device that is not a CPU backend.
+///
+/// Each worker runs its element-wise ops on its own thread and shares the pool for GEMM and
+/// the k-d trees; with the pool at one thread a core the pool's idle workers spin against the
+/// busy ones. The cores divided among the workers (at least one) took the chair preset's epoch
+/// from 25.8–26.9 s to 23.7–24.2 s on two workers and two cores, with the same numbers
+/// (docs/performance.md).
+pub fn cpu_pool_threads(names: &str, cores: usize) -> Option<usize> {
+    let kinds: Vec<String> = names
+        .split(',')
+        .map(|n| n.trim().to_lowercase())
+        .filter(|n| !n.is_empty())
+        .map(|n| n.split(':').next().unwrap_or_default().to_string())
+        .collect();
+    let cpu = |k: &String| matches!(k.as_str(), "cpu" | "flex" | "ndarray");
+    (kinds.len() > 1 && kinds.iter().all(cpu)).then(|| (cores / kinds.len()).max(1))
+}
+
 #[cfg(feature = "flex")]
 fn flex() -> Result<Device, String> {
     Ok(Device::flex())
@@ -152,6 +172,13 @@ mod tests {
         assert!(parse("tpu").unwrap_err().contains("unknown device 'tpu'"));
         assert!(parse("cpu:x").unwrap_err().contains("not an index"));
         assert!(parse_list(" , ").is_err());
+        assert_eq!(cpu_pool_threads("cpu:0,cpu:1", 2), Some(1));
+        assert_eq!(cpu_pool_threads("CPU:0, cpu:1", 8), Some(4));
+        assert_eq!(cpu_pool_threads("cpu:0,cpu:1,cpu:2", 2), Some(1));
+        assert_eq!(cpu_pool_threads("cpu", 2), None);
+        assert_eq!(cpu_pool_threads("cpu:0,", 2), None);
+        assert_eq!(cpu_pool_threads("cuda:0,cuda:1", 2), None);
+        assert_eq!(cpu_pool_threads("cpu:0,wgpu:0", 2), None);
         #[cfg(not(feature = "wgpu"))]
         assert!(parse("wgpu:0").unwrap_err().contains("--features wgpu"));
         #[cfg(not(feature = "cuda"))]

@@ -68,6 +68,19 @@ fn run(cli: Cli) -> Result<()> {
     let (devices, name) =
         fit_train::device::select_list(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let device = devices[0].clone();
+    // Several CPU workers share the cores with rayon's pool: cut the pool to their share,
+    // unless the user sized it (the numbers do not depend on it).
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let pool = match std::env::var_os("RAYON_NUM_THREADS") {
+        None => fit_train::device::cpu_pool_threads(&name, cores),
+        Some(_) => None,
+    };
+    if let Some(threads) = pool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()
+            .context("sizing rayon's thread pool")?;
+    }
     if cli.bench_step || cli.bench_eval {
         let (model, loss) = match &cli.config {
             Some(path) => {
@@ -126,8 +139,11 @@ fn run(cli: Cli) -> Result<()> {
             (n, false) => format!("data-parallel over {n} devices, gradients summed on the first"),
             (n, true) => format!("DDP over {n} devices, gradients all-reduced"),
         };
+        let pool = pool.map_or(String::new(), |n| {
+            format!(", rayon pool of {n} of {cores} cores")
+        });
         eprintln!(
-            "device: {name} ({devices:?}, {strategy}); output: {}",
+            "device: {name} ({devices:?}, {strategy}{pool}); output: {}",
             cfg.train.out.display()
         );
     }
