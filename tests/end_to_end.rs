@@ -478,8 +478,16 @@ fn tiny_no_dropout(prep: &Path, out: &Path) -> (Config, String) {
     (Config::parse(&text, Path::new("tiny.toml")).unwrap(), text)
 }
 
+/// Held by the tests that train on two CPU workers, so that two such trainings never run at
+/// once in this process: together they disturbed each other (3 of 10 runs of the pair failed;
+/// the dropout test alone passed 6 of 6 beside another process's load; seeding the weights'
+/// initialisation under a lock, `checkpoint::trainee`, did not cure it). The binaries train one
+/// run per process; the state the two share is not found yet.
+static TWO_WORKERS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn two_cpu_devices_follow_the_single_device_loss_curve() {
+    let _one_at_a_time = TWO_WORKERS.lock().unwrap_or_else(|e| e.into_inner());
     let tmp = tempfile::tempdir().unwrap();
     let prep = prepared(tmp.path());
     let cpu = fit_train::device::parse("cpu").unwrap();
@@ -517,6 +525,7 @@ fn two_cpu_devices_follow_the_single_device_loss_curve() {
 fn two_cpu_devices_with_dropout_repeat_exactly() {
     // The two workers step at once; each must still draw the same dropout masks for the same
     // step in every launch (with the CPU backend's one generator per process they did not).
+    let _one_at_a_time = TWO_WORKERS.lock().unwrap_or_else(|e| e.into_inner());
     let tmp = tempfile::tempdir().unwrap();
     let prep = prepared(tmp.path());
     let opts = fresh_run();
@@ -565,13 +574,13 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
 
     // A checkpoint written on the CPU ...
     let cpu = fit_train::device::parse("cpu").unwrap().autodiff();
-    cpu.seed(7);
     let validation = fit_train::train::trainee::Validation {
         batch: 8,
         ..Default::default()
     };
     let trainee =
-        fit_train::train::checkpoint::trainee(&cfg.model, &cfg.loss, validation, &cpu).unwrap();
+        fit_train::train::checkpoint::trainee(&cfg.model, &cfg.loss, validation, &cpu, Some(7))
+            .unwrap();
     let run = tmp.path().join("run");
     std::fs::create_dir_all(fit_train::train::checkpoint::dir(&run)).unwrap();
     std::fs::write(run.join("config.toml"), &text).unwrap();

@@ -241,13 +241,28 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
     Ok(Resolved::new(&run, epoch, &cfg))
 }
 
-/// The trainee as a fresh module (weights initialised on `device`), or the invalid field.
+/// Held while a module's initial weights are drawn (see [`trainee`]).
+static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// The trainee as a fresh module (weights initialised on `device`, from `seed` when given),
+/// or the invalid field.
+///
+/// The backend's generator, which draws the initial weights, is one per process: two
+/// trainings or loads at once in one process (tests run in threads; a training loads its best
+/// checkpoint at its end) would interleave their seeding and draws, and a training would start
+/// from other weights. Seeding and drawing happen here under one lock, so a seeded module's
+/// weights depend on its seed alone.
 pub fn trainee(
     model: &FitConfig,
     loss: &LossConfig,
     validation: Validation,
     device: &Device,
+    seed: Option<u64>,
 ) -> Result<Trainee, fit_model::ConfigError> {
+    let _init = INIT.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(seed) = seed {
+        device.seed(seed);
+    }
     Ok(Trainee {
         fit: model.try_init(device)?,
         loss: loss.clone(),
@@ -266,6 +281,7 @@ pub fn load(resolved: &Resolved, device: &Device) -> Result<Model> {
         &LossConfig::default(),
         Validation::default(),
         device,
+        None,
     )
     .map_err(|e| {
         Error::Config(format!(

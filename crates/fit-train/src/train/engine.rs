@@ -114,7 +114,6 @@ pub fn train(
     }
 
     let ad = device.clone().autodiff();
-    ad.seed(t.seed);
     let model = checkpoint::trainee(
         &cfg.model,
         &cfg.loss,
@@ -124,6 +123,7 @@ pub fn train(
             frame: t.frame,
         },
         &ad,
+        Some(t.seed),
     )?;
     let optim = AdamWConfig::new()
         .with_weight_decay(t.weight_decay as f32)
