@@ -3,7 +3,7 @@
 # same fit-train binary, switches set with --set), evaluates each with fit-eval, and prints the
 # table (Markdown) with a CSV beside it, via `fit-eval --compare`.
 #
-#   scripts/table.sh TABLE [--config FILE] [--epochs N] [--seeds N] [--k LIST] [--out DIR] [--only a,b] [--set K=V]… [--jobs N] [--force]
+#   scripts/table.sh TABLE [--config FILE] [--epochs N] [--seeds N] [--k LIST] [--out DIR] [--only a,b] [--set K=V]… [--devices LIST] [--jobs N] [--force]
 #
 #   TABLE      1   FiT on the config's data (use a preset: --config configs/synth-table.toml)
 #                                                               (k = 1, 2, 3, 5; both toolkits)
@@ -28,6 +28,8 @@
 #   --only     train and evaluate only these variants (names as printed); the others join the
 #              table if they finished earlier (in OUT or results/), and are left out if not
 #   --set      an extra override for every variant (repeatable)
+#   --devices  fit-train's --devices for every variant (e.g. cpu:0,cpu:1: two CPU workers, as
+#              scripts/quickstart.sh trains; other dropout masks than one device, so other runs)
 #   --jobs     train and evaluate N variants at a time (default 1), each with RAYON_NUM_THREADS
 #              = cores / N unless it is set; the numbers do not depend on it. Two at a time on
 #              2 cores: about 1.6x the throughput of one at the quickstart's size
@@ -50,6 +52,7 @@ table="${1:-}"
 [ -n "$table" ] || { sed -n '2,/^[^#]/s/^# \{0,1\}//p' "$0" >&2; exit 2; }
 shift
 config=configs/quickstart.toml epochs="" seeds="" out=runs/tables only="" force=0 kset="" jobs=1
+devices=""
 command="scripts/table.sh $table $*"
 extra=()
 while [ $# -gt 0 ]; do
@@ -62,6 +65,7 @@ while [ $# -gt 0 ]; do
     --only) only="$2"; shift ;;
     --set) extra+=(--set "$2"); shift ;;
     --jobs) jobs="$2"; shift ;;
+    --devices) devices="$2"; shift ;;
     --force) force=1 ;;
     *) echo "table.sh: unknown argument '$1'" >&2; exit 2 ;;
   esac
@@ -138,8 +142,8 @@ run_variant() {
   train_seconds=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "seconds") c = i; next }
     c { s += $c } END { printf "%d", s + 0.5 }' "$run/metrics.csv")
   echo "== $name: $train_seconds s of training, $(( t1 - t0 )) s of evaluation" >&2
-  printf '{"variant": "%s", "seconds": %s, "train_seconds": %s, "eval_seconds": %s, "jobs": %s, "commit": "%s", "finished": "%s"}\n' \
-    "$name" "$(( train_seconds + t1 - t0 ))" "$train_seconds" "$(( t1 - t0 ))" "$jobs" "$commit" \
+  printf '{"variant": "%s", "seconds": %s, "train_seconds": %s, "eval_seconds": %s, "jobs": %s, "devices": "%s", "commit": "%s", "finished": "%s"}\n' \
+    "$name" "$(( train_seconds + t1 - t0 ))" "$train_seconds" "$(( t1 - t0 ))" "$jobs" "${devices:-cpu}" "$commit" \
     "$(date -u +%FT%TZ)" > "$run/variant.json.tmp"
   mv "$run/variant.json.tmp" "$run/variant.json"
   # Kept at once (metrics.csv, config.toml, variant.json, eval/table1-test.*), so that a table
@@ -185,6 +189,7 @@ for v in "${expanded[@]}"; do
   [ -n "$epochs" ] && args+=(--set "train.epochs=$epochs")
   for s in $sets; do args+=(--set "$s"); done
   args+=("${extra[@]}")
+  [ -n "$devices" ] && args+=(--devices "$devices")
   resume=()
   if [ "$force" = 0 ] && ls "$run"/checkpoint/model-*.bpk >/dev/null 2>&1; then resume=(--resume); fi
   echo "== $name: fit-train ${sets:-(config as is)} ${resume[*]}" >&2
