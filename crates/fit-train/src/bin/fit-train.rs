@@ -68,19 +68,6 @@ fn run(cli: Cli) -> Result<()> {
     let (devices, name) =
         fit_train::device::select_list(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let device = devices[0].clone();
-    // Several CPU workers share the cores with rayon's pool: cut the pool to their share,
-    // unless the user sized it (the numbers do not depend on it).
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let pool = match std::env::var_os("RAYON_NUM_THREADS") {
-        None => fit_train::device::cpu_pool_threads(&name, cores),
-        Some(_) => None,
-    };
-    if let Some(threads) = pool {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build_global()
-            .context("sizing rayon's thread pool")?;
-    }
     if cli.bench_step || cli.bench_eval {
         let (model, loss) = match &cli.config {
             Some(path) => {
@@ -117,6 +104,20 @@ fn run(cli: Cli) -> Result<()> {
         };
         println!("{report}");
         return Ok(());
+    }
+    // A training on several CPU workers shares the cores with rayon's pool (the benchmarks
+    // run on the first device only): cut the pool to the workers' share, unless the user
+    // sized it (the numbers do not depend on it).
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let pool = match std::env::var_os("RAYON_NUM_THREADS") {
+        None => fit_train::device::cpu_pool_threads(&name, cores),
+        Some(_) => None,
+    };
+    if let Some(threads) = pool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()
+            .context("sizing rayon's thread pool")?;
     }
     let config = cli
         .config
