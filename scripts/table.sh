@@ -24,7 +24,9 @@
 #              samples (eval.seed) stay the same for every seed
 #   --out      where the runs and the table go (default runs/tables); finished variants (with
 #              an evaluation in OUT, or kept in results/, below) are reused unless --force;
-#              interrupted ones are resumed
+#              interrupted ones are resumed; a variant whose training another table of OUT
+#              has finished (the same effective config, seed and devices, evaluated at this
+#              table's k and toolkits: a full-model row) is copied from it (scripts/twin.py)
 #   --only     train and evaluate only these variants (names as printed); the others join the
 #              table if they finished earlier (in OUT or results/), and are left out if not
 #   --set      an extra override for every variant (repeatable)
@@ -192,6 +194,26 @@ for v in "${expanded[@]}"; do
   [ -n "$devices" ] && args+=(--devices "$devices")
   resume=()
   if [ "$force" = 0 ] && ls "$run"/checkpoint/model-*.bpk >/dev/null 2>&1; then resume=(--resume); fi
+  # The same training finished for another table of OUT (a table's full-model row is another
+  # table's: Table 2's `fit` is Table 4's `concat-both`, Table 5's `all-terms`, …): the same
+  # effective config, seed and devices, evaluated at this table's k and toolkits. Its result
+  # files are copied (variant.json names it as `twin_of`), not trained again.
+  if [ "$force" = 0 ] && [ ${#resume[@]} = 0 ]; then
+    want=$(mktemp)
+    "$bin/fit-train" --print-config "${args[@]}" > "$want"
+    twin=$(python3 scripts/twin.py --fit-train "$bin/fit-train" --want "$want" \
+      --devices "${devices:-cpu}" --ks "$ks" --toolkits "$toolkits" --into "$run" --name "$name" \
+      "$out"/table*/*/ ${kept:+"results/${out#runs/}"/table*/*/})
+    rm -f "$want"
+    if [ -n "$twin" ]; then
+      echo "== $name: the same training as $twin (config, seed, devices): its results copied" >&2
+      if [ -n "$kept" ]; then
+        python3 scripts/results.py --keep "$run" "$kept/$name" >&2
+        python3 scripts/results.py --keep "$run/eval" "$kept/$name/eval" >&2
+      fi
+      continue
+    fi
+  fi
   echo "== $name: fit-train ${sets:-(config as is)} ${resume[*]}" >&2
   [ "$force" = 1 ] && rm -rf "$run"
   if [ "$jobs" = 1 ]; then

@@ -298,6 +298,12 @@ impl Config {
         Ok((Self::parse(&effective, Path::new(&what))?, effective))
     }
 
+    /// The whole configuration as TOML, every default written out (`fit-train
+    /// --print-config`): two configs that give the same text train the same way.
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string(self).map_err(|e| Error::Config(format!("cannot write the config: {e}")))
+    }
+
     /// Reads and parses a config file.
     pub fn load(path: &Path) -> Result<Config> {
         let text = std::fs::read_to_string(path)
@@ -485,6 +491,32 @@ mod tests {
             Config::parse_with_overrides(base, Path::new("c.toml"), &["data.prep.x=1".into()])
                 .is_err()
         );
+    }
+
+    /// `--print-config`: every default written out, so that a setting given at its default
+    /// value and the same setting left out print the same text, and the text reads back to
+    /// the same configuration.
+    #[test]
+    fn the_printed_config_fills_in_defaults_and_reads_back() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+        let path = dir.join("quickstart.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let plain = Config::parse(&text, &path).unwrap();
+        let printed = plain.to_toml().unwrap();
+        assert_eq!(
+            Config::parse(&printed, Path::new("printed")).unwrap(),
+            plain
+        );
+        assert!(printed.contains("pose_concat = \"both\""), "{printed}");
+        let at_default = [
+            "model.pose_concat=both".to_string(),
+            "model.kind=fit".into(),
+        ];
+        let (same, _) = Config::parse_with_overrides(&text, &path, &at_default).unwrap();
+        assert_eq!(same.to_toml().unwrap(), printed);
+        let (other, _) =
+            Config::parse_with_overrides(&text, &path, &["model.pose_concat=none".into()]).unwrap();
+        assert_ne!(other.to_toml().unwrap(), printed);
     }
 
     /// What `--resume` compares: every setting but `[eval]`, named with its old and new value.

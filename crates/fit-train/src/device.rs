@@ -8,29 +8,66 @@ use burn::prelude::Device;
 /// The device names understood.
 pub const HELP: &str = "cpu[:N] (= flex), flex, ndarray, wgpu[:N], vulkan[:N], metal[:N], cuda[:N]";
 
+/// A backend kind as named on the command line; the one place that knows the names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// `cpu` or `flex`.
+    Flex,
+    /// `ndarray`.
+    Ndarray,
+    /// `wgpu` or `gpu`.
+    Wgpu,
+    /// `vulkan`.
+    Vulkan,
+    /// `metal`.
+    Metal,
+    /// `cuda`.
+    Cuda,
+}
+
+impl Kind {
+    /// Splits `name` (`kind[:index]`, any case) into its kind and index.
+    fn split(name: &str) -> Result<(Kind, Option<usize>), String> {
+        let name = name.trim().to_lowercase();
+        let (kind, index) = match name.split_once(':') {
+            Some((k, i)) => (
+                k,
+                Some(
+                    i.parse::<usize>()
+                        .map_err(|_| format!("device '{name}': '{i}' is not an index"))?,
+                ),
+            ),
+            None => (name.as_str(), None),
+        };
+        let kind = match kind {
+            "cpu" | "flex" => Kind::Flex,
+            "ndarray" => Kind::Ndarray,
+            "wgpu" | "gpu" => Kind::Wgpu,
+            "vulkan" => Kind::Vulkan,
+            "metal" => Kind::Metal,
+            "cuda" => Kind::Cuda,
+            other => return Err(format!("unknown device '{other}' (expected {HELP})")),
+        };
+        Ok((kind, index))
+    }
+
+    /// Whether the backend runs on the host's cores (and shares rayon's pool).
+    fn is_cpu(self) -> bool {
+        matches!(self, Kind::Flex | Kind::Ndarray)
+    }
+}
+
 /// Parses one device name.
 pub fn parse(name: &str) -> Result<Device, String> {
-    let name = name.trim().to_lowercase();
-    let (kind, index) = match name.split_once(':') {
-        Some((k, i)) => (
-            k.to_string(),
-            Some(
-                i.parse::<usize>()
-                    .map_err(|_| format!("device '{name}': '{i}' is not an index"))?,
-            ),
-        ),
-        None => (name.clone(), None),
-    };
-    match kind.as_str() {
+    match Kind::split(name)? {
         // The CPU backends have one device; `cpu:N` names the N-th worker of a data-parallel
         // run on it.
-        "cpu" | "flex" => flex(),
-        "ndarray" => ndarray(),
-        "wgpu" | "gpu" => gpu::wgpu(index),
-        "vulkan" => gpu::vulkan(index),
-        "metal" => gpu::metal(index),
-        "cuda" => cuda(index.unwrap_or(0)),
-        other => Err(format!("unknown device '{other}' (expected {HELP})")),
+        (Kind::Flex, _) => flex(),
+        (Kind::Ndarray, _) => ndarray(),
+        (Kind::Wgpu, index) => gpu::wgpu(index),
+        (Kind::Vulkan, index) => gpu::vulkan(index),
+        (Kind::Metal, index) => gpu::metal(index),
+        (Kind::Cuda, index) => cuda(index.unwrap_or(0)),
     }
 }
 
@@ -84,14 +121,13 @@ pub fn select_list(arg: Option<&str>) -> Result<(Vec<Device>, String), String> {
 /// from 25.8–26.9 s to 23.7–24.2 s on two workers and two cores, with the same numbers
 /// (docs/performance.md).
 pub fn cpu_pool_threads(names: &str, cores: usize) -> Option<usize> {
-    let kinds: Vec<String> = names
+    let kinds: Vec<Kind> = names
         .split(',')
-        .map(|n| n.trim().to_lowercase())
-        .filter(|n| !n.is_empty())
-        .map(|n| n.split(':').next().unwrap_or_default().to_string())
-        .collect();
-    let cpu = |k: &String| matches!(k.as_str(), "cpu" | "flex" | "ndarray");
-    (kinds.len() > 1 && kinds.iter().all(cpu)).then(|| (cores / kinds.len()).max(1))
+        .filter(|n| !n.trim().is_empty())
+        .map(|n| Kind::split(n).map(|(kind, _)| kind))
+        .collect::<Result<_, _>>()
+        .ok()?;
+    (kinds.len() > 1 && kinds.iter().all(|k| k.is_cpu())).then(|| (cores / kinds.len()).max(1))
 }
 
 #[cfg(feature = "flex")]
@@ -179,6 +215,8 @@ mod tests {
         assert_eq!(cpu_pool_threads("cpu:0,", 2), None);
         assert_eq!(cpu_pool_threads("cuda:0,cuda:1", 2), None);
         assert_eq!(cpu_pool_threads("cpu:0,wgpu:0", 2), None);
+        assert_eq!(cpu_pool_threads("flex:0,ndarray", 2), Some(1));
+        assert_eq!(cpu_pool_threads("tpu:0,tpu:1", 2), None);
         #[cfg(not(feature = "wgpu"))]
         assert!(parse("wgpu:0").unwrap_err().contains("--features wgpu"));
         #[cfg(not(feature = "cuda"))]

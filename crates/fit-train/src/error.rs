@@ -37,13 +37,15 @@ pub enum Error {
     /// A file-system operation (the context says on what).
     #[error(transparent)]
     Io(#[from] std::io::Error),
-    /// An error with what was being done when it happened.
-    #[error("{context}: {source}")]
+    /// An error with what was being done when it happened. The inner error is part of the
+    /// message, not an error source (as `fit_data::DataError::Io` keeps its cause), so a
+    /// context chain (`anyhow`'s `{:#}`, which the binaries print) names it once.
+    #[error("{context}: {cause}")]
     Context {
         /// What was being done.
         context: String,
         /// The error.
-        source: Box<Error>,
+        cause: Box<Error>,
     },
 }
 
@@ -70,14 +72,14 @@ impl<T, E: Into<Error>> ResultExt<T> for std::result::Result<T, E> {
     fn context(self, context: impl Display) -> Result<T> {
         self.map_err(|e| Error::Context {
             context: context.to_string(),
-            source: Box::new(e.into()),
+            cause: Box::new(e.into()),
         })
     }
 
     fn with_context<D: Display>(self, f: impl FnOnce() -> D) -> Result<T> {
         self.map_err(|e| Error::Context {
             context: f().to_string(),
-            source: Box::new(e.into()),
+            cause: Box::new(e.into()),
         })
     }
 }
@@ -96,6 +98,23 @@ mod tests {
         assert_eq!(
             io.with_context(|| "reading x").unwrap_err().to_string(),
             "reading x: gone"
+        );
+    }
+
+    #[test]
+    fn a_context_chain_names_the_cause_once() {
+        // The binaries print `{:#}` of an anyhow error, which walks `source()`: a context whose
+        // cause were also its source printed "…/manifest.json: No such file…" twice.
+        let missing = fit_data::DataError::io(
+            "prep/train/manifest.json",
+            std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+        );
+        let e: Result<()> = Err(missing.into());
+        let e = e.context("loading the training split").unwrap_err();
+        let printed = format!("{:#}", anyhow::Error::from(e).context("training"));
+        assert_eq!(
+            printed,
+            "training: loading the training split: prep/train/manifest.json: no such file"
         );
     }
 }

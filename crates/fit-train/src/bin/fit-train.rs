@@ -62,9 +62,25 @@ struct Cli {
     /// No progress bars or per-epoch lines.
     #[arg(long)]
     quiet: bool,
+    /// Print the effective configuration (the file with its --set overrides and every default
+    /// filled in) as TOML, and exit without training: what `scripts/table.sh` compares to
+    /// find a finished run of the same training.
+    #[arg(long, conflicts_with_all = ["bench_step", "bench_eval", "resume", "force"])]
+    print_config: bool,
 }
 
 fn run(cli: Cli) -> Result<()> {
+    if cli.print_config {
+        let path = cli
+            .config
+            .as_ref()
+            .context("--print-config needs --config")?;
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let (cfg, _) = Config::parse_with_overrides(&text, path, &cli.set)?;
+        print!("{}", cfg.to_toml()?);
+        return Ok(());
+    }
     let (devices, name) =
         fit_train::device::select_list(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let device = devices[0].clone();
