@@ -65,6 +65,42 @@ fn tiny(prep: &Path, out: &Path, train_extra: &str) -> (Config, String) {
     (Config::parse(&text, Path::new("tiny.toml")).unwrap(), text)
 }
 
+/// `fit-train --print-config` (what `scripts/table.sh` compares to find a run of the same
+/// training): a setting at its default prints as if left out, another value does not, the
+/// text reads back, nothing is trained; and an error names its cause once.
+#[test]
+fn print_config_writes_every_default_and_trains_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("never");
+    let print = |sets: &[&str]| {
+        let mut cmd = bin("fit-train");
+        cmd.current_dir(root())
+            .args(["--config", "configs/tiny.toml", "--print-config"])
+            .args(["--set", &format!("train.out={:?}", out.to_str().unwrap())]);
+        for s in sets {
+            cmd.args(["--set", s]);
+        }
+        String::from_utf8(cmd.succeeds().stdout).unwrap()
+    };
+    let plain = print(&[]);
+    assert!(plain.contains("pose_concat = \"both\""), "{plain}");
+    assert_eq!(print(&["model.pose_concat=both"]), plain);
+    assert_ne!(print(&["model.pose_concat=none"]), plain);
+    Config::parse(&plain, Path::new("printed")).unwrap();
+    assert!(!out.exists(), "--print-config made {}", out.display());
+    let missing = bin("fit-train")
+        .current_dir(root())
+        .args(["--config", "configs/tiny.toml", "--quiet"])
+        .args([
+            "--set",
+            &format!("data.prep={:?}", tmp.path().join("none").to_str().unwrap()),
+        ])
+        .args(["--set", &format!("train.out={:?}", out.to_str().unwrap())])
+        .fails();
+    let err = String::from_utf8_lossy(&missing.stderr).into_owned();
+    assert_eq!(err.matches("manifest.json").count(), 1, "{err}");
+}
+
 #[test]
 fn every_shipped_config_parses() {
     let mut n = 0;
