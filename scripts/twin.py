@@ -16,22 +16,23 @@ candidate is a twin when
     workers draw other dropout masks than one device);
   - its eval/table1-test.json has a row for every k in --ks and toolkit in --toolkits.
 The first twin's folder is printed (nothing when there is none). With --into, its result files
-(*.csv, *.json, *.toml and eval/'s, as `results.py --keep` keeps them) are copied into RUN and
+(its own and eval/'s, by `results.py`'s `keep`, as table.sh keeps them) are copied into RUN and
 its variant.json is written for NAME with `twin_of` naming the candidate (its seconds and
 commit stay those of the run that trained). Standard library only.
 """
 
 import argparse
+import contextlib
 import json
-import shutil
 import subprocess
 import sys
 import tomllib
 from pathlib import Path
 
+from results import keep
+
 # Settings that do not change what a run trained or which test samples it was scored on.
 IGNORED = {("train", "out"), ("eval", "ks"), ("eval", "toolkits")}
-KEEP_SUFFIXES = {".csv", ".json", ".toml"}
 
 
 def training(config):
@@ -73,16 +74,6 @@ def devices_of(run):
         return "cpu"
 
 
-def copy_results(src, dest):
-    for sub in ("", "eval"):
-        (dest / sub).mkdir(parents=True, exist_ok=True)
-        for f in sorted((src / sub).iterdir()):
-            if f.is_file() and f.suffix in KEEP_SUFFIXES and f.name != "variant.json":
-                tmp = dest / sub / (f.name + ".tmp")
-                shutil.copyfile(f, tmp)
-                tmp.replace(dest / sub / f.name)
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fit-train", required=True)
@@ -110,7 +101,11 @@ def main():
         if config is None or training(config) != want:
             continue
         if args.into:
-            copy_results(cand, args.into)
+            # The result files as table.sh keeps them (variant.json written again below).
+            # Its "kept …" lines go to stderr: stdout is the twin's folder alone.
+            with contextlib.redirect_stdout(sys.stderr):
+                keep(cand, args.into)
+                keep(cand / "eval", args.into / "eval")
             meta = {}
             if (cand / "variant.json").is_file():
                 meta = json.loads((cand / "variant.json").read_text())

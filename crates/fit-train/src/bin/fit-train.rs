@@ -1,6 +1,6 @@
 //! `fit-train --config configs/chair.toml [--set KEY=VALUE …] [--resume] [--device cpu | --devices cuda:0,cuda:1]`
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
@@ -69,15 +69,20 @@ struct Cli {
     print_config: bool,
 }
 
+/// The config file at `path` with the `--set` overrides applied, and its effective text.
+fn read_config(path: &Path, sets: &[String]) -> Result<(Config, String)> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    Ok(Config::parse_with_overrides(&text, path, sets)?)
+}
+
 fn run(cli: Cli) -> Result<()> {
     if cli.print_config {
         let path = cli
             .config
             .as_ref()
             .context("--print-config needs --config")?;
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        let (cfg, _) = Config::parse_with_overrides(&text, path, &cli.set)?;
+        let (cfg, _) = read_config(path, &cli.set)?;
         print!("{}", cfg.to_toml()?);
         return Ok(());
     }
@@ -87,9 +92,7 @@ fn run(cli: Cli) -> Result<()> {
     if cli.bench_step || cli.bench_eval {
         let (model, loss) = match &cli.config {
             Some(path) => {
-                let text = std::fs::read_to_string(path)
-                    .with_context(|| format!("reading {}", path.display()))?;
-                let (cfg, _) = Config::parse_with_overrides(&text, path, &cli.set)?;
+                let (cfg, _) = read_config(path, &cli.set)?;
                 (cfg.model, cfg.loss)
             }
             None => (
@@ -139,9 +142,7 @@ fn run(cli: Cli) -> Result<()> {
         .config
         .clone()
         .expect("clap requires --config without --bench-step / --bench-eval");
-    let text = std::fs::read_to_string(&config)
-        .with_context(|| format!("reading {}", config.display()))?;
-    let (cfg, text) = Config::parse_with_overrides(&text, &config, &cli.set)?;
+    let (cfg, text) = read_config(&config, &cli.set)?;
     let earlier = fit_train::train::checkpoint::model_epochs(&cfg.train.out);
     if let (Some(last), false, false) = (earlier.last(), cli.resume, cli.force) {
         anyhow::bail!(
