@@ -15,7 +15,8 @@ The template is Markdown with two directives:
   @table DIR [COMMAND]  (a line of its own) the table scripts/table.sh wrote in DIR: a line
                         citing DIR/meta.json (command, commit, config, seeds, seconds), then
                         DIR/seeds-table1-test.csv as mean ± std (or, for one seed,
-                        DIR/compare-table1-test.csv). A table that has not been run says so
+                        DIR/compare-table1-test.csv; table3-test for Table 3, whose rows
+                        are pair kinds with their proportion). A table that has not been run says so
                         and gives the command that runs it (COMMAND, else table.sh's default
                         form); nothing is made up.
   @rows DIR             the same table without the meta line, for results not made by
@@ -39,6 +40,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PERCENT = {"ma", "pa", "ca"}
 HEADER = "| run | k | toolkit | seeds | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ |"
+HEADER3 = "| run | k | pair | seeds | prop. | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ |"
 METRICS = ["ma", "scd", "scd_added", "pa", "ca"]
 
 
@@ -60,17 +62,23 @@ def fmt(metric, mean, std=None):
     return text
 
 
+def stem_of(dir_):
+    """The evaluation files a table folder holds: table3-test (Table 3) or table1-test."""
+    for stem in ("table3-test", "table1-test"):
+        if (dir_ / f"compare-{stem}.csv").is_file() or (dir_ / f"seeds-{stem}.csv").is_file():
+            return stem
+    raise Missing(f"{dir_}: no seeds-table1-test.csv or compare-table1-test.csv")
+
+
 def rows_of(dir_):
     """(rows, seeded): rows as dicts of the seeds CSV, or of the per-run CSV."""
-    seeds = dir_ / "seeds-table1-test.csv"
+    stem = stem_of(dir_)
+    seeds = dir_ / f"seeds-{stem}.csv"
     if seeds.is_file():
         with seeds.open() as f:
             return list(csv.DictReader(f)), True
-    per_run = dir_ / "compare-table1-test.csv"
-    if per_run.is_file():
-        with per_run.open() as f:
-            return list(csv.DictReader(f)), False
-    raise Missing(f"{dir_}: no seeds-table1-test.csv or compare-table1-test.csv")
+    with (dir_ / f"compare-{stem}.csv").open() as f:
+        return list(csv.DictReader(f)), False
 
 
 def cell_text(row, metric, seeded):
@@ -114,7 +122,7 @@ def table(name, command=None):
     # only `only`, the --only of the call that made them): its rows are the variants finished
     # so far (that call's and earlier ones', table.sh joins them).
     if meta.get("missing", meta.get("only")):
-        with (dir_ / "compare-table1-test.csv").open(newline="") as f:
+        with (dir_ / f"compare-{stem_of(dir_)}.csv").open(newline="") as f:
             runs = dict.fromkeys(r["run"] for r in csv.DictReader(f))
         done = ", ".join(f"`{r}`" for r in runs)
         line += f"; **partial**: the runs so far are {done}"
@@ -122,11 +130,15 @@ def table(name, command=None):
 
 
 def rows_table(name):
+    pairs = stem_of(ROOT / name) == "table3-test"
     rows, seeded = rows_of(ROOT / name)
-    lines = [HEADER, "|---|---|---|---|---|---|---|---|---|"]
+    header = HEADER3 if pairs else HEADER
+    lines = [header, "|" + "---|" * (header.count("|") - 1)]
     for r in rows:
         seeds = r["seeds"] if seeded else "1"
         cells = " | ".join(cell_text(r, m, seeded) for m in METRICS)
+        if pairs:
+            cells = f"{fmt('ma', float(r['proportion']))} | {cells}"
         lines.append(f"| {r['run']} | {r['k']} | {r['group']} | {seeds} | {cells} |")
     return lines
 

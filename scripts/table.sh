@@ -8,6 +8,9 @@
 #   TABLE      1   FiT on the config's data (use a preset: --config configs/synth-table.toml)
 #                                                               (k = 1, 2, 3, 5; both toolkits)
 #              2   baselines: FiT against the references (random, oracle)         (k = 1, original)
+#              3   Table 1's runs at k = 2, identical / non-identical missing pairs (both
+#                  toolkits; Table 1's trainings of OUT evaluated again when their
+#                  checkpoints are there, else trained: use Table 1's --config and --seeds)
 #              4   pose concatenation: none / encoder / memory / both              (k = 1, original)
 #              5   loss terms: all, and without L_t, L_r, L_s, L_sym in turn       (k = 1, original)
 #              6   tasks: part match only, pose only (parts known), multi-task, and
@@ -39,8 +42,8 @@
 #              machine (variant.json and meta.json record jobs)
 #
 # Output: OUT/tableT/VARIANT/ (a fit-train run with its eval/), OUT/tableT/compare-table1-test.csv
-# (one row per run and seed), with --seeds OUT/tableT/seeds-table1-test.csv (mean and std per
-# variant), OUT/tableT/meta.json (command, commit, config, seconds of the call and of the
+# (one row per run and seed; table3-test for Table 3), with --seeds
+# OUT/tableT/seeds-table1-test.csv (mean and std per variant), OUT/tableT/meta.json (command, commit, config, seconds of the call and of the
 # variants, each variant's own in OUT/tableT/VARIANT/variant.json: what scripts/results.py
 # cites), and the Markdown table on stdout. For an OUT under runs/, those result files are
 # also copied to results/ (runs/X → results/X, `scripts/results.py --keep`), which is in the
@@ -76,9 +79,11 @@ done
 [[ "$jobs" =~ ^[1-9][0-9]*$ ]] || { echo "table.sh: --jobs wants a positive number, not '$jobs'" >&2; exit 2; }
 
 # Variants: "name|override override …" (overrides are --set values; none = the config as is).
-ks=1 toolkits=original refs=""
+# fit-eval's --table: 3 splits k = 2 by pair kind and writes table3-test.*, else table1-test.*.
+ks=1 toolkits=original refs="" evaltable=1
 case "$table" in
   1) variants=("fit|") ks=1,2,3,5 toolkits=original,blended ;;
+  3) variants=("fit|") ks=2 toolkits=original,blended evaltable=3 ;;
   2) variants=("fit|model.kind=fit" "global-feature|model.kind=global_feature"
                "complement|model.kind=complement" "dgl|model.kind=dgl") refs="random oracle" ;;
   4) variants=("concat-none|model.pose_concat=none" "concat-encoder|model.pose_concat=encoder"
@@ -95,7 +100,7 @@ case "$table" in
         variants+=("self-attn-m2-$m2|model.decoder_self_attention=true train.negatives=$m2"
                    "no-self-attn-m2-$m2|model.decoder_self_attention=false train.negatives=$m2")
       done ;;
-  *) echo "table.sh: no table '$table' (1, 2, 4, 5, 6, 7 or 3a)" >&2; exit 2 ;;
+  *) echo "table.sh: no table '$table' (1, 2, 3, 4, 5, 6, 7 or 3a)" >&2; exit 2 ;;
 esac
 [ -n "$kset" ] && ks="$kset"
 
@@ -130,23 +135,30 @@ mkdir -p "$dir"
 # results/X): the table's, and each variant's as soon as it is evaluated.
 kept=""
 case "$dir" in runs/*) kept="results/${dir#runs/}" ;; esac
-# Trains one variant (fit-train's arguments after NAME RUN), evaluates it, writes its
-# variant.json and keeps its result files; run in the background by --jobs.
+# Trains one variant (fit-train's arguments after NAME RUN TRAINED) into RUN, evaluates it,
+# writes its variant.json and keeps its result files; run in the background by --jobs. With
+# TRAINED another finished run of the same training (Table 3's twin), nothing is trained:
+# TRAINED's checkpoint is evaluated into RUN/eval.
 run_variant() {
-  local name="$1" run="$2" t0 t1 train_seconds
-  shift 2
-  "$bin/fit-train" "$@"
+  local name="$1" run="$2" trained="$3" t0 t1 train_seconds twin_of=""
+  shift 3
+  if [ "$trained" = "$run" ]; then
+    "$bin/fit-train" "$@"
+  else
+    twin_of=", \"twin_of\": \"$trained\""
+  fi
   t0=$(date +%s)
-  "$bin/fit-eval" --quiet --config "$config" --checkpoint "$run" --k "$ks" --toolkit "$toolkits" >/dev/null
+  "$bin/fit-eval" --quiet --config "$config" --checkpoint "$trained" --out "$run/eval" \
+    --table "$evaltable" --k "$ks" --toolkit "$toolkits" >/dev/null
   t1=$(date +%s)
   # The training's time is its epochs' own (metrics.csv), so that a run resumed over several
   # sessions counts every epoch once and a wait between them not at all.
   train_seconds=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "seconds") c = i; next }
-    c { s += $c } END { printf "%d", s + 0.5 }' "$run/metrics.csv")
+    c { s += $c } END { printf "%d", s + 0.5 }' "$trained/metrics.csv")
   echo "== $name: $train_seconds s of training, $(( t1 - t0 )) s of evaluation" >&2
-  printf '{"variant": "%s", "seconds": %s, "train_seconds": %s, "eval_seconds": %s, "jobs": %s, "devices": "%s", "commit": "%s", "finished": "%s"}\n' \
+  printf '{"variant": "%s", "seconds": %s, "train_seconds": %s, "eval_seconds": %s, "jobs": %s, "devices": "%s", "commit": "%s", "finished": "%s"%s}\n' \
     "$name" "$(( train_seconds + t1 - t0 ))" "$train_seconds" "$(( t1 - t0 ))" "$jobs" "${devices:-cpu}" "$commit" \
-    "$(date -u +%FT%TZ)" > "$run/variant.json.tmp"
+    "$(date -u +%FT%TZ)" "$twin_of" > "$run/variant.json.tmp"
   mv "$run/variant.json.tmp" "$run/variant.json"
   # Kept at once (metrics.csv, config.toml, variant.json, eval/table1-test.*), so that a table
   # whose session ends half-way continues from its finished variants even when runs/ is gone.
@@ -175,12 +187,12 @@ for v in "${expanded[@]}"; do
   # when it finished earlier (a table grows by whole variants across sessions).
   reuse=0
   [ "$force" = 0 ] || [ "$wanted" = 0 ] && reuse=1
-  if [ "$reuse" = 1 ] && [ -f "$run/eval/table1-test.json" ]; then
+  if [ "$reuse" = 1 ] && [ -f "$run/eval/table$evaltable-test.json" ]; then
     echo "== $name: finished earlier, reused" >&2
     runs+=("$run")
     continue
   fi
-  if [ "$reuse" = 1 ] && [ -n "$kept" ] && [ -f "$kept/$name/eval/table1-test.json" ]; then
+  if [ "$reuse" = 1 ] && [ -n "$kept" ] && [ -f "$kept/$name/eval/table$evaltable-test.json" ]; then
     echo "== $name: finished in an earlier session, its evaluation reused from $kept/$name" >&2
     runs+=("$kept/$name")
     continue
@@ -197,15 +209,22 @@ for v in "${expanded[@]}"; do
   # The same training finished for another table of OUT (a table's full-model row is another
   # table's: Table 2's `fit` is Table 4's `concat-both`, Table 5's `all-terms`, …): the same
   # effective config, seed and devices, evaluated at this table's k and toolkits. Its result
-  # files are copied (variant.json names it as `twin_of`), not trained again.
+  # files are copied (variant.json names it as `twin_of`), not trained again. Table 3 needs
+  # the twin's checkpoint instead, which it evaluates again.
+  trained="$run"
   if [ "$force" = 0 ] && [ ${#resume[@]} = 0 ]; then
     want=$(mktemp)
     "$bin/fit-train" --print-config "${args[@]}" > "$want"
-    twin=$(python3 scripts/twin.py --fit-train "$bin/fit-train" --want "$want" \
+    by=()
+    [ "$evaltable" = 1 ] || by=(--checkpoint)
+    twin=$(python3 scripts/twin.py --fit-train "$bin/fit-train" --want "$want" "${by[@]}" \
       --devices "${devices:-cpu}" --ks "$ks" --toolkits "$toolkits" --into "$run" --name "$name" \
       "$out"/table*/*/ ${kept:+"results/${out#runs/}"/table*/*/})
     rm -f "$want"
-    if [ -n "$twin" ]; then
+    if [ -n "$twin" ] && [ "$evaltable" != 1 ]; then
+      echo "== $name: the same training as $twin (config, seed, devices): its checkpoint evaluated" >&2
+      trained="${twin%/}"
+    elif [ -n "$twin" ]; then
       echo "== $name: the same training as $twin (config, seed, devices): its results copied" >&2
       if [ -n "$kept" ]; then
         python3 scripts/results.py --keep "$run" "$kept/$name" >&2
@@ -214,14 +233,14 @@ for v in "${expanded[@]}"; do
       continue
     fi
   fi
-  echo "== $name: fit-train ${sets:-(config as is)} ${resume[*]}" >&2
+  [ "$trained" = "$run" ] && echo "== $name: fit-train ${sets:-(config as is)} ${resume[*]}" >&2
   [ "$force" = 1 ] && rm -rf "$run"
   if [ "$jobs" = 1 ]; then
-    run_variant "$name" "$run" "${args[@]}" "${resume[@]}"
+    run_variant "$name" "$run" "$trained" "${args[@]}" "${resume[@]}"
   else
     # At most $jobs at a time; each one's status is collected by its pid once all have ended.
     while [ "$(jobs -rp | wc -l)" -ge "$jobs" ]; do wait -n || true; done
-    run_variant "$name" "$run" "${args[@]}" "${resume[@]}" &
+    run_variant "$name" "$run" "$trained" "${args[@]}" "${resume[@]}" &
     pids+=($!)
   fi
 done
@@ -231,8 +250,8 @@ for r in $refs; do
   "$bin/fit-eval" --quiet --config "$config" --baseline "$r" --k "$ks" --toolkit "$toolkits" --out "$dir/$r" >/dev/null
   runs+=("$dir/$r/table1-test.json")
 done
-"$bin/fit-eval" --compare "${runs[@]}" --out "$dir"
-[ -n "$seeds" ] && "$bin/fit-eval" --compare "${runs[@]}" --out "$dir" --over-seeds
+"$bin/fit-eval" --compare "${runs[@]}" --out "$dir" --table "$evaltable"
+[ -n "$seeds" ] && "$bin/fit-eval" --compare "${runs[@]}" --out "$dir" --table "$evaltable" --over-seeds
 seconds=$(( $(date +%s) - start ))
 # What the results page cites: the command, the code it ran, the time of this call (runs
 # reused from an earlier call count 0 s here) and of every variant as it ran (each one's

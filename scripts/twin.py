@@ -5,7 +5,7 @@ copies its results instead of training it again (Table 4's `concat-both`, Table 
 config, the same seed).
 
     scripts/twin.py --fit-train BIN --want WANT.toml --devices D --ks 1,2 --toolkits original
-                    [--into RUN --name NAME] CANDIDATE…
+                    [--into RUN --name NAME] [--checkpoint] CANDIDATE…
 
 WANT.toml is `fit-train --print-config` of the variant (every default written out). A
 candidate is a twin when
@@ -18,7 +18,14 @@ candidate is a twin when
 The first twin's folder is printed (nothing when there is none). With --into, its result files
 (its own and eval/'s, by `results.py`'s `keep`, as table.sh keeps them) are copied into RUN and
 its variant.json is written for NAME with `twin_of` naming the candidate (its seconds and
-commit stay those of the run that trained). Standard library only.
+commit stay those of the run that trained).
+
+With --checkpoint the twin is wanted for its weights, to be evaluated again (Table 3 scores
+Table 1's runs at k = 2 by pair kind): instead of the evaluation's rows, a candidate needs its
+checkpoints (`checkpoint/model-*.bpk`; gone with runs/, kept results/ have none) and a finished
+training (its variant.json, which table.sh writes after the evaluation); --into copies only its
+own result files (config.toml, metrics.csv), and table.sh writes the variant.json after its
+evaluation. Standard library only.
 """
 
 import argparse
@@ -83,6 +90,7 @@ def main():
     ap.add_argument("--toolkits", required=True)
     ap.add_argument("--into", type=Path)
     ap.add_argument("--name")
+    ap.add_argument("--checkpoint", action="store_true")
     ap.add_argument("candidates", nargs="*", type=Path)
     args = ap.parse_args()
     want = training(tomllib.loads(args.want.read_text()))
@@ -93,7 +101,12 @@ def main():
             continue
         if not (cand / "config.toml").is_file():
             continue
-        if not covers(cand / "eval" / "table1-test.json", ks, toolkits):
+        if args.checkpoint:
+            if not (cand / "variant.json").is_file() or not any(
+                (cand / "checkpoint").glob("model-*.bpk")
+            ):
+                continue
+        elif not covers(cand / "eval" / "table1-test.json", ks, toolkits):
             continue
         if devices_of(cand) != args.devices:
             continue
@@ -101,11 +114,14 @@ def main():
         if config is None or training(config) != want:
             continue
         if args.into:
-            # The result files as table.sh keeps them (variant.json written again below).
-            # Its "kept …" lines go to stderr: stdout is the twin's folder alone.
+            # The result files as table.sh keeps them (variant.json written again below, or
+            # by table.sh after its evaluation with --checkpoint). Its "kept …" lines go to
+            # stderr: stdout is the twin's folder alone.
             with contextlib.redirect_stdout(sys.stderr):
                 keep(cand, args.into)
-                keep(cand / "eval", args.into / "eval")
+                if not args.checkpoint:
+                    keep(cand / "eval", args.into / "eval")
+        if args.into and not args.checkpoint:
             meta = {}
             if (cand / "variant.json").is_file():
                 meta = json.loads((cand / "variant.json").read_text())

@@ -144,7 +144,7 @@ fn compare(cli: &Cli) -> Result<()> {
             "Table {} — {} split, mean ± std over seeds\n\n{}",
             cli.table,
             cli.split,
-            tables::over_seeds_markdown(&rows)
+            tables::over_seeds_markdown(&rows, cli.table == 3)
         );
         let file = out.join(format!("seeds-{stem}.csv"));
         fit_data::io::write_atomic(&file, |w| {

@@ -235,6 +235,9 @@ pub struct SeedRow {
     pub group: String,
     /// Runs (seeds) averaged.
     pub seeds: usize,
+    /// The group's share of the k-samples (Table 3), averaged over the seeds: the same in
+    /// every seed, whose test samples are the same.
+    pub proportion: f64,
     /// `(mean, std)` of MA, SCD, SCD added, PA, CA over the seeds.
     pub metrics: [(f64, f64); 5],
 }
@@ -252,18 +255,19 @@ pub fn over_seeds(runs: &[(String, Vec<Row>)]) -> Vec<SeedRow> {
         }
     }
     for (variant, k, group) in keys {
-        let rows: Vec<&Summary> = runs
+        let matching: Vec<&Row> = runs
             .iter()
             .filter(|(name, _)| variant_of(name) == variant)
             .flat_map(|(_, rows)| rows.iter().filter(|r| r.k == k && r.group == group))
-            .map(|r| &r.summary)
             .collect();
+        let rows: Vec<&Summary> = matching.iter().map(|r| &r.summary).collect();
         let col = |f: fn(&Summary) -> f64| mean_std(&rows.iter().map(|s| f(s)).collect::<Vec<_>>());
         out.push(SeedRow {
             variant,
             k,
             group,
             seeds: rows.len(),
+            proportion: mean_std(&matching.iter().map(|r| r.proportion).collect::<Vec<_>>()).0,
             metrics: [
                 col(|s| s.ma),
                 col(|s| s.scd),
@@ -278,8 +282,12 @@ pub fn over_seeds(runs: &[(String, Vec<Row>)]) -> Vec<SeedRow> {
 }
 
 /// [`over_seeds`] as Markdown: `mean ± std` (percentages but for the two SCD columns).
-pub fn over_seeds_markdown(rows: &[SeedRow]) -> String {
-    let mut s = header("| run | k | toolkit | seeds | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ |");
+pub fn over_seeds_markdown(rows: &[SeedRow], with_proportion: bool) -> String {
+    let mut s = if with_proportion {
+        header("| run | k | pair | seeds | prop. | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ |")
+    } else {
+        header("| run | k | toolkit | seeds | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ |")
+    };
     let pm = |(m, d): (f64, f64), pct: bool| {
         if m.is_nan() {
             "n/a".to_string()
@@ -291,8 +299,13 @@ pub fn over_seeds_markdown(rows: &[SeedRow]) -> String {
     };
     for r in rows {
         let [ma, scd, scd_added, pa, ca] = r.metrics;
+        let prop = if with_proportion {
+            format!(" {} |", pct(r.proportion))
+        } else {
+            String::new()
+        };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} |{prop} {} | {} | {} | {} | {} |\n",
             r.variant,
             r.k,
             r.group,
@@ -310,16 +323,18 @@ pub fn over_seeds_markdown(rows: &[SeedRow]) -> String {
 /// CSV of [`over_seeds`]: mean and std columns.
 pub fn over_seeds_csv(rows: &[SeedRow]) -> String {
     let mut s = String::from(
-        "run,k,group,seeds,ma,ma_std,scd,scd_std,scd_added,scd_added_std,pa,pa_std,ca,ca_std\n",
+        "run,k,group,seeds,proportion,ma,ma_std,scd,scd_std,scd_added,scd_added_std,pa,pa_std,ca,\
+         ca_std\n",
     );
     for r in rows {
         let cols: Vec<String> = r.metrics.iter().map(|(m, d)| format!("{m},{d}")).collect();
         s.push_str(&format!(
-            "{},{},{},{},{}\n",
+            "{},{},{},{},{},{}\n",
             r.variant,
             r.k,
             r.group,
             r.seeds,
+            r.proportion,
             cols.join(",")
         ));
     }
@@ -387,7 +402,7 @@ mod tests {
         assert!((fit.metrics[0].0 - 0.9).abs() < 1e-12 && (fit.metrics[0].1 - 0.1).abs() < 1e-12);
         // CA is NaN in every seed: n/a, not 0.
         assert!(fit.metrics[4].0.is_nan());
-        let md = over_seeds_markdown(&rows);
+        let md = over_seeds_markdown(&rows, false);
         assert!(
             md.contains("| fit | 1 | original | 3 | 90.00 ± 10.00 |"),
             "{md}"
@@ -397,5 +412,44 @@ mod tests {
             "{md}"
         );
         assert_eq!(mean_std(&[f64::NAN, 2.0]), (2.0, 0.0));
+    }
+
+    #[test]
+    fn table3_over_seeds_keeps_each_pair_kind_with_its_proportion() {
+        let pair = |group: &str, proportion: f64, ma: f64| Row {
+            proportion,
+            ..row(2, group, ma)
+        };
+        let runs: Vec<(String, Vec<Row>)> = [(0.6, 0.4), (0.8, 0.2)]
+            .iter()
+            .enumerate()
+            .map(|(s, &(ident, other))| {
+                (
+                    format!("fit-seed{s}"),
+                    vec![
+                        pair("original / identical", 0.25, ident),
+                        pair("original / non-identical", 0.75, other),
+                    ],
+                )
+            })
+            .collect();
+        let rows = over_seeds(&runs);
+        assert_eq!(rows.len(), 2);
+        let md = over_seeds_markdown(&rows, true);
+        // Mean 0.7, sample std of {0.6, 0.8} = 0.1414; the proportion as the runs give it.
+        assert!(
+            md.contains("| fit | 2 | original / identical | 2 | 25.00 | 70.00 ± 14.14 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| fit | 2 | original / non-identical | 2 | 75.00 | 30.00 ± 14.14 |"),
+            "{md}"
+        );
+        let csv = over_seeds_csv(&rows);
+        assert!(
+            csv.starts_with("run,k,group,seeds,proportion,ma,ma_std,"),
+            "{csv}"
+        );
+        assert!(csv.contains("fit,2,original / identical,2,0.25,"), "{csv}");
     }
 }
