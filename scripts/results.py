@@ -6,11 +6,11 @@ numbers in the page are the numbers the runs wrote.
     scripts/results.py --keep RUN_DIR results/NAME
 
 The result files the template names live under results/, which is in the repository (runs/,
-with the checkpoints, is not): --keep copies a run folder's small result files (*.csv, *.json, *.toml,
-not its checkpoints or subfolders) to results/NAME, so that the page can be rebuilt from a
-clean checkout.
+with the checkpoints, is not): --keep copies a run folder's small result files (*.csv, *.json,
+*.toml and the figures fig*.png, not its checkpoints, curves or subfolders) to results/NAME,
+so that the page can be rebuilt from a clean checkout.
 
-The template is Markdown with two directives:
+The template is Markdown with these directives:
 
   @table DIR [COMMAND]  (a line of its own) the table scripts/table.sh wrote in DIR: a line
                         citing DIR/meta.json (command, commit, config, seeds, seconds), then
@@ -21,6 +21,8 @@ The template is Markdown with two directives:
                         form); nothing is made up.
   @rows DIR             the same table without the meta line, for results not made by
                         table.sh (the template's text gives their commands)
+  @figure FILE CAPTION  (a line of its own) the image FILE (a results/ path) with CAPTION,
+                        linked from OUT's folder, or a line saying it has not been made
   {{DIR|RUN|K|GROUP|METRIC}}
                         one cell, inline: METRIC (ma, scd, scd_added, pa, ca) of variant RUN at
                         k = K and toolkit GROUP, as "mean ± std" ("mean" for one seed), so
@@ -33,6 +35,7 @@ the result files give now, instead of writing it. Standard library only.
 import argparse
 import csv
 import json
+import os
 import re
 import sys
 from pathlib import Path
@@ -45,6 +48,8 @@ METRICS = ["ma", "scd", "scd_added", "pa", "ca"]
 
 
 KEEP_SUFFIXES = {".csv", ".json", ".toml"}
+# Figures a table makes (fig3a-test.png); a run's own curves.png stays in runs/.
+KEEP_FIGURE_PREFIX = "fig"
 KEEP_MAX_BYTES = 1 << 20
 
 
@@ -67,7 +72,7 @@ def stem_of(dir_):
     for stem in ("table3-test", "table1-test"):
         if (dir_ / f"compare-{stem}.csv").is_file() or (dir_ / f"seeds-{stem}.csv").is_file():
             return stem
-    raise Missing(f"{dir_}: no seeds-table1-test.csv or compare-table1-test.csv")
+    raise Missing(f"{dir_}: no seeds-tableN-test.csv or compare-tableN-test.csv (N = 1 or 3)")
 
 
 def rows_of(dir_):
@@ -152,10 +157,20 @@ def cell(match):
     raise Missing(f"{dir_}: no row {run} / k = {k} / {group}")
 
 
-def render(template):
+def figure(path, caption, out_dir):
+    if not (ROOT / path).is_file():
+        return [f"*Not made yet:* no figure `{path}` (its table's command above makes it)."]
+    rel = Path(os.path.relpath(ROOT / path, out_dir))
+    return [f"![{caption}]({rel.as_posix()})"]
+
+
+def render(template, out_dir):
     out = []
     for line in template.splitlines():
-        if line.startswith("@rows "):
+        if line.startswith("@figure "):
+            words = line.split(maxsplit=2)[1:]
+            out.extend(figure(words[0], words[1] if len(words) > 1 else words[0], out_dir))
+        elif line.startswith("@rows "):
             out.extend(rows_table(line.split(maxsplit=1)[1].strip()))
         elif line.startswith("@table "):
             words = line.split(maxsplit=2)[1:]
@@ -170,7 +185,13 @@ def keep(src, dest):
     if not src.is_dir():
         raise Missing(f"{src}: not a folder")
     files = sorted(
-        f for f in src.iterdir() if f.is_file() and f.suffix in KEEP_SUFFIXES
+        f
+        for f in src.iterdir()
+        if f.is_file()
+        and (
+            f.suffix in KEEP_SUFFIXES
+            or (f.suffix == ".png" and f.name.startswith(KEEP_FIGURE_PREFIX))
+        )
     )
     if not files:
         raise Missing(f"{src}: no *.csv, *.json or *.toml result files")
@@ -203,7 +224,7 @@ def main():
             return 1
         return 0
     try:
-        text = render(args.template.read_text())
+        text = render(args.template.read_text(), args.out.resolve().parent)
     except (Missing, OSError, KeyError, ValueError) as e:
         print(f"results.py: {args.template}: {e}", file=sys.stderr)
         return 1

@@ -43,10 +43,12 @@
 #
 # Output: OUT/tableT/VARIANT/ (a fit-train run with its eval/), OUT/tableT/compare-table1-test.csv
 # (one row per run and seed; table3-test for Table 3), with --seeds
-# OUT/tableT/seeds-table1-test.csv (mean and std per variant), OUT/tableT/meta.json (command, commit, config, seconds of the call and of the
+# OUT/tableT/seeds-table1-test.csv (mean and std per variant), for Fig. 3a
+# OUT/table3a/fig3a-test.png (the paper's plot: MA and PA against m2, mean ± std over the
+# seeds), OUT/tableT/meta.json (command, commit, config, seconds of the call and of the
 # variants, each variant's own in OUT/tableT/VARIANT/variant.json: what scripts/results.py
-# cites), and the Markdown table on stdout. For an OUT under runs/, those result files are
-# also copied to results/ (runs/X → results/X, `scripts/results.py --keep`), which is in the
+# cites), and the Markdown table on stdout. For an OUT under runs/, those result files are also
+# copied to results/ (runs/X → results/X, `scripts/results.py --keep`), which is in the
 # repository and which docs/results.in.md names, and so is each variant's evaluation
 # (results/X/tableT/VARIANT/: metrics.csv, config.toml, eval/table1-test.*) as it finishes: a
 # later call, from a clean checkout, reuses those instead of training them again.
@@ -250,7 +252,9 @@ for r in $refs; do
   "$bin/fit-eval" --quiet --config "$config" --baseline "$r" --k "$ks" --toolkit "$toolkits" --out "$dir/$r" >/dev/null
   runs+=("$dir/$r/table1-test.json")
 done
-"$bin/fit-eval" --compare "${runs[@]}" --out "$dir" --table "$evaltable"
+fig=()
+[ "$table" = 3a ] && fig=(--fig3a "$dir/fig3a-test.png")
+"$bin/fit-eval" --compare "${runs[@]}" --out "$dir" --table "$evaltable" "${fig[@]}"
 [ -n "$seeds" ] && "$bin/fit-eval" --compare "${runs[@]}" --out "$dir" --table "$evaltable" --over-seeds
 seconds=$(( $(date +%s) - start ))
 # What the results page cites: the command, the code it ran, the time of this call (runs

@@ -14,7 +14,7 @@
 //! - [`error`]: the library's error type (`thiserror`; `anyhow` is for the binaries).
 //! - [`mod@bench`]: the train-step benchmark (`fit-train --bench-step`).
 //! - [`allocator`]: malloc settings for tensor-sized buffers.
-//! - `plot` (internal): training curves as a PNG.
+//! - [`plot`]: training curves and the paper's Fig. 3(a) as PNGs.
 
 pub mod allocator;
 pub mod bench;
@@ -23,5 +23,5 @@ pub mod config;
 pub mod device;
 pub mod error;
 pub mod eval;
-pub(crate) mod plot;
+pub mod plot;
 pub mod train;

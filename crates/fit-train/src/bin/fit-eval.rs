@@ -36,6 +36,11 @@ struct Cli {
     /// standard deviation over its seeds.
     #[arg(long, requires = "compare")]
     over_seeds: bool,
+    /// With --compare: also draw the paper's Fig. 3(a) (MA and PA at k = 1 against m2, with
+    /// and without the decoder's self-attention, mean ± std over seeds) from the variants
+    /// `scripts/table.sh 3a` names (`self-attn-m2-N`, `no-self-attn-m2-N`) as a PNG.
+    #[arg(long, requires = "compare", value_name = "FILE.png")]
+    fig3a: Option<PathBuf>,
     /// A run folder (its best epoch by validation MA) or a RUN/checkpoint/model-E.bpk file; not
     /// needed with --baseline.
     #[arg(long)]
@@ -138,6 +143,11 @@ fn compare(cli: &Cli) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs/compare"));
+    if let Some(file) = &cli.fig3a {
+        let rows = tables::over_seeds(&runs);
+        fit_train::plot::write_fig3a_png(&rows, file)?;
+        eprintln!("wrote {}", file.display());
+    }
     if cli.over_seeds {
         let rows = tables::over_seeds(&runs);
         println!(
