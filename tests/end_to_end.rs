@@ -220,6 +220,21 @@ fn binaries_train_and_print_table_1() {
             .count(),
         1 + 4 + 4
     );
+    // Fig. 3(a) is drawn from table.sh 3a's variants only: other runs are refused, naming the
+    // file, and nothing is written.
+    let fig = tmp.path().join("fig3a.png");
+    let refused = bin("fit-eval")
+        .arg("--compare")
+        .arg(&out)
+        .arg("--fig3a")
+        .arg(&fig)
+        .fails();
+    let msg = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        msg.contains("fig3a.png") && msg.contains("no run is a Fig. 3(a) variant"),
+        "{msg}"
+    );
+    assert!(!fig.exists());
     // Bad k values fail naming the value, and the table already written stays as it was.
     let table_file = out.join("eval/table1-test.json");
     let before = std::fs::read_to_string(&table_file).unwrap();
