@@ -203,6 +203,28 @@ mod tests {
     use super::*;
 
     #[test]
+    fn help_names_every_kind_and_only_kinds() {
+        // HELP is written by hand beside `Kind::split`: each name it gives must parse, and
+        // together they must cover every kind.
+        let mut kinds = Vec::new();
+        for entry in HELP.split(", ") {
+            let name = entry.split(['[', ' ']).next().unwrap();
+            let (kind, _) = Kind::split(name).unwrap_or_else(|e| panic!("HELP's {name}: {e}"));
+            kinds.push(kind);
+        }
+        for kind in [
+            Kind::Flex,
+            Kind::Ndarray,
+            Kind::Wgpu,
+            Kind::Vulkan,
+            Kind::Metal,
+            Kind::Cuda,
+        ] {
+            assert!(kinds.contains(&kind), "HELP does not name {kind:?}");
+        }
+    }
+
+    #[test]
     fn lists_and_errors() {
         assert_eq!(parse_list("cpu:0, cpu:1").unwrap().len(), 2);
         assert!(parse("tpu").unwrap_err().contains("unknown device 'tpu'"));
