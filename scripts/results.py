@@ -16,9 +16,9 @@ The template is Markdown with these directives:
                         citing DIR/meta.json (command, commit, config, seeds, seconds), then
                         DIR/seeds-table1-test.csv as mean ± std (or, for one seed,
                         DIR/compare-table1-test.csv; table3-test for Table 3, whose rows
-                        are pair kinds with their proportion). A table that has not been run says so
-                        and gives the command that runs it (COMMAND, else table.sh's default
-                        form); nothing is made up.
+                        are pair kinds with their proportion). A table that has not been run
+                        says so and gives the command that runs it (COMMAND, else table.sh's
+                        default form); nothing is made up.
   @rows DIR             the same table without the meta line, for results not made by
                         table.sh (the template's text gives their commands)
   @figure FILE CAPTION  (a line of its own) the image FILE (a results/ path) with CAPTION,

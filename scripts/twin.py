@@ -24,8 +24,8 @@ With --checkpoint the twin is wanted for its weights, to be evaluated again (Tab
 Table 1's runs at k = 2 by pair kind): instead of the evaluation's rows, a candidate needs its
 checkpoints (`checkpoint/model-*.bpk`; gone with runs/, kept results/ have none) and a finished
 training (its variant.json, which table.sh writes after the evaluation); --into copies only its
-own result files (config.toml, metrics.csv), and table.sh writes the variant.json after its
-evaluation. Standard library only.
+own result files, not eval/'s (table.sh then evaluates into RUN/eval and writes RUN's
+variant.json over the copied one). Standard library only.
 """
 
 import argparse

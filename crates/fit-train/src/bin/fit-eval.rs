@@ -143,22 +143,22 @@ fn compare(cli: &Cli) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs/compare"));
-    if let Some(file) = &cli.fig3a {
-        let rows = tables::over_seeds(&runs);
-        fit_train::plot::write_fig3a_png(&rows, file)?;
+    // Fig. 3(a) and the table over seeds both read the runs grouped by variant.
+    let by_variant = (cli.fig3a.is_some() || cli.over_seeds).then(|| tables::over_seeds(&runs));
+    if let (Some(file), Some(rows)) = (&cli.fig3a, &by_variant) {
+        fit_train::plot::write_fig3a_png(rows, file)?;
         eprintln!("wrote {}", file.display());
     }
-    if cli.over_seeds {
-        let rows = tables::over_seeds(&runs);
+    if let (true, Some(rows)) = (cli.over_seeds, &by_variant) {
         println!(
             "Table {} — {} split, mean ± std over seeds\n\n{}",
             cli.table,
             cli.split,
-            tables::over_seeds_markdown(&rows, cli.table == 3)
+            tables::over_seeds_markdown(rows, cli.table == 3)
         );
         let file = out.join(format!("seeds-{stem}.csv"));
         fit_data::io::write_atomic(&file, |w| {
-            w.write_all(tables::over_seeds_csv(&rows).as_bytes())
+            w.write_all(tables::over_seeds_csv(rows).as_bytes())
         })?;
         eprintln!("wrote {}", file.display());
         return Ok(());
