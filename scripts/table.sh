@@ -28,8 +28,9 @@
 #   --out      where the runs and the table go (default runs/tables); finished variants (with
 #              an evaluation in OUT, or kept in results/, below) are reused unless --force;
 #              interrupted ones are resumed; a variant whose training another table of OUT
-#              has finished (the same effective config, seed and devices, evaluated at this
-#              table's k and toolkits: a full-model row) is copied from it (scripts/twin.py)
+#              has finished (the same effective config, seed and devices: a full-model row)
+#              is copied from it when it was evaluated at this table's k and toolkits, else
+#              its checkpoint, when still there, is evaluated again (scripts/twin.py)
 #   --only     train and evaluate only these variants (names as printed); the others join the
 #              table if they finished earlier (in OUT or results/), and are left out if not
 #   --set      an extra override for every variant (repeatable)
@@ -210,20 +211,24 @@ for v in "${expanded[@]}"; do
   if [ "$force" = 0 ] && ls "$run"/checkpoint/model-*.bpk >/dev/null 2>&1; then resume=(--resume); fi
   # The same training finished for another table of OUT (a table's full-model row is another
   # table's: Table 2's `fit` is Table 4's `concat-both`, Table 5's `all-terms`, …): the same
-  # effective config, seed and devices, evaluated at this table's k and toolkits. Its result
-  # files are copied (variant.json names it as `twin_of`), not trained again. Table 3 needs
-  # the twin's checkpoint instead, which it evaluates again.
+  # effective config, seed and devices. When it was evaluated at this table's k and toolkits,
+  # its result files are copied (variant.json names it as `twin_of`), not trained again;
+  # otherwise, when its checkpoint is still there, that checkpoint is evaluated again (Table
+  # 3 always, and Fig. 3(a)'s `self-attn-m2-20`, Table 2's `fit` on both toolkits).
   trained="$run"
   if [ "$force" = 0 ] && [ ${#resume[@]} = 0 ]; then
     want=$(mktemp)
     "$bin/fit-train" --print-config "${args[@]}" > "$want"
-    by=()
-    [ "$evaltable" = 1 ] || by=(--checkpoint)
-    twin=$(python3 scripts/twin.py --fit-train "$bin/fit-train" --want "$want" "${by[@]}" \
-      --devices "${devices:-cpu}" --ks "$ks" --toolkits "$toolkits" --into "$run" --name "$name" \
-      "$out"/table*/*/ ${kept:+"results/${out#runs/}"/table*/*/})
+    find_twin() {
+      python3 scripts/twin.py --fit-train "$bin/fit-train" --want "$want" "$@" \
+        --devices "${devices:-cpu}" --ks "$ks" --toolkits "$toolkits" --into "$run" \
+        --name "$name" "$out"/table*/*/ ${kept:+"results/${out#runs/}"/table*/*/}
+    }
+    twin="" evaluate_twin=1
+    [ "$evaltable" = 1 ] && twin=$(find_twin) && [ -n "$twin" ] && evaluate_twin=0
+    [ -n "$twin" ] || twin=$(find_twin --checkpoint)
     rm -f "$want"
-    if [ -n "$twin" ] && [ "$evaltable" != 1 ]; then
+    if [ -n "$twin" ] && [ "$evaluate_twin" = 1 ]; then
       echo "== $name: the same training as $twin (config, seed, devices): its checkpoint evaluated" >&2
       trained="${twin%/}"
     elif [ -n "$twin" ]; then

@@ -21,7 +21,9 @@ its variant.json is written for NAME with `twin_of` naming the candidate (its se
 commit stay those of the run that trained).
 
 With --checkpoint the twin is wanted for its weights, to be evaluated again (Table 3 scores
-Table 1's runs at k = 2 by pair kind): instead of the evaluation's rows, a candidate needs its
+Table 1's runs at k = 2 by pair kind; table.sh also asks for it when no twin was evaluated at
+the table's k and toolkits, as Fig. 3(a)'s `self-attn-m2-20` is Table 2's `fit` on both
+toolkits): instead of the evaluation's rows, a candidate needs its
 checkpoints (`checkpoint/model-*.bpk`; gone with runs/, kept results/ have none) and a finished
 training (its variant.json, which table.sh writes after the evaluation); --into copies only its
 own result files, not eval/'s (table.sh then evaluates into RUN/eval and writes RUN's
