@@ -13,8 +13,9 @@
 #                  checkpoints are there, else trained: use Table 1's --config and --seeds)
 #              4   pose concatenation: none / encoder / memory / both              (k = 1, original)
 #              5   loss terms: all, and without L_t, L_r, L_s, L_sym in turn       (k = 1, original)
-#              6   tasks: part match only, pose only (parts known), multi-task, and
-#                  all-correct labels instead of bipartite matching                (k = 1, original)
+#              6   tasks: part match only (the selection terms L_c, L_rank alone), pose only
+#                  (no L_c, no L_rank; the parts known), multi-task, and all-correct labels
+#                  instead of bipartite matching                                   (k = 1, original)
 #              7   encoder = decoder layers 1…6                                    (k = 1, original)
 #              3a  decoder self-attention on / off × m2 = 0, 10, 20 negatives      (k = 1, both toolkits)
 #   --config   base config (default configs/quickstart.toml; its procedural data is made and
@@ -93,8 +94,9 @@ case "$table" in
                "concat-memory|model.pose_concat=memory" "concat-both|model.pose_concat=both") ;;
   5) variants=("all-terms|" "no-L_t|loss.translation=0" "no-L_r|loss.rotation=0"
                "no-L_s|loss.shape=0" "no-L_sym|loss.symmetry=0") ;;
-  6) variants=("part-match|loss.translation=0 loss.rotation=0 loss.shape=0 loss.symmetry=0"
-               "pose-pred|loss.classification=0 eval.known_parts=true"
+  6) no_pose="loss.translation=0 loss.rotation=0 loss.shape=0 loss.symmetry=0 loss.rotation_matrix=0"
+     variants=("part-match|$no_pose"
+               "pose-pred|loss.classification=0 loss.ranking=0 eval.known_parts=true"
                "multi-task|" "multi-task-all-correct|loss.labels=all_correct") ;;
   7) variants=()
      for n in 1 2 3 4 5 6; do variants+=("layers-$n|model.encoder_layers=$n model.decoder_layers=$n"); done ;;
