@@ -94,7 +94,8 @@ case "$table" in
                "concat-memory|model.pose_concat=memory" "concat-both|model.pose_concat=both") ;;
   5) variants=("all-terms|" "no-L_t|loss.translation=0" "no-L_r|loss.rotation=0"
                "no-L_s|loss.shape=0" "no-L_sym|loss.symmetry=0") ;;
-  6) no_pose="loss.translation=0 loss.rotation=0 loss.shape=0 loss.symmetry=0 loss.rotation_matrix=0"
+  6) no_pose="loss.translation=0 loss.rotation=0 loss.shape=0 loss.symmetry=0"
+     no_pose+=" loss.rotation_matrix=0"
      variants=("part-match|$no_pose"
                "pose-pred|loss.classification=0 loss.ranking=0 eval.known_parts=true"
                "multi-task|" "multi-task-all-correct|loss.labels=all_correct") ;;
@@ -173,6 +174,15 @@ run_variant() {
   fi
 }
 
+# The first finished run of OUT (or its kept results/) with the training of the variant the
+# loop is at ($want: its --print-config; $run, $name), by scripts/twin.py; extra arguments go
+# to twin.py (--checkpoint). Prints its folder, or nothing.
+find_twin() {
+  python3 scripts/twin.py --fit-train "$bin/fit-train" --want "$want" "$@" \
+    --devices "${devices:-cpu}" --ks "$ks" --toolkits "$toolkits" --into "$run" \
+    --name "$name" "$out"/table*/*/ ${kept:+"results/${out#runs/}"/table*/*/}
+}
+
 runs=() missing="" failed=0 pids=()
 start=$(date +%s)
 # One run per variant, or one per variant and seed with --seeds.
@@ -221,14 +231,12 @@ for v in "${expanded[@]}"; do
   if [ "$force" = 0 ] && [ ${#resume[@]} = 0 ]; then
     want=$(mktemp)
     "$bin/fit-train" --print-config "${args[@]}" > "$want"
-    find_twin() {
-      python3 scripts/twin.py --fit-train "$bin/fit-train" --want "$want" "$@" \
-        --devices "${devices:-cpu}" --ks "$ks" --toolkits "$toolkits" --into "$run" \
-        --name "$name" "$out"/table*/*/ ${kept:+"results/${out#runs/}"/table*/*/}
-    }
     twin="" evaluate_twin=1
-    [ "$evaltable" = 1 ] && twin=$(find_twin) && [ -n "$twin" ] && evaluate_twin=0
-    [ -n "$twin" ] || twin=$(find_twin --checkpoint)
+    if [ "$evaltable" = 1 ]; then
+      twin=$(find_twin)
+      if [ -n "$twin" ]; then evaluate_twin=0; fi
+    fi
+    if [ -z "$twin" ]; then twin=$(find_twin --checkpoint); fi
     rm -f "$want"
     if [ -n "$twin" ] && [ "$evaluate_twin" = 1 ]; then
       echo "== $name: the same training as $twin (config, seed, devices): its checkpoint evaluated" >&2
