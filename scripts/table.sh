@@ -7,7 +7,8 @@
 #
 #   TABLE      1   FiT on the config's data (use a preset: --config configs/synth-table.toml)
 #                                                               (k = 1, 2, 3, 5; both toolkits)
-#              2   baselines: FiT against the references (random, oracle)         (k = 1, original)
+#              2   baselines: FiT against the references (random, drawn once per seed
+#                  with --seeds; oracle)                                       (k = 1, original)
 #              3   Table 1's runs at k = 2, identical / non-identical missing pairs (both
 #                  toolkits; Table 1's trainings of OUT evaluated again when their
 #                  checkpoints are there, else trained: use Table 1's --config and --seeds)
@@ -263,7 +264,17 @@ for v in "${expanded[@]}"; do
 done
 for p in "${pids[@]}"; do wait "$p" || failed=1; done
 [ "$failed" = 0 ] || { echo "table.sh: a variant failed (its messages are above)" >&2; exit 1; }
+# The references are not trained. With --seeds, random draws its scores once per seed
+# (`--random-seed S`, on the same samples as every row) as random-seedS, so that its row has the
+# seeds' mean ± std too; the oracle is deterministic and runs once.
 for r in $refs; do
+  if [ "$r" = random ] && [ -n "$seeds" ]; then
+    for ((s = 0; s < seeds; s++)); do
+      "$bin/fit-eval" --quiet --config "$config" --baseline random --random-seed "$s" --k "$ks" --toolkit "$toolkits" --out "$dir/random-seed$s" >/dev/null
+      runs+=("$dir/random-seed$s/table1-test.json")
+    done
+    continue
+  fi
   "$bin/fit-eval" --quiet --config "$config" --baseline "$r" --k "$ks" --toolkit "$toolkits" --out "$dir/$r" >/dev/null
   runs+=("$dir/$r/table1-test.json")
 done

@@ -198,6 +198,62 @@ fn binaries_train_and_print_table_1() {
     ] {
         assert!(table.contains(row), "missing {row:?} in\n{table}");
     }
+    // `--random-seed` reseeds the random reference's scores only (table.sh draws it per seed):
+    // the same samples and toolkits, other scores; the config's eval.seed without it.
+    let random_dump = |name: &str, extra: &[&str]| -> Vec<serde_json::Value> {
+        let file = tmp.path().join(format!("{name}.jsonl"));
+        bin("fit-eval")
+            .args([
+                "--quiet",
+                "--k",
+                "1",
+                "--toolkit",
+                "original",
+                "--baseline",
+                "random",
+            ])
+            .args(extra)
+            .arg("--out")
+            .arg(tmp.path().join(name))
+            .arg("--config")
+            .arg(&cfg_path)
+            .arg("--dump-predictions")
+            .arg(&file)
+            .succeeds();
+        std::fs::read_to_string(&file)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    };
+    let by_config = random_dump("random-config", &[]);
+    let seed0 = random_dump("random-seed0", &["--random-seed", "0"]);
+    let seed1 = random_dump("random-seed1", &["--random-seed", "1"]);
+    assert_eq!(by_config, seed0, "the tiny config's eval.seed is 0");
+    assert_eq!(seed0.len(), seed1.len());
+    for (a, b) in seed0.iter().zip(&seed1) {
+        for key in ["shape", "missing", "toolkit"] {
+            assert_eq!(a[key], b[key], "{key} changed with the random seed");
+        }
+    }
+    assert!(
+        seed0
+            .iter()
+            .zip(&seed1)
+            .any(|(a, b)| a["scores"] != b["scores"])
+    );
+    let refused = bin("fit-eval")
+        .args([
+            "--quiet",
+            "--baseline",
+            "oracle",
+            "--random-seed",
+            "1",
+            "--config",
+        ])
+        .arg(&cfg_path)
+        .fails();
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("--random-seed"));
     // Finished evaluations side by side.
     let cmp = bin("fit-eval")
         .args(["--out"])

@@ -49,6 +49,11 @@ struct Cli {
     /// (the right parts at their ground-truth poses: the bound of the metrics).
     #[arg(long)]
     baseline: Option<String>,
+    /// Seed of `--baseline random`'s scores [default: the config's eval.seed]. Only the scores:
+    /// the samples (combinations, toolkits) stay those of eval.seed, as for every other row, so
+    /// `scripts/table.sh --seeds N` draws the reference once per seed on the same samples.
+    #[arg(long, value_name = "SEED")]
+    random_seed: Option<u64>,
     /// Numbers of missing parts, comma separated [default: config's eval.ks].
     #[arg(long, value_delimiter = ',')]
     k: Option<Vec<usize>>,
@@ -228,6 +233,9 @@ fn plan(cli: &Cli) -> Result<Plan> {
     }
     let ks = if cli.table == 3 { vec![2] } else { ks };
     let mut known_parts = cli.known_parts || cfg.eval.known_parts;
+    if cli.random_seed.is_some() && cli.baseline.as_deref() != Some("random") {
+        bail!("--random-seed seeds the scores of --baseline random, and no other predictor");
+    }
     let source = match (&cli.baseline, &cli.checkpoint) {
         (Some(b), _) if b == "random" => Source::Random,
         (Some(b), _) if b == "oracle" => Source::Oracle,
@@ -439,7 +447,7 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
         fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
     let loaded;
     let predictor = match &source {
-        Source::Random => Predictor::Random(cfg.eval.seed),
+        Source::Random => Predictor::Random(cli.random_seed.unwrap_or(cfg.eval.seed)),
         Source::Oracle => Predictor::Oracle,
         Source::Checkpoint(resolved) => {
             if !cli.quiet {
