@@ -203,15 +203,8 @@ fn binaries_train_and_print_table_1() {
     let random_dump = |name: &str, extra: &[&str]| -> Vec<serde_json::Value> {
         let file = tmp.path().join(format!("{name}.jsonl"));
         bin("fit-eval")
-            .args([
-                "--quiet",
-                "--k",
-                "1",
-                "--toolkit",
-                "original",
-                "--baseline",
-                "random",
-            ])
+            .args(["--quiet", "--baseline", "random", "--k", "1"])
+            .args(["--toolkit", "original"])
             .args(extra)
             .arg("--out")
             .arg(tmp.path().join(name))
