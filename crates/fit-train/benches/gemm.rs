@@ -118,6 +118,13 @@ const SHAPES: [(&str, usize, usize, usize); 9] = [
 ];
 
 fn products(c: &mut Criterion) {
+    // Values in [-1, 1) from a fixed sequence: the rate does not depend on them, but denormals
+    // or NaNs would.
+    let fill = |len: usize, salt: usize| -> Vec<f32> {
+        (0..len)
+            .map(|i| ((i * 7919 + salt) % 2003) as f32 / 1001.5 - 1.0)
+            .collect()
+    };
     for threads in [false, true] {
         let mut group = c.benchmark_group(if threads {
             "gemm rayon"
@@ -125,13 +132,6 @@ fn products(c: &mut Criterion) {
             "gemm one thread"
         });
         for (name, m, k, n) in SHAPES {
-            // Values in [-1, 1) from a fixed sequence: the rate does not depend on them, but
-            // denormals or NaNs would.
-            let fill = |len: usize, salt: usize| -> Vec<f32> {
-                (0..len)
-                    .map(|i| ((i * 7919 + salt) % 2003) as f32 / 1001.5 - 1.0)
-                    .collect()
-            };
             let (a, b) = (fill(m * k, 1), fill(k * n, 2));
             let mut out = vec![0f32; m * n];
             group.throughput(Throughput::Elements((2 * m * k * n) as u64));

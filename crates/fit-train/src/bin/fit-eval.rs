@@ -233,9 +233,6 @@ fn plan(cli: &Cli) -> Result<Plan> {
     }
     let ks = if cli.table == 3 { vec![2] } else { ks };
     let mut known_parts = cli.known_parts || cfg.eval.known_parts;
-    if cli.random_seed.is_some() && cli.baseline.as_deref() != Some("random") {
-        bail!("--random-seed seeds the scores of --baseline random, and no other predictor");
-    }
     let source = match (&cli.baseline, &cli.checkpoint) {
         (Some(b), _) if b == "random" => Source::Random,
         (Some(b), _) if b == "oracle" => Source::Oracle,
@@ -247,6 +244,9 @@ fn plan(cli: &Cli) -> Result<Plan> {
         }
         (None, None) => bail!("give --checkpoint RUN (or --baseline random|oracle)"),
     };
+    if cli.random_seed.is_some() && !matches!(source, Source::Random) {
+        bail!("--random-seed seeds the scores of --baseline random, and no other predictor");
+    }
     let out = cli
         .out
         .clone()
