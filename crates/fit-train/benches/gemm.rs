@@ -5,8 +5,9 @@
 //!
 //! - `peak`: one thread's fused multiply-adds on 256-bit registers with twelve independent
 //!   accumulators, nothing loaded or stored in the loop — the most single-precision arithmetic a
-//!   core of this machine retires. Every other figure is read against it.
-//! - `gemm`: the same `gemm::gemm` call as `fit_model`'s host PointNet pass and flex's matrix
+//!   core of this machine retires, and the same on 512-bit registers where the CPU has AVX-512
+//!   (`gemm`'s kernels there). Every other figure is read against it.
+//! - `gemm`: `fit_model::pointnet::matmul`, the `gemm::gemm` call of the host PointNet pass and flex's matrix
 //!   product (row-major, `f32`, β = 0), on one thread (`Parallelism::None`, what the host pass and
 //!   flex's small products use) and on rayon's pool (`Rayon(0)`, what flex uses above 2 M
 //!   multiply-adds), at the shapes the paper-sized evaluation and step run: PointNet's three
@@ -20,6 +21,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use fit_model::pointnet::matmul;
 
 /// Multiply-adds per accumulator in one `peak` iteration.
 const FMA_STEPS: usize = 1 << 16;
@@ -50,6 +52,27 @@ fn fma_loop(seed: f32) -> f32 {
     lanes.iter().sum()
 }
 
+/// The same loop on 512-bit registers (16 lanes), where the CPU has AVX-512 — `gemm`'s
+/// `x86-v4` kernels use them there, so this is the peak its figures are read against.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn fma_loop_512(seed: f32) -> f32 {
+    use std::arch::x86_64::*;
+    let mut acc = [_mm512_set1_ps(seed); ACCUMULATORS];
+    let m = _mm512_set1_ps(0.999_999);
+    let a = _mm512_set1_ps(1e-7);
+    for _ in 0..FMA_STEPS {
+        for r in acc.iter_mut() {
+            *r = _mm512_fmadd_ps(*r, m, a);
+        }
+    }
+    let mut sum = _mm512_setzero_ps();
+    for r in acc {
+        sum = _mm512_add_ps(sum, r);
+    }
+    _mm512_reduce_add_ps(sum)
+}
+
 fn peak(c: &mut Criterion) {
     #[cfg(target_arch = "x86_64")]
     if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
@@ -62,46 +85,21 @@ fn peak(c: &mut Criterion) {
             // SAFETY: AVX2 and FMA were detected above.
             bn.iter(|| unsafe { fma_loop(black_box(1.0)) })
         });
+        if is_x86_feature_detected!("avx512f") {
+            // 16 lanes × 2 FLOP a multiply-add.
+            group.throughput(Throughput::Elements(
+                (FMA_STEPS * ACCUMULATORS * 16 * 2) as u64,
+            ));
+            group.bench_function("fma 512-bit, one thread", |bn| {
+                // SAFETY: AVX-512F was detected just above.
+                bn.iter(|| unsafe { fma_loop_512(black_box(1.0)) })
+            });
+        }
         group.finish();
         return;
     }
     let _ = c;
     eprintln!("peak: skipped (needs x86-64 with AVX2 and FMA)");
-}
-
-/// `out[m × n] = a[m × k] · b[k × n]`, row-major, as `fit_model`'s host pass calls it.
-fn matmul(out: &mut [f32], a: &[f32], b: &[f32], (m, k, n): (usize, usize, usize), threads: bool) {
-    assert!(out.len() >= m * n && a.len() >= m * k && b.len() >= k * n);
-    let parallelism = if threads {
-        gemm::Parallelism::Rayon(0)
-    } else {
-        gemm::Parallelism::None
-    };
-    // SAFETY: the assert keeps every index `gemm` reads or writes (row strides `k` and `n`,
-    // column stride 1) inside the three slices; `out` does not alias `a` or `b`.
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            out.as_mut_ptr(),
-            1,
-            n as isize,
-            false,
-            a.as_ptr(),
-            1,
-            k as isize,
-            b.as_ptr(),
-            1,
-            n as isize,
-            0.0,
-            1.0,
-            false,
-            false,
-            false,
-            parallelism,
-        );
-    }
 }
 
 /// The shapes `(name, m, k, n)` of the paper-sized evaluation and train step.
@@ -137,7 +135,18 @@ fn products(c: &mut Criterion) {
             group.throughput(Throughput::Elements((2 * m * k * n) as u64));
             group.bench_function(name, |bn| {
                 bn.iter(|| {
-                    matmul(&mut out, black_box(&a), black_box(&b), (m, k, n), threads);
+                    let parallelism = if threads {
+                        gemm::Parallelism::Rayon(0)
+                    } else {
+                        gemm::Parallelism::None
+                    };
+                    matmul(
+                        &mut out,
+                        black_box(&a),
+                        black_box(&b),
+                        (m, k, n),
+                        parallelism,
+                    );
                     black_box(out[0])
                 })
             });

@@ -69,8 +69,19 @@ fn add_bias(rows: &mut [f32], bias: &[f32]) {
     }
 }
 
-/// `out[m × n] = a[m × k] · b[k × n]`, row-major, on the calling thread.
-fn matmul(out: &mut [f32], a: &[f32], b: &[f32], m: usize, k: usize, n: usize) {
+/// `out[m × n] = a[m × k] · b[k × n]`, row-major, β = 0: the call this pass makes per layer
+/// and tile (with `Parallelism::None`, on the calling thread), public so that
+/// `benches/gemm.rs` times exactly this call rather than a copy of it.
+///
+/// # Panics
+/// If a slice is shorter than its shape.
+pub fn matmul(
+    out: &mut [f32],
+    a: &[f32],
+    b: &[f32],
+    (m, k, n): (usize, usize, usize),
+    parallelism: gemm::Parallelism,
+) {
     assert!(out.len() >= m * n && a.len() >= m * k && b.len() >= k * n);
     // SAFETY: the asserts above keep every index `gemm` reads or writes (row strides `k` and
     // `n`, column stride 1) inside the three slices; `out` does not alias `a` or `b`.
@@ -94,7 +105,7 @@ fn matmul(out: &mut [f32], a: &[f32], b: &[f32], m: usize, k: usize, n: usize) {
             false,
             false,
             false,
-            gemm::Parallelism::None,
+            parallelism,
         );
     }
 }
@@ -119,7 +130,13 @@ fn peaks(layers: &[Layer], clouds: &[f32], u: usize, n: usize) -> (Vec<f32>, Vec
                     x[..rows * 3].copy_from_slice(&clouds[offset..offset + rows * 3]);
                     for (i, layer) in layers.iter().enumerate() {
                         let (input, output) = (layer.input, layer.output);
-                        matmul(y, &x[..rows * input], &layer.weight, rows, input, output);
+                        matmul(
+                            y,
+                            &x[..rows * input],
+                            &layer.weight,
+                            (rows, input, output),
+                            gemm::Parallelism::None,
+                        );
                         if i + 1 == layers.len() {
                             break;
                         }

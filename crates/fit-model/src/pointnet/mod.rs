@@ -13,6 +13,8 @@
 
 mod host;
 
+pub use host::matmul;
+
 use burn::nn::{Linear, LinearConfig, Relu};
 use burn::prelude::*;
 use burn::tensor::module::linear;
