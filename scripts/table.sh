@@ -63,7 +63,15 @@ table="${1:-}"
 shift
 config=configs/quickstart.toml epochs="" seeds="" out=runs/tables only="" force=0 kset="" jobs=1
 devices=""
-command="scripts/table.sh $table $*"
+# As typed, an argument with characters the shell reads quoted (`printf %q`), so that
+# meta.json's command runs again as is.
+command="scripts/table.sh $table"
+for a in "$@"; do
+  if [[ "$a" =~ ^[A-Za-z0-9_./,=:+-]*$ ]]; then command+=" $a"; else command+=" $(printf %q "$a")"; fi
+done
+# $1 as the body of a JSON string (backslashes and double quotes escaped): the command and the
+# paths come from the user, and `--set k='"v"'` puts quotes in them.
+json_escape() { local s=${1//\\/\\\\}; printf '%s' "${s//\"/\\\"}"; }
 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -164,7 +172,7 @@ run_variant() {
     c { s += $c } END { printf "%d", s + 0.5 }' "$trained/metrics.csv")
   echo "== $name: $train_seconds s of training, $(( t1 - t0 )) s of evaluation" >&2
   printf '{"variant": "%s", "seconds": %s, "train_seconds": %s, "eval_seconds": %s, "jobs": %s, "devices": "%s", "commit": "%s", "finished": "%s"%s}\n' \
-    "$name" "$(( train_seconds + t1 - t0 ))" "$train_seconds" "$(( t1 - t0 ))" "$jobs" "${devices:-cpu}" "$commit" \
+    "$name" "$(( train_seconds + t1 - t0 ))" "$train_seconds" "$(( t1 - t0 ))" "$jobs" "$(json_escape "${devices:-cpu}")" "$commit" \
     "$(date -u +%FT%TZ)" "$twin_of" > "$run/variant.json.tmp"
   mv "$run/variant.json.tmp" "$run/variant.json"
   # Kept at once (metrics.csv, config.toml, variant.json, eval/table1-test.*), so that a table
@@ -294,7 +302,7 @@ for r in "${runs[@]}"; do
   [[ ",$commits," == *",$c,"* ]] || commits="${commits:+$commits,}$c"
 done
 printf '{"table": "%s", "command": "%s", "commit": "%s", "config": "%s", "seeds": %s, "only": "%s", "missing": "%s", "jobs": %s, "seconds": %s, "variant_seconds": %s, "variant_commits": "%s", "finished": "%s"}\n' \
-  "$table" "$command" "$commit" "$config" "${seeds:-1}" "$only" "$missing" "$jobs" "$seconds" "$variant_seconds" "$commits" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
+  "$table" "$(json_escape "$command")" "$commit" "$(json_escape "$config")" "${seeds:-1}" "$(json_escape "$only")" "$missing" "$jobs" "$seconds" "$variant_seconds" "$commits" "$(date -u +%FT%TZ)" > "$dir/meta.json.tmp"
 mv "$dir/meta.json.tmp" "$dir/meta.json"
 # The result files (not the checkpoints) go into the repository's results/, where
 # docs/results.in.md reads them: runs/X is kept as results/X.
