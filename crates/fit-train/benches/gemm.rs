@@ -7,13 +7,14 @@
 //!   accumulators, nothing loaded or stored in the loop — the most single-precision arithmetic a
 //!   core of this machine retires, and the same on 512-bit registers where the CPU has AVX-512
 //!   (`gemm`'s kernels there). Every other figure is read against it.
-//! - `gemm`: `fit_model::pointnet::matmul`, the `gemm::gemm` call of the host PointNet pass and flex's matrix
-//!   product (row-major, `f32`, β = 0), on one thread (`Parallelism::None`, what the host pass and
-//!   flex's small products use) and on rayon's pool (`Rayon(0)`, what flex uses above 2 M
-//!   multiply-adds), at the shapes the paper-sized evaluation and step run: PointNet's three
-//!   layers over a tile of 128 points (the host pass) and over 16 000 points (the tensor path of
-//!   training), the transformer's projections and feed-forward at width 288 over an evaluation
-//!   batch (32 assemblies × 10 tokens) and a train batch (8 × 30 candidates).
+//! - `gemm`: `fit_model::pointnet::matmul`, the host PointNet pass's `gemm::gemm` call (flex's
+//!   matrix product makes the same: row-major, `f32`, β = 0), on one thread
+//!   (`Parallelism::None`, what the host pass and flex's small products use) and on rayon's
+//!   pool (`Rayon(0)`, what flex uses above 2 M multiply-adds), at the shapes the paper-sized
+//!   evaluation and step run: PointNet's three layers over a tile of 128 points (the host pass)
+//!   and over 16 000 points (the tensor path of training), the transformer's projections and
+//!   feed-forward at width 288 over an evaluation batch (32 assemblies × 10 tokens) and a train
+//!   batch (8 × 30 candidates).
 //!
 //! `cargo bench --profile release -p fit-train --bench gemm` (the `bench` profile adds debug
 //! information and so rebuilds every crate); docs/performance.md reads the numbers.
