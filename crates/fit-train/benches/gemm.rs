@@ -124,23 +124,17 @@ fn products(c: &mut Criterion) {
             .map(|i| ((i * 7919 + salt) % 2003) as f32 / 1001.5 - 1.0)
             .collect()
     };
-    for threads in [false, true] {
-        let mut group = c.benchmark_group(if threads {
-            "gemm rayon"
-        } else {
-            "gemm one thread"
-        });
+    for (label, parallelism) in [
+        ("gemm one thread", gemm::Parallelism::None),
+        ("gemm rayon", gemm::Parallelism::Rayon(0)),
+    ] {
+        let mut group = c.benchmark_group(label);
         for (name, m, k, n) in SHAPES {
             let (a, b) = (fill(m * k, 1), fill(k * n, 2));
             let mut out = vec![0f32; m * n];
             group.throughput(Throughput::Elements((2 * m * k * n) as u64));
             group.bench_function(name, |bn| {
                 bn.iter(|| {
-                    let parallelism = if threads {
-                        gemm::Parallelism::Rayon(0)
-                    } else {
-                        gemm::Parallelism::None
-                    };
                     matmul(
                         &mut out,
                         black_box(&a),
