@@ -160,7 +160,7 @@ run_variant() {
   if [ "$trained" = "$run" ]; then
     "$bin/fit-train" "$@"
   else
-    twin_of=", \"twin_of\": \"$trained\""
+    twin_of=", \"twin_of\": \"$(json_escape "$trained")\""
   fi
   t0=$(date +%s)
   "$bin/fit-eval" --quiet --config "$config" --checkpoint "$trained" --out "$run/eval" \
