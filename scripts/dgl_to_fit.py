@@ -28,7 +28,7 @@ import tempfile
 
 import numpy as np
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 def quat_to_matrix(q):
@@ -177,7 +177,10 @@ def main():
             "normalisation": "as in DGL's prepared PartNet data",
             "settings": {"points_per_part": n_points or 1000, "dense_points": n_points or 1000,
                          "min_parts_exclusive": 1, "max_parts": args.max_parts, "contact_threshold": 0.0,
-                         "equivalence_tolerance": 0.1, "seed": 0},
+                         "equivalence_tolerance": 0.1,
+                         # DGL's own geo_part_ids (label + box within 10 %) are kept: 0 says
+                         # no Chamfer test decided them.
+                         "equivalence_chamfer": 0.0, "seed": 0},
             "shapes": shapes,
             "skip_counts": counts,
             "skipped": skipped,

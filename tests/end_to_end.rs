@@ -146,7 +146,7 @@ fn binaries_train_and_print_table_1() {
         .succeeds();
     let table = String::from_utf8_lossy(&eval.stdout);
     for needle in [
-        "| k | toolkit | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples |",
+        "| k | toolkit | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples | ± 95 % MA / PA |",
         "| 1 | blended |",
         "| 2 | original |",
     ] {

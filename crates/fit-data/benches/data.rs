@@ -30,7 +30,6 @@ fn shape_preparation(c: &mut Criterion) {
         .iter()
         .map(|l| fit_data::prepare::load_leaf(&dir, l).unwrap())
         .collect();
-    let keys: Vec<&str> = leaves.iter().map(|l| l.label.as_str()).collect();
     let settings = PrepareSettings::defaults();
     c.bench_function(
         &format!("surface sampling 10000 points ({} parts)", meshes.len()),
@@ -52,7 +51,7 @@ fn shape_preparation(c: &mut Criterion) {
     );
     c.bench_function(
         &format!("prepare one chair ({} parts)", meshes.len()),
-        |b| b.iter(|| fit_data::prepare::prepare_meshes("b", &meshes, &keys, &settings)),
+        |b| b.iter(|| fit_data::prepare::prepare_meshes("b", &meshes, &settings)),
     );
 
     let mut group = c.benchmark_group("prepare throughput");

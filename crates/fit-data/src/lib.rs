@@ -52,7 +52,8 @@ pub use prepared::{Manifest, PreparedShape};
 
 /// Version of the prepared-data format (`.npz` arrays + manifest). Bumped on any change
 /// that makes older prepared folders unreadable or different in meaning.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version 2: geometric classes (`geo_part_ids`) decided by geometry alone, labels ignored.
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Default number of points sampled per part (the paper's `n_d`).
 pub const DEFAULT_POINTS_PER_PART: usize = 1000;

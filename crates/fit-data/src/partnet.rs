@@ -162,16 +162,70 @@ impl std::str::FromStr for Split {
     }
 }
 
-/// PartNet's spelling of a category in file names: `chair` → `Chair`.
+/// PartNet's 24 categories as its files spell them (`StorageFurniture.test.json`).
+pub const PARTNET_CATEGORIES: [&str; 24] = [
+    "Bag",
+    "Bed",
+    "Bottle",
+    "Bowl",
+    "Chair",
+    "Clock",
+    "Dishwasher",
+    "Display",
+    "Door",
+    "Earphone",
+    "Faucet",
+    "Hat",
+    "Keyboard",
+    "Knife",
+    "Lamp",
+    "Laptop",
+    "Microwave",
+    "Mug",
+    "Refrigerator",
+    "Scissors",
+    "StorageFurniture",
+    "Table",
+    "TrashCan",
+    "Vase",
+];
+
+/// PartNet's spelling of a category in file names: `chair` → `Chair`, and a multi-word one
+/// in any spelling (`storagefurniture`, `storage_furniture`, `StorageFurniture`, or the
+/// generator's `storage`) → `StorageFurniture`. Case, `_`, `-` and spaces are ignored when
+/// matching PartNet's categories; any other name gets each word capitalised and joined
+/// (`garden_bench` → `GardenBench`), its inner capitals kept.
 pub fn category_file_name(category: &str) -> String {
-    let mut c = category.chars();
-    match c.next() {
-        Some(first) => first
-            .to_uppercase()
-            .chain(c.flat_map(|ch| ch.to_lowercase()))
-            .collect(),
-        None => String::new(),
+    let squashed: String = category
+        .chars()
+        .filter(|c| !matches!(c, '_' | '-' | ' '))
+        .flat_map(char::to_lowercase)
+        .collect();
+    if squashed == "storage" {
+        return "StorageFurniture".to_string();
     }
+    if let Some(known) = PARTNET_CATEGORIES
+        .iter()
+        .find(|k| k.to_lowercase() == squashed)
+    {
+        return known.to_string();
+    }
+    category
+        .split(['_', '-', ' '])
+        .filter(|w| !w.is_empty())
+        .map(|w| {
+            let mut c = w.chars();
+            c.next()
+                .map(|f| f.to_uppercase().chain(c).collect::<String>())
+                .unwrap_or_default()
+        })
+        .collect()
+}
+
+/// Whether a `meta.json` `model_cat` names `category` (in any of the spellings
+/// [`category_file_name`] accepts).
+pub fn same_category(model_cat: &str, category: &str) -> bool {
+    category_file_name(model_cat) == category_file_name(category)
 }
 
 /// Path of a split file.
@@ -239,6 +293,31 @@ pub fn write_splits(split_dir: &Path, category: &str, ids: &[Vec<String>; 3]) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn multi_word_categories_find_partnets_split_files() {
+        for spelling in [
+            "StorageFurniture",
+            "storagefurniture",
+            "storage_furniture",
+            "storage",
+        ] {
+            assert_eq!(
+                category_file_name(spelling),
+                "StorageFurniture",
+                "{spelling}"
+            );
+        }
+        assert_eq!(category_file_name("chair"), "Chair");
+        assert_eq!(category_file_name("TRASH_CAN"), "TrashCan");
+        assert_eq!(category_file_name("garden_bench"), "GardenBench");
+        assert_eq!(
+            split_file(Path::new("s"), "storagefurniture", Split::Test),
+            Path::new("s/StorageFurniture.test.json")
+        );
+        assert!(same_category("StorageFurniture", "storage"));
+        assert!(!same_category("Table", "chair"));
+    }
 
     #[test]
     fn leaves_and_labels_from_a_partnet_hierarchy() {

@@ -15,13 +15,13 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::canonical::{Normalisation, canonicalise, extents};
+use crate::canonical::{Normalisation, canonicalise};
 use crate::error::MeshProblem;
 use crate::mesh::TriMesh;
 use crate::partnet::{self, Leaf, Split};
 use crate::prepared::{Manifest, ManifestShape, PrepareSettings, PreparedShape, SkippedShape};
 use crate::relations::{
-    SYMMETRY_SAMPLE, contact_points, equivalence_classes, fps_prefix_sample, symmetry_plane,
+    SYMMETRY_SAMPLE, contact_points, fps_prefix_sample, geometric_classes, symmetry_plane,
 };
 use crate::{DataError, Result};
 
@@ -126,6 +126,7 @@ impl PrepareSettings {
             max_parts: crate::MAX_PARTS,
             contact_threshold: crate::relations::DEFAULT_CONTACT_THRESHOLD,
             equivalence_tolerance: crate::relations::DEFAULT_EQUIVALENCE_TOLERANCE,
+            equivalence_chamfer: crate::relations::DEFAULT_EQUIVALENCE_CHAMFER,
             seed: 0,
         }
     }
@@ -167,6 +168,9 @@ pub struct PrepareReport {
     pub unreadable_meta: Vec<String>,
     /// Number of semantic classes.
     pub classes: usize,
+    /// Where the split came from: the split files read, or the seeded split made because
+    /// none of the category's three files was found (naming the first one looked for).
+    pub split_source: String,
 }
 
 /// One shape folder of the listing, with its hierarchy read (or why it cannot be).
@@ -418,6 +422,13 @@ fn discover(
         .clone()
         .unwrap_or_else(|| opts.partnet.join("train_val_test_split"));
     if let Some(ids) = partnet::read_splits(&split_dir, category)? {
+        report.split_source = format!(
+            "split files {}",
+            partnet::split_file(&split_dir, category, Split::Train)
+                .with_extension("")
+                .with_extension("{train,val,test}.json")
+                .display()
+        );
         return Ok(Split::ALL
             .iter()
             .zip(ids)
@@ -435,7 +446,7 @@ fn discover(
             continue;
         }
         match partnet::read_meta(&dir) {
-            Ok(meta) if meta.model_cat.to_lowercase() == category => {
+            Ok(meta) if partnet::same_category(&meta.model_cat, category) => {
                 ids.push(entry.file_name().to_string_lossy().into_owned())
             }
             Ok(meta) => *others.entry(meta.model_cat.to_lowercase()).or_default() += 1,
@@ -454,6 +465,11 @@ fn discover(
             }
         )));
     }
+    report.split_source = format!(
+        "a seeded 70/20/10 split (seed {}): no {} found",
+        opts.settings.seed,
+        partnet::split_file(&split_dir, category, Split::Train).display()
+    );
     ids.sort();
     ids.shuffle(&mut ChaCha8Rng::seed_from_u64(opts.settings.seed));
     let n = ids.len();
@@ -577,27 +593,21 @@ pub fn prepare_shape(
         .iter()
         .map(|l| class_of.get(l).copied().unwrap_or(-1))
         .collect();
-    let (shape, residual) = prepare_meshes(id, &meshes, &labels, s);
+    let (shape, residual) = prepare_meshes(id, &meshes, s);
     Ok((PreparedShape { part_ids, ..shape }, residual))
 }
 
 /// The geometric core of preparation, shared with user inputs: meshes of one shape (in any
 /// frame and units) → prepared parts. `part_ids` are left at -1 for the caller to fill.
-pub fn prepare_meshes<K: PartialEq>(
-    id: &str,
-    meshes: &[TriMesh],
-    keys: &[K],
-    s: &PrepareSettings,
-) -> (PreparedShape, f64) {
-    prepare_meshes_with(id, meshes, keys, s, &Normalisation::of_meshes(meshes))
+pub fn prepare_meshes(id: &str, meshes: &[TriMesh], s: &PrepareSettings) -> (PreparedShape, f64) {
+    prepare_meshes_with(id, meshes, s, &Normalisation::of_meshes(meshes))
 }
 
 /// [`prepare_meshes`] under a given normalisation (`fit-complete` prepares a user's loose
 /// candidates at the scale of their assembly).
-pub fn prepare_meshes_with<K: PartialEq>(
+pub fn prepare_meshes_with(
     id: &str,
     meshes: &[TriMesh],
-    keys: &[K],
     s: &PrepareSettings,
     norm: &Normalisation,
 ) -> (PreparedShape, f64) {
@@ -621,8 +631,8 @@ pub fn prepare_meshes_with<K: PartialEq>(
         })
         .unzip();
     let canon: Vec<_> = fps.iter().map(|f| canonicalise(f)).collect();
-    let ext: Vec<[f32; 3]> = canon.iter().map(|c| extents(&c.points)).collect();
-    let geo = equivalence_classes(keys, &ext, s.equivalence_tolerance);
+    let clouds: Vec<Vec<crate::Point>> = canon.iter().map(|c| c.points.clone()).collect();
+    let geo = geometric_classes(&clouds, s.equivalence_tolerance, s.equivalence_chamfer);
     let poses: Vec<crate::Pose> = canon.iter().map(|c| c.pose).collect();
     let contacts = contact_points(&fps, &dense, &poses, s.contact_threshold);
     let sym = symmetry_plane(&fps_prefix_sample(&fps, SYMMETRY_SAMPLE));

@@ -245,8 +245,13 @@ pub struct PrepareSettings {
     pub max_parts: usize,
     /// Contact threshold (normalised units).
     pub contact_threshold: f32,
-    /// Relative tolerance of the geometric-equivalence test.
+    /// Relative tolerance on canonical extents of the geometric-equivalence test.
     pub equivalence_tolerance: f32,
+    /// Bound on the scale-free canonical Chamfer of the geometric-equivalence test
+    /// ([`crate::relations::geometric_classes`]); absent from version-1 manifests, which
+    /// read as such and are then refused by their version.
+    #[serde(default)]
+    pub equivalence_chamfer: f32,
     /// Seed of the sampling.
     pub seed: u64,
 }

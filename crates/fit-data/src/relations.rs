@@ -39,6 +39,96 @@ pub fn equivalence_classes<K: PartialEq>(keys: &[K], extents: &[[f32; 3]], tol: 
     class
 }
 
+/// Default bound on [`canonical_chamfer`] for two parts to count as geometrically identical
+/// (see [`geometric_classes`]). Measured at 256 points a part on 51 real IKEA models (the
+/// development set of `docs/data.md`), over the 295 part pairs of one item whose extents agree
+/// within 10 %: copies of one mesh reach 0.014 (median 0.007: sampling noise); other meshes of
+/// the same board, up to holes or tessellation, stay under 0.011; the first different shapes
+/// are at 0.035 (a table's two rails of one box, one 37 % less surface) and a drawer's front
+/// against its sides at 0.096–0.114.
+pub const DEFAULT_EQUIVALENCE_CHAMFER: f32 = 0.02;
+
+/// Axes thinner than this share of a part's longest extent are scaled as if they were this
+/// thick, so a flat panel's noise across its thickness is not magnified without bound.
+const THIN_AXIS: f32 = 0.05;
+
+/// The four proper sign flips of the canonical axes (the identity and the three half turns).
+const FLIPS: [[f32; 3]; 4] = [
+    [1.0, 1.0, 1.0],
+    [1.0, -1.0, -1.0],
+    [-1.0, 1.0, -1.0],
+    [-1.0, -1.0, 1.0],
+];
+
+/// How different two parts' shapes are, whatever their poses and scale: the Chamfer distance
+/// between their canonical clouds after each axis is divided by the larger of the two parts'
+/// extents along it (a common box of unit size, so a leg's round or square section counts as
+/// much as its length, axes thinner than [`THIN_AXIS`] of the longest held at that share), the
+/// least over the four proper sign flips of the canonical axes (PCA leaves a nearly symmetric
+/// axis' sign to a convention that two copies of a part turned differently may resolve
+/// differently). Two samplings of one surface differ by sampling noise only.
+pub fn canonical_chamfer(a: &[Point], b: &[Point]) -> f64 {
+    if a.is_empty() || b.is_empty() {
+        return if a.len() == b.len() {
+            0.0
+        } else {
+            f64::INFINITY
+        };
+    }
+    let (ea, eb) = (crate::canonical::extents(a), crate::canonical::extents(b));
+    let e = [ea[0].max(eb[0]), ea[1].max(eb[1]), ea[2].max(eb[2])];
+    let longest = e[0].max(e[1]).max(e[2]);
+    if longest <= 0.0 {
+        return 0.0;
+    }
+    let unit = e.map(|x| 1.0 / x.max(THIN_AXIS * longest));
+    let scaled = |c: &[Point], f: &[f32; 3]| -> Vec<Point> {
+        c.iter()
+            .map(|p| {
+                [
+                    p[0] * f[0] * unit[0],
+                    p[1] * f[1] * unit[1],
+                    p[2] * f[2] * unit[2],
+                ]
+            })
+            .collect()
+    };
+    let a = scaled(a, &FLIPS[0]);
+    FLIPS
+        .iter()
+        .map(|f| crate::chamfer::chamfer_small(&a, &scaled(b, f)))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Geometric-equivalence classes decided by geometry alone, the same on every data source
+/// (labels play no part: real furniture is mostly unlabelled, and a seat and a back of one size
+/// are different parts): two parts are identical when their canonical extents agree within
+/// `tol` on every axis ([`same_geometry`]) and their [`canonical_chamfer`] is at most
+/// `chamfer_tol`. Greedy: each part joins the first class whose first member it matches.
+/// Classes are numbered 0.. in order of first appearance.
+pub fn geometric_classes(clouds: &[Vec<Point>], tol: f32, chamfer_tol: f32) -> Vec<usize> {
+    let extents: Vec<[f32; 3]> = clouds
+        .iter()
+        .map(|c| crate::canonical::extents(c))
+        .collect();
+    let mut reps: Vec<usize> = Vec::new();
+    let mut class = Vec::with_capacity(clouds.len());
+    for i in 0..clouds.len() {
+        let same = |&r: &usize| {
+            same_geometry(&extents[r], &extents[i], tol)
+                && canonical_chamfer(&clouds[r], &clouds[i]) <= chamfer_tol as f64
+        };
+        match reps.iter().position(same) {
+            Some(c) => class.push(c),
+            None => {
+                reps.push(i);
+                class.push(reps.len() - 1);
+            }
+        }
+    }
+    class
+}
+
 /// Part-aware position indices of a set from its class ids: `(inter, intra)`, where `inter` is
 /// the class' index among the classes of this set (first appearance order) and `intra` the
 /// part's index among the earlier members of its class.
@@ -264,6 +354,69 @@ mod tests {
             equivalence_classes(&[(); 2], &[[1.0, 0.1, 0.1], [1.2, 0.1, 0.1]], 0.1),
             vec![0, 1]
         );
+    }
+
+    /// A part's canonical cloud: `n` FPS points of `mesh`'s surface, sampled with `seed`.
+    fn canonical_cloud(mesh: &crate::mesh::TriMesh, n: usize, seed: u64) -> Vec<Point> {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let (fps, _) = crate::sampling::sample_part(mesh, n, 10 * n, &mut rng);
+        crate::canonical::canonicalise(&fps).points
+    }
+
+    #[test]
+    fn canonical_chamfer_is_the_least_flipped_chamfer_in_the_common_unit_box() {
+        // An asymmetric cloud (no flip maps it onto itself) against a half-turned copy: 0.
+        let a: Vec<Point> = vec![[2.0, 0.0, 0.0], [-1.0, 0.5, 0.0], [0.0, -0.2, 0.3]];
+        let half_turn: Vec<Point> = a.iter().map(|p| [-p[0], p[1], -p[2]]).collect();
+        assert_eq!(canonical_chamfer(&a, &half_turn), 0.0);
+        // Against a copy moved by 0.1 along y: extents 3 × 0.7 × 0.3 for both (the longest
+        // 3, so no axis under the 5 % floor), each axis divided by its extent, each flip tried
+        // by brute force.
+        let moved: Vec<Point> = a.iter().map(|p| [p[0], p[1] + 0.1, p[2]]).collect();
+        let unit = |c: &[Point], f: &[f32; 3]| -> Vec<Point> {
+            c.iter()
+                .map(|p| [p[0] * f[0] / 3.0, p[1] * f[1] / 0.7, p[2] * f[2] / 0.3])
+                .collect()
+        };
+        let brute = FLIPS
+            .iter()
+            .map(|f| crate::chamfer::chamfer_dense(&unit(&a, &FLIPS[0]), &unit(&moved, f)))
+            .fold(f64::INFINITY, f64::min);
+        assert!((canonical_chamfer(&a, &moved) - brute).abs() < 1e-6);
+        // By hand, the identity flip: each point moved by 0.1 / 0.7 = 1/7 in the unit box,
+        // (1/7)² a point and a side, two sides; no other flip is closer.
+        assert!((brute - 2.0 / 49.0).abs() < 1e-6, "{brute}");
+    }
+
+    #[test]
+    fn geometry_alone_decides_equivalence() {
+        use crate::synth::primitives::{cuboid, frustum};
+        // A round leg sampled twice (as two meshes of one shape are), a tapered leg of the
+        // same box, a board of the same box as a back and a seat 20 % longer.
+        let leg = frustum(0.02, 0.02, 0.4, 24);
+        let round = frustum(0.02, 0.005, 0.4, 24);
+        let back = cuboid([0.2, 0.15, 0.01]);
+        let seat = cuboid([0.24, 0.15, 0.01]);
+        let clouds = vec![
+            canonical_cloud(&leg, 256, 1),
+            canonical_cloud(&leg, 256, 2),
+            canonical_cloud(&round, 256, 3),
+            canonical_cloud(&back, 256, 4),
+            canonical_cloud(&seat, 256, 5),
+            canonical_cloud(&back, 256, 6),
+        ];
+        let classes = geometric_classes(
+            &clouds,
+            DEFAULT_EQUIVALENCE_TOLERANCE,
+            DEFAULT_EQUIVALENCE_CHAMFER,
+        );
+        assert_eq!(classes, vec![0, 0, 1, 2, 3, 2]);
+        // Sampling noise sits well under the bound, a straight leg against a tapered one above.
+        let noise = canonical_chamfer(&clouds[0], &clouds[1]);
+        let shape = canonical_chamfer(&clouds[0], &clouds[2]);
+        assert!(noise < 0.5 * DEFAULT_EQUIVALENCE_CHAMFER as f64, "{noise}");
+        assert!(shape > DEFAULT_EQUIVALENCE_CHAMFER as f64, "{shape}");
     }
 
     #[test]

@@ -119,3 +119,55 @@ fn synth_preview_draws_a_contact_sheet() {
         "the sheet is nearly blank ({inked} pixels drawn)"
     );
 }
+
+/// A hash of every file under `root` (relative paths and bytes, in sorted order).
+fn tree_hash(root: &std::path::Path) -> u64 {
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(&p, out);
+            } else {
+                out.push(p);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    walk(root, &mut files);
+    files.sort();
+    let mut parts: Vec<Vec<u8>> = Vec::new();
+    for f in &files {
+        parts.push(
+            f.strip_prefix(root)
+                .unwrap()
+                .to_string_lossy()
+                .into_owned()
+                .into_bytes(),
+        );
+        parts.push(std::fs::read(f).unwrap());
+    }
+    let refs: Vec<&[u8]> = parts.iter().map(Vec::as_slice).collect();
+    fit_data::prepare::stable_hash(&refs)
+}
+
+/// The first generator (`--generator v1`) writes the same bytes as when the tables that use it
+/// were made: its shapes are frozen, new furniture goes to the other generators.
+#[test]
+fn the_first_generator_is_byte_identical() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut hashes = Vec::new();
+    for category in ["chair", "table", "lamp"] {
+        let pn = tmp.path().join(category);
+        fit_data::synth::generate(category, 12, 3, &pn).unwrap();
+        hashes.push(tree_hash(&pn));
+    }
+    assert_eq!(
+        hashes,
+        vec![
+            11913862173080301936u64,
+            14153417579183982519,
+            9662946997444660746
+        ],
+        "{hashes:?}"
+    );
+}

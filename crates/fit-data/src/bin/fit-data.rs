@@ -173,6 +173,7 @@ fn prepare_folder(a: PrepareArgs) -> Result<()> {
     for line in &report.unreadable_meta {
         eprintln!("skipped folder: {line}");
     }
+    println!("split: {}", report.split_source);
     println!(
         "{} semantic classes; output in {}",
         report.classes,

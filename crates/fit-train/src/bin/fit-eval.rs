@@ -60,6 +60,10 @@ struct Cli {
     /// Toolkits, comma separated [default: config's eval.toolkits].
     #[arg(long, value_delimiter = ',')]
     toolkit: Option<Vec<String>>,
+    /// Evaluate on this prepared folder instead of the config's `data.prep` (for example real
+    /// furniture prepared by `fit-data prepare` or `import`: `scripts/real-dev.sh` does both).
+    #[arg(long, value_name = "DIR")]
+    prep: Option<PathBuf>,
     /// Split to evaluate.
     #[arg(long, default_value = "test")]
     split: String,
@@ -215,7 +219,10 @@ fn plan(cli: &Cli) -> Result<Plan> {
         Some(ck) if cli.baseline.is_none() => Some(fit_train::train::checkpoint::resolve(ck)?),
         _ => None,
     };
-    let cfg = load_config(cli, resolved.as_ref())?;
+    let mut cfg = load_config(cli, resolved.as_ref())?;
+    if let Some(prep) = &cli.prep {
+        cfg.data.prep = prep.clone();
+    }
     let split: Split = cli.split.parse()?;
     let ks = cli.k.clone().unwrap_or_else(|| cfg.eval.ks.clone());
     if let Some(&bad) = ks.iter().find(|&&k| k == 0) {

@@ -281,22 +281,9 @@ fn complete_in_training_frame(
     check_toolkit_size(toolkit, k, toolkit_path)?;
     let given_meshes: Vec<TriMesh> = given.iter().map(|p| p.mesh.clone()).collect();
     let norm = Normalisation::of_meshes(&given_meshes);
-    let unit = |n: usize| vec![(); n];
-    let (assembly, _) = prepare_meshes_with(
-        "assembly",
-        &given_meshes,
-        &unit(given.len()),
-        settings,
-        &norm,
-    );
+    let (assembly, _) = prepare_meshes_with("assembly", &given_meshes, settings, &norm);
     let cand_meshes: Vec<TriMesh> = toolkit.iter().map(|p| p.mesh.clone()).collect();
-    let (cands, _) = prepare_meshes_with(
-        "toolkit",
-        &cand_meshes,
-        &unit(toolkit.len()),
-        settings,
-        &norm,
-    );
+    let (cands, _) = prepare_meshes_with("toolkit", &cand_meshes, settings, &norm);
     let sample = Sample {
         shape: 0,
         missing: vec![],

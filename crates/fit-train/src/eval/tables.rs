@@ -18,6 +18,68 @@ pub struct Row {
     pub proportion: f64,
     /// The averages.
     pub summary: Summary,
+    /// Half-widths of the 95 % intervals of MA, PA and CA over the row's samples (absent from
+    /// tables written before they were reported: NaN).
+    #[serde(default)]
+    pub ci95: Ci95,
+}
+
+/// Half-widths of 95 % confidence intervals of the mean over samples, normal approximation:
+/// `1.96 · s / √n` with `s` the sample standard deviation of the per-sample values (a small
+/// set such as real-dev's 28 chair samples gives MA ± 18 points: read figures with it).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Ci95 {
+    /// MA's half-width.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub ma: f64,
+    /// PA's half-width.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub pa: f64,
+    /// CA's half-width, over the samples that have a CA.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub ca: f64,
+}
+
+impl Default for Ci95 {
+    fn default() -> Self {
+        Ci95 {
+            ma: f64::NAN,
+            pa: f64::NAN,
+            ca: f64::NAN,
+        }
+    }
+}
+
+/// JSON writes NaN as `null`; read it back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// The half-width `1.96 · s / √n` of the 95 % interval of the mean of `values` (NaN for fewer
+/// than two values).
+pub fn half_width_95(values: &[f64]) -> f64 {
+    let n = values.len();
+    if n < 2 {
+        return f64::NAN;
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    1.96 * (var / n as f64).sqrt()
+}
+
+/// [`Ci95`] of a set of per-sample metrics.
+pub fn ci95<'a>(
+    metrics: impl IntoIterator<Item = &'a crate::eval::metrics::SampleMetrics>,
+) -> Ci95 {
+    let all: Vec<_> = metrics.into_iter().collect();
+    let of = |f: &dyn Fn(&crate::eval::metrics::SampleMetrics) -> Option<f64>| {
+        half_width_95(&all.iter().filter_map(|m| f(m)).collect::<Vec<_>>())
+    };
+    Ci95 {
+        ma: of(&|m| Some(m.ma)),
+        pa: of(&|m| Some(m.pa)),
+        ca: of(&|m| m.ca),
+    }
 }
 
 impl Row {
@@ -42,6 +104,12 @@ pub fn table1(records: &[SampleRecord]) -> Vec<Row> {
             group: t.to_string(),
             proportion: 1.0,
             summary: summarise(
+                records
+                    .iter()
+                    .filter(|r| r.k == k && r.toolkit_kind == t)
+                    .map(|r| &r.metrics),
+            ),
+            ci95: ci95(
                 records
                     .iter()
                     .filter(|r| r.k == k && r.toolkit_kind == t)
@@ -77,6 +145,7 @@ pub fn table3(records: &[SampleRecord]) -> Vec<Row> {
                 group: format!("{t} / {name}"),
                 proportion: group.len() as f64 / all.len().max(1) as f64,
                 summary: summarise(group.iter().map(|r| &r.metrics)),
+                ci95: ci95(group.iter().map(|r| &r.metrics)),
             });
         }
     }
@@ -102,12 +171,17 @@ pub fn markdown(rows: &[Row], with_proportion: bool) -> String {
     let mut s = String::new();
     if with_proportion {
         s.push_str(
-            header("| k | pair | prop. | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples |")
-                .as_str(),
+            header(
+                "| k | pair | prop. | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples | ± 95 % MA / PA |",
+            )
+            .as_str(),
         );
     } else {
         s.push_str(
-            header("| k | toolkit | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples |").as_str(),
+            header(
+                "| k | toolkit | MA ↑ | SCD ↓ | SCD added ↓ | PA ↑ | CA ↑ | samples | ± 95 % MA / PA |",
+            )
+            .as_str(),
         );
     }
     for r in rows {
@@ -118,7 +192,7 @@ pub fn markdown(rows: &[Row], with_proportion: bool) -> String {
             String::new()
         };
         s.push_str(&format!(
-            "| {} | {} |{} {} | {:.4} | {:.4} | {} | {} | {} |\n",
+            "| {} | {} |{} {} | {:.4} | {:.4} | {} | {} | {} | {} / {} |\n",
             r.k,
             r.group,
             prop,
@@ -127,7 +201,9 @@ pub fn markdown(rows: &[Row], with_proportion: bool) -> String {
             m.scd_added,
             pct(m.pa),
             pct(m.ca),
-            m.samples
+            m.samples,
+            pct(r.ci95.ma),
+            pct(r.ci95.pa)
         ));
     }
     s
@@ -358,7 +434,17 @@ mod tests {
                 ca: f64::NAN,
                 samples: 10,
             },
+            ci95: Ci95::default(),
         }
+    }
+
+    #[test]
+    fn the_95_interval_by_hand() {
+        // 0, 1, 0, 1: mean ½, sample variance 1/3, half-width 1.96 · √(1/12) = 0.565 80.
+        let w = half_width_95(&[0.0, 1.0, 0.0, 1.0]);
+        assert!((w - 1.96 * (1.0f64 / 12.0).sqrt()).abs() < 1e-12, "{w}");
+        assert!(half_width_95(&[1.0]).is_nan());
+        assert_eq!(half_width_95(&[0.3, 0.3, 0.3]), 0.0);
     }
 
     #[test]

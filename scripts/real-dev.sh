@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Evaluates trained runs on real furniture in PartNet's layout (by default ../shared/real-dev,
+# 51 IKEA models; any folder in that layout works) beside the random reference on the same
+# samples: k = 1 and 2, both toolkits, in each run's own frame.
+#
+# Usage: scripts/real-dev.sh RUN [RUN …]      (each RUN a fit-train run folder)
+#   REAL_DEV=DIR        the real furniture (default ../shared/real-dev)
+#   REAL_DEV_OUT=DIR    prepared parts and tables (default runs/real-dev)
+# Each run is evaluated on the category it was trained on (its prepared data's manifest),
+# the real furniture prepared with the run's own point count. Tables: OUT/RUNNAME/ and
+# OUT/random-CATEGORY/ (fit-eval's table1-test.{json,csv}, with 95 % intervals over samples).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+real="${REAL_DEV:-../shared/real-dev}"
+out="${REAL_DEV_OUT:-runs/real-dev}"
+bin=target/release
+[ $# -ge 1 ] || { echo "usage: scripts/real-dev.sh RUN [RUN …]" >&2; exit 2; }
+[ -d "$real" ] || { echo "real-dev.sh: no folder $real (set REAL_DEV=DIR)" >&2; exit 1; }
+for b in fit-data fit-eval; do
+    [ -x "$bin/$b" ] || { echo "real-dev.sh: build first: cargo build --release -p fit-data -p fit-train" >&2; exit 1; }
+done
+for run in "$@"; do
+    [ -f "$run/config.toml" ] || { echo "real-dev.sh: $run has no config.toml (not a fit-train run)" >&2; exit 1; }
+    # The run's prepared data says its category and point count.
+    prep=$(sed -n 's/^prep *= *"\(.*\)"/\1/p' "$run/config.toml" | head -1)
+    manifest="$prep/train/manifest.json"
+    [ -f "$manifest" ] || { echo "real-dev.sh: $manifest missing (the run's data.prep)" >&2; exit 1; }
+    category=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["category"])' "$manifest")
+    points=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["settings"]["points_per_part"])' "$manifest")
+    dev="$out/prep-$category-$points"
+    "$bin/fit-data" prepare --partnet "$real" --category "$category" --out "$dev" --points "$points" \
+        --quiet >/dev/null
+    name=$(basename "$run")
+    "$bin/fit-eval" --quiet --checkpoint "$run" --prep "$dev" --split test --k 1,2 \
+        --toolkit original,blended --out "$out/$name" --force
+    if [ ! -f "$out/random-$category-$points/table1-test.json" ]; then
+        "$bin/fit-eval" --quiet --config "$run/config.toml" --baseline random --prep "$dev" \
+            --split test --k 1,2 --toolkit original,blended --out "$out/random-$category-$points" --force
+    fi
+done
