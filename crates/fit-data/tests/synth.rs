@@ -171,3 +171,90 @@ fn the_first_generator_is_byte_identical() {
         "{hashes:?}"
     );
 }
+
+/// The second generator: its three categories prepare, have real furniture's part counts,
+/// leaning members in chairs and tables, identical parts, no exact mirror images, and repeat
+/// for a seed.
+#[test]
+fn the_second_generator_makes_real_looking_furniture() {
+    use fit_data::synth::Generator;
+    let tmp = tempfile::tempdir().unwrap();
+    for category in ["chair", "table", "storage"] {
+        let pn = tmp.path().join(category);
+        fit_data::synth::generate_with(
+            Generator::V2,
+            category,
+            40,
+            7,
+            &pn,
+            fit_data::axes::UpAxis::Y,
+        )
+        .unwrap();
+        let again = tmp.path().join(format!("{category}-again"));
+        fit_data::synth::generate_with(
+            Generator::V2,
+            category,
+            40,
+            7,
+            &again,
+            fit_data::axes::UpAxis::Y,
+        )
+        .unwrap();
+        assert_eq!(
+            tree_hash(&pn),
+            tree_hash(&again),
+            "{category}: not deterministic"
+        );
+        let prep = tmp.path().join(format!("{category}-prep"));
+        let mut settings = fit_data::prepared::PrepareSettings::defaults();
+        settings.points_per_part = 128;
+        settings.dense_points = 1280;
+        let opts = fit_data::prepare::PrepareOptions {
+            partnet: pn.clone(),
+            category: category.to_string(),
+            out: prep.clone(),
+            split_dir: None,
+            settings,
+            force: false,
+            progress: false,
+        };
+        let report = fit_data::prepare::prepare(&opts).unwrap();
+        let skipped: usize = report
+            .splits
+            .values()
+            .map(|r| r.skip_counts.values().sum::<usize>())
+            .sum();
+        assert_eq!(skipped, 0, "{category}: shapes skipped");
+        let splits: Vec<_> = fit_data::partnet::Split::ALL
+            .iter()
+            .map(|&s| fit_data::prepared::Dataset::load(&prep, s).unwrap())
+            .collect();
+        let r = fit_data::stats::realism(&splits);
+        assert_eq!(r.items, 40);
+        assert!(
+            (3.0..=20.0).contains(&r.parts[2]) && r.parts[3] <= 20.0,
+            "{category}: {r:?}"
+        );
+        assert!(r.identical_share > 0.4, "{category}: {r:?}");
+        // No exact mirror images: every item's residual is above an exact mirror's (0).
+        let exact = splits
+            .iter()
+            .flat_map(|d| &d.manifest.shapes)
+            .filter(|s| s.sym_residual < 1e-6)
+            .count();
+        assert_eq!(exact, 0, "{category}: exact mirror images");
+        if category != "storage" {
+            assert!(r.oblique_share > 0.15, "{category}: {r:?}");
+        }
+    }
+    let err = fit_data::synth::generate_with(
+        Generator::V2,
+        "lamp",
+        1,
+        0,
+        tmp.path(),
+        fit_data::axes::UpAxis::Y,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("generator v2"), "{err}");
+}

@@ -28,15 +28,24 @@ enum Command {
     Stats {
         /// Prepared folder.
         prep: PathBuf,
+        /// Instead of the per-split statistics: how much each folder looks like real
+        /// furniture (parts per item, identical parts, leaning and oblique members, aspect
+        /// ratios, mirror asymmetry), PREP first and these beside it, all splits pooled.
+        #[arg(long, num_args = 1.., value_name = "PREP")]
+        compare: Vec<PathBuf>,
     },
 }
 
 /// `fit-data synth`.
 #[derive(Args)]
 struct SynthArgs {
-    /// chair, table or lamp.
+    /// chair, table or lamp (generator v1); chair, table or storage (generator v2).
     #[arg(long)]
     category: String,
+    /// v1: the first generator (straight members, exact mirror images; every procedural table
+    /// of docs/results.md); v2: furniture closer to real flat-pack furniture (docs/data.md).
+    #[arg(long, default_value = "v1")]
+    generator: fit_data::synth::Generator,
     /// Number of shapes.
     #[arg(long, default_value_t = 100)]
     count: usize,
@@ -101,12 +110,14 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Synth(args) => synth(args),
         Command::Prepare(args) => prepare_folder(args),
-        Command::Stats { prep } => stats(&prep),
+        Command::Stats { prep, compare } if compare.is_empty() => stats(&prep),
+        Command::Stats { prep, compare } => realism(&prep, &compare),
     }
 }
 
 fn synth(a: SynthArgs) -> Result<()> {
-    let splits = fit_data::synth::generate_up(&a.category, a.count, a.seed, &a.out, a.up)?;
+    let splits =
+        fit_data::synth::generate_with(a.generator, &a.category, a.count, a.seed, &a.out, a.up)?;
     if let Some(png) = a.preview {
         let mut ids: Vec<String> = splits.iter().flatten().cloned().collect();
         ids.sort();
@@ -179,6 +190,24 @@ fn prepare_folder(a: PrepareArgs) -> Result<()> {
         report.classes,
         a.out.display()
     );
+    Ok(())
+}
+
+/// `fit-data stats PREP --compare OTHER…`: the realism statistics side by side.
+fn realism(prep: &std::path::Path, others: &[PathBuf]) -> Result<()> {
+    let mut columns = Vec::new();
+    for dir in std::iter::once(&prep.to_path_buf()).chain(others) {
+        let splits = Split::ALL
+            .iter()
+            .map(|&split| {
+                Dataset::load(dir, split).with_context(|| {
+                    format!("loading the {} split of {}", split.name(), dir.display())
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        columns.push((dir.display().to_string(), fit_data::stats::realism(&splits)));
+    }
+    print!("{}", fit_data::stats::render_realism(&columns));
     Ok(())
 }
 

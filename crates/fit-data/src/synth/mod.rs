@@ -11,6 +11,7 @@ pub mod chair;
 pub mod lamp;
 pub mod primitives;
 pub mod table;
+pub mod v2;
 
 use std::path::Path;
 
@@ -20,8 +21,68 @@ use rayon::prelude::*;
 
 use crate::{DataError, Result};
 
-/// The categories the generator knows.
+/// The categories the first generator knows.
 pub const CATEGORIES: [&str; 3] = ["chair", "table", "lamp"];
+
+/// Which generator builds the shapes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Generator {
+    /// The first generator (chairs, tables, lamps: straight members, exact mirror images),
+    /// byte-identical to the one every procedural table of `docs/results.md` was made with.
+    #[default]
+    V1,
+    /// The second generator ([`v2`]): furniture closer to real flat-pack furniture (chairs,
+    /// tables, storage), compared with real models in `docs/data.md`.
+    V2,
+}
+
+impl Generator {
+    /// The categories this generator knows.
+    pub fn categories(self) -> &'static [&'static str] {
+        match self {
+            Generator::V1 => &CATEGORIES,
+            Generator::V2 => &v2::CATEGORIES,
+        }
+    }
+}
+
+impl std::str::FromStr for Generator {
+    type Err = DataError;
+    fn from_str(s: &str) -> Result<Generator> {
+        match s {
+            "v1" => Ok(Generator::V1),
+            "v2" => Ok(Generator::V2),
+            other => Err(DataError::Invalid(format!(
+                "unknown generator '{other}' (expected v1 or v2)"
+            ))),
+        }
+    }
+}
+
+/// Builds shape number `index` of `category` for `seed` with `generator` (deterministic).
+pub fn build_with(
+    generator: Generator,
+    category: &str,
+    index: usize,
+    seed: u64,
+) -> Result<builder::Spec> {
+    if generator == Generator::V1 {
+        return build(category, index, seed);
+    }
+    let h = crate::prepare::stable_hash(&[
+        b"synth-v2",
+        category.as_bytes(),
+        &seed.to_le_bytes(),
+        &(index as u64).to_le_bytes(),
+    ]);
+    let mut rng = ChaCha8Rng::seed_from_u64(h);
+    v2::build(category, &mut rng, crate::MAX_PARTS).ok_or_else(|| {
+        DataError::Invalid(format!(
+            "unknown category '{category}' for generator v2 (expected one of {})",
+            v2::CATEGORIES.join(", ")
+        ))
+    })
+}
 
 /// Builds shape number `index` of `category` for `seed` (deterministic).
 pub fn build(category: &str, index: usize, seed: u64) -> Result<builder::Spec> {
@@ -45,10 +106,13 @@ pub fn build(category: &str, index: usize, seed: u64) -> Result<builder::Spec> {
 
 /// PartNet-style numeric annotation id of shape `index` (category prefix 1/2/3).
 pub fn anno_id(category: &str, index: usize) -> String {
-    let prefix = CATEGORIES
-        .iter()
-        .position(|c| *c == category)
-        .map_or(9, |p| p + 1);
+    let prefix = match category {
+        "storage" => 4,
+        _ => CATEGORIES
+            .iter()
+            .position(|c| *c == category)
+            .map_or(9, |p| p + 1),
+    };
     format!("{prefix}{index:05}")
 }
 
@@ -68,11 +132,28 @@ pub fn generate_up(
     out: &Path,
     up: crate::axes::UpAxis,
 ) -> Result<[Vec<String>; 3]> {
+    generate_with(Generator::V1, category, count, seed, out, up)
+}
+
+/// [`generate_up`] with the shapes of `generator`.
+pub fn generate_with(
+    generator: Generator,
+    category: &str,
+    count: usize,
+    seed: u64,
+    out: &Path,
+    up: crate::axes::UpAxis,
+) -> Result<[Vec<String>; 3]> {
     let category = category.to_lowercase();
-    if !CATEGORIES.contains(&category.as_str()) {
+    let known = generator.categories();
+    if !known.contains(&category.as_str()) {
         return Err(DataError::Invalid(format!(
-            "unknown category '{category}' (expected one of {})",
-            CATEGORIES.join(", ")
+            "unknown category '{category}' for generator {} (expected one of {})",
+            match generator {
+                Generator::V1 => "v1",
+                Generator::V2 => "v2",
+            },
+            known.join(", ")
         )));
     }
     if count > 99_999 {
@@ -85,7 +166,7 @@ pub fn generate_up(
             out,
             &anno_id(&category, i),
             &category,
-            build(&category, i, seed)?,
+            build_with(generator, &category, i, seed)?,
             up,
         )
     })?;
