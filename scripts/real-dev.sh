@@ -7,8 +7,10 @@
 #   REAL_DEV=DIR        the real furniture (default ../shared/real-dev)
 #   REAL_DEV_OUT=DIR    prepared parts and tables (default runs/real-dev)
 # Each run is evaluated on the category it was trained on (its prepared data's manifest),
-# the real furniture prepared with the run's own point count. Tables: OUT/RUNNAME/ and
-# OUT/random-CATEGORY/ (fit-eval's table1-test.{json,csv}, with 95 % intervals over samples).
+# the real furniture prepared with the run's own point count. Tables: OUT/NAME/ (NAME the run's
+# path without runs/, slashes as dashes: runs/v2/chair/s0 → v2-chair-s0) and
+# OUT/random-CATEGORY-POINTS/ (fit-eval's table1-test.{json,csv}, with 95 % intervals over
+# samples, and samples.jsonl, one line a sample); scripts/real_dev_report.py pools them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 real="${REAL_DEV:-../shared/real-dev}"
@@ -30,11 +32,14 @@ for run in "$@"; do
     dev="$out/prep-$category-$points"
     "$bin/fit-data" prepare --partnet "$real" --category "$category" --out "$dev" --points "$points" \
         --quiet >/dev/null
-    name=$(basename "$run")
+    # runs/v2/chair/given-s0 → v2-chair-given-s0
+    name=$(echo "${run%/}" | sed 's#^runs/##; s#/#-#g')
     "$bin/fit-eval" --quiet --checkpoint "$run" --prep "$dev" --split test --k 1,2 \
-        --toolkit original,blended --out "$out/$name" --force
-    if [ ! -f "$out/random-$category-$points/table1-test.json" ]; then
+        --toolkit original,blended --out "$out/$name" --force \
+        --dump-predictions "$out/$name/samples.jsonl"
+    if [ ! -f "$out/random-$category-$points/samples.jsonl" ]; then
         "$bin/fit-eval" --quiet --config "$run/config.toml" --baseline random --prep "$dev" \
-            --split test --k 1,2 --toolkit original,blended --out "$out/random-$category-$points" --force
+            --split test --k 1,2 --toolkit original,blended --out "$out/random-$category-$points" \
+            --force --dump-predictions "$out/random-$category-$points/samples.jsonl"
     fi
 done

@@ -41,6 +41,15 @@ pub enum DataError {
         /// What is wrong.
         message: String,
     },
+    /// A mesh file of another format (STL, PLY, glTF) that its reader rejects, or that uses
+    /// a feature this project does not read (Draco or meshopt compression).
+    #[error("{}: {message}", path.display())]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// An invalid argument or configuration value.
     #[error("{0}")]
     Invalid(String),

@@ -32,6 +32,7 @@ pub mod cli;
 pub mod error;
 pub mod frame;
 pub mod geometry;
+pub mod import;
 pub mod io;
 pub mod mesh;
 pub mod nn;

@@ -46,7 +46,12 @@ pub fn equivalence_classes<K: PartialEq>(keys: &[K], extents: &[[f32; 3]], tol: 
 /// the same board, up to holes or tessellation, stay under 0.011; the first different shapes
 /// are at 0.035 (a table's two rails of one box, one 37 % less surface) and a drawer's front
 /// against its sides at 0.096–0.114.
+/// Clouds of fewer points than [`EQUIVALENCE_REFERENCE_POINTS`] have more sampling noise
+/// (about 1/N): the bound grows in proportion for them.
 pub const DEFAULT_EQUIVALENCE_CHAMFER: f32 = 0.02;
+
+/// The point count [`DEFAULT_EQUIVALENCE_CHAMFER`] was measured at.
+pub const EQUIVALENCE_REFERENCE_POINTS: usize = 256;
 
 /// Axes thinner than this share of a part's longest extent are scaled as if they were this
 /// thick, so a flat panel's noise across its thickness is not magnified without bound.
@@ -104,8 +109,9 @@ pub fn canonical_chamfer(a: &[Point], b: &[Point]) -> f64 {
 /// (labels play no part: real furniture is mostly unlabelled, and a seat and a back of one size
 /// are different parts): two parts are identical when their canonical extents agree within
 /// `tol` on every axis ([`same_geometry`]) and their [`canonical_chamfer`] is at most
-/// `chamfer_tol`. Greedy: each part joins the first class whose first member it matches.
-/// Classes are numbered 0.. in order of first appearance.
+/// `chamfer_tol` (times `EQUIVALENCE_REFERENCE_POINTS / N` for clouds of N < 256 points,
+/// whose sampling noise is larger). Greedy: each part joins the first class whose first member
+/// it matches. Classes are numbered 0.. in order of first appearance.
 pub fn geometric_classes(clouds: &[Vec<Point>], tol: f32, chamfer_tol: f32) -> Vec<usize> {
     let extents: Vec<[f32; 3]> = clouds
         .iter()
@@ -115,8 +121,10 @@ pub fn geometric_classes(clouds: &[Vec<Point>], tol: f32, chamfer_tol: f32) -> V
     let mut class = Vec::with_capacity(clouds.len());
     for i in 0..clouds.len() {
         let same = |&r: &usize| {
+            let n = clouds[r].len().min(clouds[i].len()).max(1);
+            let noise = (EQUIVALENCE_REFERENCE_POINTS as f64 / n as f64).max(1.0);
             same_geometry(&extents[r], &extents[i], tol)
-                && canonical_chamfer(&clouds[r], &clouds[i]) <= chamfer_tol as f64
+                && canonical_chamfer(&clouds[r], &clouds[i]) <= chamfer_tol as f64 * noise
         };
         match reps.iter().position(same) {
             Some(c) => class.push(c),

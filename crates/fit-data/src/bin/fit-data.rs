@@ -24,6 +24,9 @@ enum Command {
     Synth(SynthArgs),
     /// Prepare a PartNet-layout folder: sampled, canonicalised parts as .npz per shape.
     Prepare(PrepareArgs),
+    /// Turn real furniture (a folder per item of part meshes, or a file per item whose
+    /// objects / nodes are the parts: OBJ, STL, PLY, glTF/GLB) into PartNet's layout.
+    Import(ImportArgs),
     /// Print statistics of a prepared folder.
     Stats {
         /// Prepared folder.
@@ -63,6 +66,40 @@ struct SynthArgs {
     /// convention (train on y).
     #[arg(long, default_value = "y")]
     up: fit_data::axes::UpAxis,
+}
+
+/// `fit-data import`.
+#[derive(Args)]
+struct ImportArgs {
+    /// The items: DIR/ITEM/ folders (one file whose objects or nodes are the parts, or one
+    /// file a part) or DIR/ITEM.EXT files (objects or nodes are the parts).
+    #[arg(long)]
+    input: PathBuf,
+    /// The category written (chair, table, storage, …; PartNet's spelling in the files).
+    #[arg(long)]
+    category: String,
+    /// The PartNet-layout folder to write (then: fit-data prepare --partnet OUT).
+    #[arg(long)]
+    out: PathBuf,
+    /// The files' up axis: y, -y, z, -z, x, -x (glTF is Y-up by its specification).
+    #[arg(long, default_value = "y")]
+    up: fit_data::axes::UpAxis,
+    /// The files' length unit: m, dm, cm, mm, in, ft or metres per unit (glTF is metres).
+    #[arg(long, default_value = "m")]
+    unit: String,
+    /// Items with more parts are skipped.
+    #[arg(long, default_value_t = fit_data::MAX_PARTS)]
+    max_parts: usize,
+    /// Parts with more triangles are skipped (with their item).
+    #[arg(long, default_value_t = 1_000_000)]
+    max_faces: usize,
+    /// test: every item in the test split (real furniture to evaluate on); auto: a seeded
+    /// 70/20/10 split.
+    #[arg(long, default_value = "test")]
+    split: String,
+    /// Replace items already in OUT.
+    #[arg(long)]
+    force: bool,
 }
 
 /// `fit-data prepare`.
@@ -110,6 +147,7 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Synth(args) => synth(args),
         Command::Prepare(args) => prepare_folder(args),
+        Command::Import(args) => import(args),
         Command::Stats { prep, compare } if compare.is_empty() => stats(&prep),
         Command::Stats { prep, compare } => realism(&prep, &compare),
     }
@@ -189,6 +227,46 @@ fn prepare_folder(a: PrepareArgs) -> Result<()> {
         "{} semantic classes; output in {}",
         report.classes,
         a.out.display()
+    );
+    Ok(())
+}
+
+fn import(a: ImportArgs) -> Result<()> {
+    use fit_data::import::{ImportOptions, ImportSplit, import, unit_in_metres};
+    let split = match a.split.as_str() {
+        "test" => ImportSplit::Test,
+        "auto" => ImportSplit::Auto,
+        other => anyhow::bail!("--split {other}: expected test or auto"),
+    };
+    let opts = ImportOptions {
+        up: a.up,
+        metres_per_unit: unit_in_metres(&a.unit)?,
+        max_parts: a.max_parts,
+        max_faces: a.max_faces,
+        split,
+        force: a.force,
+        ..ImportOptions::new(&a.input, &a.category, &a.out)
+    };
+    let report = import(&opts)?;
+    for s in &report.skipped {
+        eprintln!("skipped ({}): {}", s.reason, s.detail);
+    }
+    let counts: Vec<String> = report
+        .skip_counts()
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    let parts: usize = report.items.iter().map(|(_, p)| p).sum();
+    println!(
+        "imported {} items ({parts} parts) into {}; skipped {}{}",
+        report.items.len(),
+        a.out.display(),
+        report.skipped.len(),
+        if counts.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", counts.join(", "))
+        }
     );
     Ok(())
 }

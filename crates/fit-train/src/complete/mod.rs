@@ -19,7 +19,8 @@ use fit_data::axes::UpAxis;
 use crate::error::{Error, Result};
 use fit_data::canonical::Normalisation;
 use fit_data::geometry::{Pose, to_point, to_vec};
-use fit_data::mesh::{TriMesh, load_obj_objects};
+use fit_data::import::readers::{EXTENSIONS, MeshFormat, read_parts};
+use fit_data::mesh::TriMesh;
 use fit_data::prepare::prepare_meshes_with;
 use fit_data::prepared::PrepareSettings;
 use fit_data::toolkit::{Candidate, Sample};
@@ -105,15 +106,23 @@ fn read_objects(path: &Path) -> Result<Vec<(String, TriMesh)>> {
     if !path.is_file() {
         return Err(problem(path, "no such file".into()));
     }
+    let format = MeshFormat::of(path);
+    if format.is_none() {
+        return Err(problem(
+            path,
+            format!("not a mesh file fit-complete reads ({EXTENSIONS})"),
+        ));
+    }
     // tobj keeps only vertices that faces use, so a part without faces would silently vanish:
     // look for one in the text first.
-    if let Some(name) = std::fs::read(path)
-        .ok()
-        .and_then(|b| faceless_object(&String::from_utf8_lossy(&b)))
+    if format == Some(MeshFormat::Obj)
+        && let Some(name) = std::fs::read(path)
+            .ok()
+            .and_then(|b| faceless_object(&String::from_utf8_lossy(&b)))
     {
         return Err(problem(path, format!("part '{name}' has no faces")));
     }
-    let objects = load_obj_objects(path)?;
+    let objects = read_parts(path)?;
     let objects: Vec<_> = objects
         .into_iter()
         .filter(|(_, m)| !m.vertices.is_empty() || !m.faces.is_empty())
@@ -121,7 +130,8 @@ fn read_objects(path: &Path) -> Result<Vec<(String, TriMesh)>> {
     if objects.is_empty() {
         return Err(problem(
             path,
-            "no parts: not an OBJ file with faces, or empty (expected one `o` or `g` per part)"
+            "no parts: no faces, or empty (expected one OBJ `o` or `g`, or one glTF mesh node, \
+             per part)"
                 .into(),
         ));
     }
@@ -150,7 +160,8 @@ fn faceless_object(text: &str) -> Option<String> {
     check(&name, verts, faces)
 }
 
-/// Reads the incomplete assembly: one OBJ object or group per part, at most [`MAX_PARTS`].
+/// Reads the incomplete assembly: one OBJ object or group, or one glTF mesh node, per part, at
+/// most [`MAX_PARTS`] (the readers of `fit-data import`).
 pub fn read_assembly(path: &Path) -> Result<Vec<Part>> {
     let parts = checked(path, read_objects(path)?)?;
     if parts.len() > MAX_PARTS {
@@ -165,8 +176,9 @@ pub fn read_assembly(path: &Path) -> Result<Vec<Part>> {
     Ok(parts)
 }
 
-/// Reads the toolkit: one OBJ with one object or group per part, or a folder of OBJ files
-/// with one part each (all objects of a file merged, named by the file).
+/// Reads the toolkit: one file with one object (OBJ) or mesh node (glTF) per part, or a folder
+/// of mesh files (OBJ, STL, PLY, glTF) with one part each (all objects of a file merged, named
+/// by the file).
 pub fn read_toolkit(path: &Path) -> Result<Vec<Part>> {
     if !path.is_dir() {
         return checked(path, read_objects(path)?);
@@ -175,11 +187,14 @@ pub fn read_toolkit(path: &Path) -> Result<Vec<Part>> {
         .map_err(|e| problem(path, e.to_string()))?
         .flatten()
         .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("obj")))
+        .filter(|p| MeshFormat::of(p).is_some())
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(problem(path, "no .obj files in this folder".into()));
+        return Err(problem(
+            path,
+            format!("no mesh files ({EXTENSIONS}) in this folder"),
+        ));
     }
     let mut parts = Vec::with_capacity(files.len());
     for f in files {
