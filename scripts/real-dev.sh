@@ -5,7 +5,8 @@
 #
 # Usage: scripts/real-dev.sh RUN [RUN …]      (each RUN a fit-train run folder)
 #   REAL_DEV=DIR        the real furniture (default ../shared/real-dev)
-#   REAL_DEV_OUT=DIR    prepared parts and tables (default runs/real-dev)
+#   REAL_DEV_OUT=DIR    prepared parts and tables (default runs/NAME, NAME the real folder's
+#                       name: runs/real-dev for the default)
 # Each run is evaluated on the category it was trained on (its prepared data's manifest),
 # the real furniture prepared with the run's own point count. Tables: OUT/NAME/ (NAME the run's
 # path without runs/, slashes as dashes: runs/v2/chair/s0 → v2-chair-s0) and
@@ -14,7 +15,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 real="${REAL_DEV:-../shared/real-dev}"
-out="${REAL_DEV_OUT:-runs/real-dev}"
+out="${REAL_DEV_OUT:-runs/$(basename "$real")}"
 bin=target/release
 [ $# -ge 1 ] || { echo "usage: scripts/real-dev.sh RUN [RUN …]" >&2; exit 2; }
 [ -d "$real" ] || { echo "real-dev.sh: no folder $real (set REAL_DEV=DIR)" >&2; exit 1; }

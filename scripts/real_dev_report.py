@@ -18,6 +18,7 @@ draw. Standard library only.
 import argparse
 import json
 import math
+import os
 import statistics
 import sys
 from pathlib import Path
@@ -63,6 +64,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--real-dev-out", default="runs/real-dev")
     ap.add_argument("--title", default="")
+    ap.add_argument("--out", help="write the table here (with a line naming the command, "
+                    "commit, date and machine) instead of printing it")
     ap.add_argument("groups", nargs="+", help="CATEGORY=RUN[,RUN...]")
     a = ap.parse_args()
     root = Path(a.real_dev_out)
@@ -82,6 +85,8 @@ def main():
             sys.exit(f"real_dev_report.py: no {root}/random-{cat}-*/samples.jsonl")
         cats.append((cat, seeds, load(randoms[0])))
     n_seeds = {len(s) for _, s, _ in cats}
+    lines = []
+    print = lines.append  # noqa: A001 (the table's lines, printed or written at the end)
     if a.title:
         print(f"{a.title}\n")
     print("| category | items | k | toolkit | samples | MA ↑ | PA ↑ | CA ↑ | random MA | random PA |")
@@ -104,6 +109,33 @@ def main():
                     + " | ".join(cells)
                     + f" | {cell(r, 'ma')} | {cell(r, 'pa')} |"
                 )
+    text = "\n".join(lines) + "\n"
+    if not a.out:
+        sys.stdout.write(text)
+        return
+    import datetime
+    import platform
+    import subprocess
+
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True).stdout.strip() or "unknown"
+    cpu = "unknown CPU"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    cmd = "scripts/real_dev_report.py " + " ".join(a.groups)
+    meta = (f"`{cmd}` at `{commit}`, {datetime.date.today().isoformat()}, {cpu} "
+            f"({os.cpu_count()} cores, {platform.system()}); the runs' evaluations by "
+            "`scripts/real-dev.sh`.\n\n")
+    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(a.out).with_suffix(".tmp")
+    tmp.write_text(meta + text)
+    tmp.replace(a.out)
+    sys.stderr.write(f"wrote {a.out}\n")
 
 
 if __name__ == "__main__":

@@ -21,6 +21,9 @@ The template is Markdown with these directives:
                         default form); nothing is made up.
   @rows DIR             the same table without the meta line, for results not made by
                         table.sh (the template's text gives their commands)
+  @include FILE         (a line of its own) the Markdown FILE (a results/ path) as it is, for
+                        tables other scripts write (scripts/real_dev_report.py --out), or a
+                        line saying it has not been made
   @figure FILE CAPTION  (a line of its own) the image FILE (a results/ path) with CAPTION,
                         linked from OUT's folder, or a line saying it has not been made
   {{DIR|RUN|K|GROUP|METRIC}}
@@ -170,6 +173,12 @@ def render(template, out_dir):
         if line.startswith("@figure "):
             words = line.split(maxsplit=2)[1:]
             out.extend(figure(words[0], words[1] if len(words) > 1 else words[0], out_dir))
+        elif line.startswith("@include "):
+            path = ROOT / line.split(maxsplit=1)[1].strip()
+            if path.is_file():
+                out.extend(path.read_text().rstrip("\n").splitlines())
+            else:
+                out.append(f"*Not made yet:* no `{path.relative_to(ROOT)}`.")
         elif line.startswith("@rows "):
             out.extend(rows_table(line.split(maxsplit=1)[1].strip()))
         elif line.startswith("@table "):

@@ -116,6 +116,22 @@ pub struct PrepareOptions {
     pub progress: bool,
 }
 
+impl PrepareOptions {
+    /// Preparing `category` of the PartNet-layout folder `partnet` into `out` with the
+    /// defaults of `fit-data prepare` (its split files, no progress bar).
+    pub fn new(partnet: &Path, category: &str, out: &Path) -> PrepareOptions {
+        PrepareOptions {
+            partnet: partnet.to_path_buf(),
+            category: category.to_string(),
+            out: out.to_path_buf(),
+            split_dir: None,
+            settings: PrepareSettings::defaults(),
+            force: false,
+            progress: false,
+        }
+    }
+}
+
 impl PrepareSettings {
     /// The defaults of `fit-data prepare`.
     pub fn defaults() -> PrepareSettings {

@@ -301,19 +301,10 @@ fn import_writes_partnet_layout_that_prepares_and_skips_bad_items_with_reasons()
     import(&opts).unwrap();
     // PartNet's layout: prepare finds the split files and the items.
     let prep = tmp.path().join("prep");
-    let mut settings = fit_data::prepared::PrepareSettings::defaults();
-    settings.points_per_part = 64;
-    settings.dense_points = 640;
-    let rep = fit_data::prepare::prepare(&fit_data::prepare::PrepareOptions {
-        partnet: out.clone(),
-        category: "table".into(),
-        out: prep.clone(),
-        split_dir: None,
-        settings,
-        force: false,
-        progress: false,
-    })
-    .unwrap();
+    let mut opts = fit_data::prepare::PrepareOptions::new(&out, "table", &prep);
+    opts.settings.points_per_part = 64;
+    opts.settings.dense_points = 640;
+    let rep = fit_data::prepare::prepare(&opts).unwrap();
     assert!(
         rep.split_source.starts_with("split files"),
         "{}",

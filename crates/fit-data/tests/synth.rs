@@ -206,18 +206,9 @@ fn the_second_generator_makes_real_looking_furniture() {
             "{category}: not deterministic"
         );
         let prep = tmp.path().join(format!("{category}-prep"));
-        let mut settings = fit_data::prepared::PrepareSettings::defaults();
-        settings.points_per_part = 128;
-        settings.dense_points = 1280;
-        let opts = fit_data::prepare::PrepareOptions {
-            partnet: pn.clone(),
-            category: category.to_string(),
-            out: prep.clone(),
-            split_dir: None,
-            settings,
-            force: false,
-            progress: false,
-        };
+        let mut opts = fit_data::prepare::PrepareOptions::new(&pn, category, &prep);
+        opts.settings.points_per_part = 128;
+        opts.settings.dense_points = 1280;
         let report = fit_data::prepare::prepare(&opts).unwrap();
         let skipped: usize = report
             .splits

@@ -102,6 +102,8 @@ pub fn train(
     let Some(device) = devices.first() else {
         fail!(Training, "no device to train on")
     };
+    // Held to the end of the run: another training of this folder stops at once.
+    let _lock = crate::train::lock::RunLock::acquire(&out)?;
     let RunStart {
         train_data,
         val_data,

@@ -12,6 +12,7 @@
 pub mod checkpoint;
 pub mod engine;
 pub mod loader;
+pub mod lock;
 pub(crate) mod progress;
 pub mod run_log;
 pub(crate) mod run_metrics;

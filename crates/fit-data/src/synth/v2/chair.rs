@@ -49,13 +49,7 @@ pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
         );
     }
     let under = h - t;
-    let lw = u(rng, 0.012, 0.028);
-    let taper = if rng.random_bool(0.5) {
-        u(rng, 0.5, 0.9)
-    } else {
-        1.0
-    };
-    let round = rng.random_bool(0.35);
+    let (lw, taper, round) = super::leg_style(rng, 0.012, 0.028);
     let inset = u(rng, 0.0, 0.04);
     let (x, z) = (w / 2.0 - inset - lw, d / 2.0 - inset - lw);
     // Splay (feet outwards) and rake (back feet backwards, front feet forwards).
@@ -77,21 +71,24 @@ pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
         0.0
     };
     let top_y = under + EMBED;
-    let corners = [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)];
-    let tops: Vec<[f64; 3]> = corners
-        .iter()
-        .map(|&(sx, sz)| [sx * x, top_y, sz * z])
-        .collect();
-    let feet: Vec<[f64; 3]> = corners
-        .iter()
-        .map(|&(sx, sz)| {
-            let rake = if sz < 0.0 { rake_back } else { rake_front };
-            [sx * (x + splay), 0.0, sz * (z + rake)]
-        })
-        .collect();
+    let corners = super::CORNERS;
+    let (tops, feet) = super::corner_legs(x, z, top_y, splay, rake_back, rake_front);
     let back_h = u(rng, 0.28, 0.50);
     let back_angle = u(rng, 4.0, 20.0);
     let back_z = -d / 2.0 + lw;
+    // The seat's back, the same for every style that has one.
+    let add_back = |rng: &mut _, parts: &mut Parts| {
+        back(
+            rng,
+            parts,
+            w,
+            back_z,
+            top_y - t / 2.0,
+            back_h,
+            back_angle,
+            lw,
+        )
+    };
     let style = if stool { 9 } else { style * 5 / 85 };
     match style {
         // Four separate legs; back below.
@@ -133,16 +130,7 @@ pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
                     );
                 }
             } else {
-                back(
-                    rng,
-                    &mut parts,
-                    w,
-                    back_z,
-                    top_y - t / 2.0,
-                    back_h,
-                    back_angle,
-                    lw,
-                );
+                add_back(rng, &mut parts);
             }
             aprons_and_stretchers(rng, &mut parts, &tops, &feet, under, lw);
             if rng.random_bool(0.25) {
@@ -180,16 +168,7 @@ pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
                 };
                 parts.add("leg_frame", frame);
             }
-            back(
-                rng,
-                &mut parts,
-                w,
-                back_z,
-                top_y - t / 2.0,
-                back_h,
-                back_angle,
-                lw,
-            );
+            add_back(rng, &mut parts);
             if rng.random_bool(0.6) {
                 let y = u(rng, 0.08, 0.2);
                 parts.add(
@@ -255,16 +234,7 @@ pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
                         rail(-1.0, ry),
                     ]),
                 );
-                back(
-                    rng,
-                    &mut parts,
-                    w,
-                    back_z,
-                    top_y - t / 2.0,
-                    back_h,
-                    back_angle,
-                    lw,
-                );
+                add_back(rng, &mut parts);
             }
             if rng.random_bool(0.5) {
                 let y = if rng.random_bool(0.5) { ry } else { top_y - lw };
@@ -300,16 +270,7 @@ pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
                     ),
                 );
             }
-            back(
-                rng,
-                &mut parts,
-                w,
-                back_z,
-                top_y - t / 2.0,
-                back_h,
-                back_angle,
-                lw,
-            );
+            add_back(rng, &mut parts);
             if rng.random_bool(0.6) {
                 let rh = u(rng, 0.04, 0.1);
                 parts.add(

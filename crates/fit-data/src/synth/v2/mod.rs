@@ -42,6 +42,45 @@ pub fn u(rng: &mut impl Rng, lo: f64, hi: f64) -> f64 {
     rng.random_range(lo..hi)
 }
 
+/// The four corners' signs `(x, z)`: back left, back right, front left, front right.
+pub const CORNERS: [(f64, f64); 4] = [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)];
+
+/// Four legs' tops at `(±x, top_y, ±z)` ([`CORNERS`] order) and their feet on the floor, moved
+/// out by `splay` sideways, `back` backwards (back legs) and `front` forwards (front legs).
+pub fn corner_legs(
+    x: f64,
+    z: f64,
+    top_y: f64,
+    splay: f64,
+    back: f64,
+    front: f64,
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let tops = CORNERS
+        .iter()
+        .map(|&(sx, sz)| [sx * x, top_y, sz * z])
+        .collect();
+    let feet = CORNERS
+        .iter()
+        .map(|&(sx, sz)| {
+            let out = if sz < 0.0 { back } else { front };
+            [sx * (x + splay), 0.0, sz * (z + out)]
+        })
+        .collect();
+    (tops, feet)
+}
+
+/// One item's leg style: half-width in `[lo, hi)`, taper (foot over top half-width: 1, or in
+/// `[0.5, 0.9)` for half the items) and whether the legs are round (35 %).
+pub fn leg_style(rng: &mut impl Rng, lo: f64, hi: f64) -> (f64, f64, bool) {
+    let lw = u(rng, lo, hi);
+    let taper = if rng.random_bool(0.5) {
+        u(rng, 0.5, 0.9)
+    } else {
+        1.0
+    };
+    (lw, taper, rng.random_bool(0.35))
+}
+
 /// A straight member from `a` to `b` whose section tapers from half-width `wa` at `a` to `wb`
 /// at `b`: square (faces along the frame's axes as far as the direction allows) or round.
 pub fn member(a: [f64; 3], b: [f64; 3], wa: f64, wb: f64, round: bool) -> TriMesh {

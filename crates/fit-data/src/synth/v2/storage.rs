@@ -25,14 +25,7 @@ pub fn storage(rng: &mut impl Rng, max_parts: usize) -> Spec {
             let shelves = rng.random_range(0..=((h / 0.35) as usize).min(5));
             for k in 0..shelves {
                 let y = bt + inner * (k + 1) as f64 / (shelves + 1) as f64;
-                parts.add(
-                    "shelf",
-                    board(
-                        [w / 2.0 - bt, bt / 2.0, d / 2.0 - 0.01],
-                        [0.0, y, 0.005],
-                        id,
-                    ),
-                );
+                parts.add("shelf", inner_shelf(w, d, bt, y));
             }
             match closed {
                 // Doors over the front, one or two.
@@ -125,14 +118,7 @@ pub fn storage(rng: &mut impl Rng, max_parts: usize) -> Spec {
             }
             for r in 1..rows {
                 let y = bt + cell * r as f64;
-                parts.add(
-                    "shelf",
-                    board(
-                        [w / 2.0 - bt, bt / 2.0, d / 2.0 - 0.01],
-                        [0.0, y, 0.005],
-                        id,
-                    ),
-                );
+                parts.add("shelf", inner_shelf(w, d, bt, y));
             }
         }
         // A low TV unit, sometimes on legs.
@@ -205,6 +191,15 @@ pub fn storage(rng: &mut impl Rng, max_parts: usize) -> Spec {
         }
     }
     parts.finish("storage", rng, max_parts)
+}
+
+/// A shelf between a carcase's sides at height `y`, set back a little from the front.
+fn inner_shelf(w: f64, d: f64, bt: f64, y: f64) -> crate::mesh::TriMesh {
+    board(
+        [w / 2.0 - bt, bt / 2.0, d / 2.0 - 0.01],
+        [0.0, y, 0.005],
+        UnitQuaternion::identity(),
+    )
 }
 
 /// The carcase of a box-shaped piece standing `lift` above the floor: two sides, a top and a

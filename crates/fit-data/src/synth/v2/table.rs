@@ -33,13 +33,7 @@ pub fn table(rng: &mut impl Rng, max_parts: usize) -> Spec {
             board([w / 2.0, t / 2.0, d / 2.0], [0.0, h - t / 2.0, 0.0], id),
         );
     }
-    let lw = u(rng, 0.015, 0.04);
-    let taper = if rng.random_bool(0.5) {
-        u(rng, 0.5, 0.9)
-    } else {
-        1.0
-    };
-    let round_legs = rng.random_bool(0.35);
+    let (lw, taper, round_legs) = super::leg_style(rng, 0.015, 0.04);
     let top_y = under + EMBED;
     match style {
         // Four legs, splayed or straight, with aprons, a lower shelf or stretchers.
@@ -51,15 +45,7 @@ pub fn table(rng: &mut impl Rng, max_parts: usize) -> Spec {
             } else {
                 0.0
             };
-            let corners = [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)];
-            let tops: Vec<[f64; 3]> = corners
-                .iter()
-                .map(|&(sx, sz)| [sx * x, top_y, sz * z])
-                .collect();
-            let feet: Vec<[f64; 3]> = corners
-                .iter()
-                .map(|&(sx, sz)| [sx * (x + splay), 0.0, sz * (z + splay * d / w)])
-                .collect();
+            let (tops, feet) = super::corner_legs(x, z, top_y, splay, splay * d / w, splay * d / w);
             for (tp, ft) in tops.iter().zip(&feet) {
                 parts.add("leg", member(*ft, *tp, lw * taper, lw, round_legs));
             }
