@@ -98,6 +98,8 @@ fn write_glb(path: &Path, extensions: &[&str]) {
     let mut bin = Vec::new();
     pos.iter().for_each(|x| bin.extend(x.to_le_bytes()));
     idx.iter().for_each(|x| bin.extend(x.to_le_bytes()));
+    // A quarter turn about z: (x, y, z, w) = (0, 0, √½, √½).
+    let h = std::f64::consts::FRAC_1_SQRT_2;
     let json = serde_json::json!({
         "asset": {"version": "2.0"},
         "extensionsUsed": extensions,
@@ -107,7 +109,7 @@ fn write_glb(path: &Path, extensions: &[&str]) {
             {"name": "leg_a", "mesh": 0, "translation": [-1.0, 0.0, 0.0]},
             {"name": "leg_b", "mesh": 0, "translation": [1.0, 0.0, 0.0]},
             {"name": "frame", "matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,2,0,1], "children": [3]},
-            {"name": "top", "mesh": 1, "rotation": [0.0, 0.0, 0.7071068, 0.7071068]}
+            {"name": "top", "mesh": 1, "rotation": [0.0, 0.0, h, h]}
         ],
         "meshes": [
             {"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]},
@@ -128,10 +130,10 @@ fn write_glb(path: &Path, extensions: &[&str]) {
         "buffers": [{"byteLength": bin.len()}]
     });
     let mut j = serde_json::to_vec(&json).unwrap();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + j.len() + 8 + bin.len();

@@ -231,7 +231,7 @@ fn collect_nodes(
                     .collect(),
                 gltf::mesh::Mode::TriangleStrip => (2..indices.len())
                     .map(|k| {
-                        if k % 2 == 0 {
+                        if k.is_multiple_of(2) {
                             [indices[k - 2], indices[k - 1], indices[k]]
                         } else {
                             [indices[k - 1], indices[k - 2], indices[k]]
