@@ -64,6 +64,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--real-dev-out", default="runs/real-dev")
     ap.add_argument("--title", default="")
+    ap.add_argument("--no-random", action="store_true",
+                    help="no random-reference columns (for runs evaluated without one)")
     ap.add_argument("--out", help="write the table here (with a line naming the command, "
                     "commit, date and machine) instead of printing it")
     ap.add_argument("groups", nargs="+", help="CATEGORY=RUN[,RUN...]")
@@ -81,6 +83,9 @@ def main():
                 sys.exit(f"real_dev_report.py: {f} missing (run scripts/real-dev.sh on {run})")
             seeds.append(load(f))
         randoms = sorted(root.glob(f"random-{cat}-*/samples.jsonl"))
+        if a.no_random:
+            cats.append((cat, seeds, []))
+            continue
         if not randoms:
             sys.exit(f"real_dev_report.py: no {root}/random-{cat}-*/samples.jsonl")
         cats.append((cat, seeds, load(randoms[0])))
@@ -89,8 +94,12 @@ def main():
     print = lines.append  # noqa: A001 (the table's lines, printed or written at the end)
     if a.title:
         print(f"{a.title}\n")
-    print("| category | items | k | toolkit | samples | MA ↑ | PA ↑ | CA ↑ | random MA | random PA |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    if a.no_random:
+        print("| category | items | k | toolkit | samples | MA ↑ | PA ↑ | CA ↑ |")
+        print("|---|---|---|---|---|---|---|---|")
+    else:
+        print("| category | items | k | toolkit | samples | MA ↑ | PA ↑ | CA ↑ | random MA | random PA |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
     rows = [(c, s, r) for c, s, r in cats]
     if len(cats) > 1 and len(n_seeds) == 1:
         pooled = [sum((s[i] for _, s, _ in cats), []) for i in range(n_seeds.pop())]
@@ -104,11 +113,9 @@ def main():
                     continue
                 r = [[s for s in rnd if s["k"] == k and s["toolkit_kind"] == tk]]
                 cells = [cell(sel, m) for m, _ in METRICS]
-                print(
-                    f"| {cat} | {items} | {k} | {tk} | {len(sel[0])} | "
-                    + " | ".join(cells)
-                    + f" | {cell(r, 'ma')} | {cell(r, 'pa')} |"
-                )
+                if not a.no_random:
+                    cells += [cell(r, "ma"), cell(r, "pa")]
+                print(f"| {cat} | {items} | {k} | {tk} | {len(sel[0])} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     if not a.out:
         sys.stdout.write(text)

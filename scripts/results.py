@@ -116,7 +116,7 @@ def table(name, command=None):
         f"`{meta['config']}`, {meta['seeds']} seed{'s' if int(meta['seeds']) > 1 else ''}), "
         f"finished {meta['finished']}, {minutes:.0f} min in that call"
     )
-    # Tables made over several calls (variants reused from earlier sessions) also say what
+    # Tables made over several calls (variants reused from earlier calls) also say what
     # their variants took as they ran, and at which commits.
     if "variant_seconds" in meta:
         line += (

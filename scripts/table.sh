@@ -167,7 +167,7 @@ run_variant() {
     --table "$evaltable" --k "$ks" --toolkit "$toolkits" >/dev/null
   t1=$(date +%s)
   # The training's time is its epochs' own (metrics.csv), so that a run resumed over several
-  # sessions counts every epoch once and a wait between them not at all.
+  # calls counts every epoch once and a wait between them not at all.
   train_seconds=$(awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "seconds") c = i; next }
     c { s += $c } END { printf "%d", s + 0.5 }' "$trained/metrics.csv")
   echo "== $name: $train_seconds s of training, $(( t1 - t0 )) s of evaluation" >&2
@@ -176,7 +176,7 @@ run_variant() {
     "$(date -u +%FT%TZ)" "$twin_of" > "$run/variant.json.tmp"
   mv "$run/variant.json.tmp" "$run/variant.json"
   # Kept at once (metrics.csv, config.toml, variant.json, eval/table1-test.*), so that a table
-  # whose session ends half-way continues from its finished variants even when runs/ is gone.
+  # whose call ends half-way continues from its finished variants even when runs/ is gone.
   if [ -n "$kept" ]; then
     python3 scripts/results.py --keep "$run" "$kept/$name" >&2
     python3 scripts/results.py --keep "$run/eval" "$kept/$name/eval" >&2
@@ -208,7 +208,7 @@ for v in "${expanded[@]}"; do
   if [ -n "$only" ] && ! [[ ",$only," == *",${name%-seed*},"* || ",$only," == *",$name,"* ]]; then wanted=0; fi
   run="$dir/$name"
   # A variant that --only leaves out is neither trained nor evaluated, but joins the table
-  # when it finished earlier (a table grows by whole variants across sessions).
+  # when it finished earlier (a table grows by whole variants across calls).
   reuse=0
   [ "$force" = 0 ] || [ "$wanted" = 0 ] && reuse=1
   if [ "$reuse" = 1 ] && [ -f "$run/eval/table$evaltable-test.json" ]; then
@@ -217,7 +217,7 @@ for v in "${expanded[@]}"; do
     continue
   fi
   if [ "$reuse" = 1 ] && [ -n "$kept" ] && [ -f "$kept/$name/eval/table$evaltable-test.json" ]; then
-    echo "== $name: finished in an earlier session, its evaluation reused from $kept/$name" >&2
+    echo "== $name: finished in an earlier call, its evaluation reused from $kept/$name" >&2
     runs+=("$kept/$name")
     continue
   fi

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""PyTorch twin of the FiT train step that `fit-train --bench-step` times (issue 7).
+"""PyTorch twin of the FiT train step that `fit-train --bench-step` times.
 
 Same architecture, sizes and loss terms as crates/fit-model, written the way a PyTorch user
 would, so the two can be compared on one machine:

@@ -1,4 +1,4 @@
-//! Each ablation switch of issue 8 / the paper's Tables 4–7 and Fig. 3(a) does what it claims.
+//! Each ablation switch of the paper's Tables 4–7 and Fig. 3(a) does what it claims.
 
 use burn::module::Module;
 use burn::prelude::*;

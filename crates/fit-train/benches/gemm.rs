@@ -1,5 +1,5 @@
-//! The machine's floating-point limit and `gemm`'s rate at this model's matrix shapes (issue 17,
-//! item 2: "if a Burn limitation is the cause, measure it in isolation").
+//! The machine's floating-point limit and `gemm`'s rate at this model's matrix shapes: when
+//! a step is slower than a target, whether the matrix kernels are the limit, measured alone.
 //!
 //! Two groups, each reporting FLOP/s as criterion's element throughput (`Gelem/s` = GFLOP/s):
 //!

@@ -1,4 +1,4 @@
-//! Model benchmarks at the paper's sizes (issue 7): part-level and shape-level Chamfer
+//! Model benchmarks at the paper's sizes: part-level and shape-level Chamfer
 //! (forward, and forward + backward; and the host-side part Chamfer of the metrics), PointNet
 //! forward, the whole train step, and evaluation throughput (assemblies/s, k = 1, original
 //! toolkit, scores and metrics included); and, in isolation, what a new tensor costs on the
