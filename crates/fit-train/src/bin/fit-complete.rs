@@ -138,12 +138,15 @@ fn write_outputs(
         completion: done,
     };
     fit_data::io::write_json(&cli.out.join("completion.json"), &report)?;
+    // Drawn in the training frame, so the user's up axis is up in the picture whatever axis
+    // their files use (the renderer's view is +Y up).
+    let upright = |m: &TriMesh| m.map_vertices(|v| cli.up.to_training(v));
     let png = picture(
-        &given.iter().map(|p| p.mesh.clone()).collect::<Vec<_>>(),
+        &given.iter().map(|p| upright(&p.mesh)).collect::<Vec<_>>(),
         &done
             .chosen
             .iter()
-            .map(|c| c.placed.clone())
+            .map(|c| upright(&c.placed))
             .collect::<Vec<_>>(),
     );
     let png_path = cli.out.join("completion.png");
