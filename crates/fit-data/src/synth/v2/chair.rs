@@ -18,6 +18,26 @@ fn along(top: [f64; 3], foot: [f64; 3], y: f64) -> [f64; 3] {
     ]
 }
 
+/// A member of half-width `w` between legs `a` and `b` (their lines from top to foot) at
+/// height `y`: a rail, an apron, a stretcher.
+fn between(
+    tops: &[[f64; 3]],
+    feet: &[[f64; 3]],
+    a: usize,
+    b: usize,
+    y: f64,
+    w: f64,
+    round: bool,
+) -> crate::mesh::TriMesh {
+    member(
+        along(tops[a], feet[a], y),
+        along(tops[b], feet[b], y),
+        w,
+        w,
+        round,
+    )
+}
+
 /// One random chair (or stool) of at most `max_parts` parts.
 pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
     let w = u(rng, 0.38, 0.56);
@@ -184,13 +204,7 @@ pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
             let ry = u(rng, 0.06, 0.25);
             let rail = |sz: f64, y: f64| {
                 let (a, b) = if sz > 0.0 { (2, 3) } else { (0, 1) };
-                member(
-                    along(tops[a], feet[a], y),
-                    along(tops[b], feet[b], y),
-                    lw * 0.7,
-                    lw * 0.7,
-                    round,
-                )
+                between(&tops, &feet, a, b, y, lw * 0.7, round)
             };
             parts.add(
                 "leg_frame",
@@ -239,16 +253,7 @@ pub fn chair(rng: &mut impl Rng, max_parts: usize) -> Spec {
             if rng.random_bool(0.5) {
                 let y = if rng.random_bool(0.5) { ry } else { top_y - lw };
                 for (a, b) in [(0usize, 2usize), (1, 3)] {
-                    parts.add(
-                        "side_rail",
-                        member(
-                            along(tops[a], feet[a], y),
-                            along(tops[b], feet[b], y),
-                            lw * 0.6,
-                            lw * 0.6,
-                            round,
-                        ),
-                    );
+                    parts.add("side_rail", between(&tops, &feet, a, b, y, lw * 0.6, round));
                 }
             }
         }
@@ -421,16 +426,7 @@ fn aprons_and_stretchers(
     let ah = u(rng, 0.03, 0.08);
     for &(a, b) in &pairs {
         let y = under - ah / 2.0 + EMBED;
-        parts.add(
-            "apron",
-            member(
-                along(tops[a], feet[a], y),
-                along(tops[b], feet[b], y),
-                lw * 0.5,
-                lw * 0.5,
-                false,
-            ),
-        );
+        parts.add("apron", between(&tops, &feet, a, b, y, lw * 0.5, false));
     }
     let sy = u(rng, 0.08, 0.22);
     let stretchers = match rng.random_range(0..4u32) {
@@ -441,13 +437,7 @@ fn aprons_and_stretchers(
     for &(a, b) in &stretchers {
         parts.add(
             "stretcher",
-            member(
-                along(tops[a], feet[a], sy),
-                along(tops[b], feet[b], sy),
-                lw * 0.55,
-                lw * 0.55,
-                rng.random_bool(0.5),
-            ),
+            between(&tops, &feet, a, b, sy, lw * 0.55, rng.random_bool(0.5)),
         );
     }
 }
