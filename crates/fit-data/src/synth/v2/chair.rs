@@ -426,7 +426,7 @@ fn aprons_and_stretchers(
     let ah = u(rng, 0.03, 0.08);
     for &(a, b) in &pairs {
         let y = under - ah / 2.0 + EMBED;
-        parts.add("apron", between(&tops, &feet, a, b, y, lw * 0.5, false));
+        parts.add("apron", between(tops, feet, a, b, y, lw * 0.5, false));
     }
     let sy = u(rng, 0.08, 0.22);
     let stretchers = match rng.random_range(0..4u32) {
@@ -437,7 +437,7 @@ fn aprons_and_stretchers(
     for &(a, b) in &stretchers {
         parts.add(
             "stretcher",
-            between(&tops, &feet, a, b, sy, lw * 0.55, rng.random_bool(0.5)),
+            between(tops, feet, a, b, sy, lw * 0.55, rng.random_bool(0.5)),
         );
     }
 }
