@@ -91,15 +91,15 @@ def main():
         cats.append((cat, seeds, load(randoms[0])))
     n_seeds = {len(s) for _, s, _ in cats}
     lines = []
-    print = lines.append  # noqa: A001 (the table's lines, printed or written at the end)
+    emit = lines.append  # the table's lines, printed or written at the end
     if a.title:
-        print(f"{a.title}\n")
+        emit(f"{a.title}\n")
     if a.no_random:
-        print("| category | items | k | toolkit | samples | MA ↑ | PA ↑ | CA ↑ |")
-        print("|---|---|---|---|---|---|---|---|")
+        emit("| category | items | k | toolkit | samples | MA ↑ | PA ↑ | CA ↑ |")
+        emit("|---|---|---|---|---|---|---|---|")
     else:
-        print("| category | items | k | toolkit | samples | MA ↑ | PA ↑ | CA ↑ | random MA | random PA |")
-        print("|---|---|---|---|---|---|---|---|---|---|")
+        emit("| category | items | k | toolkit | samples | MA ↑ | PA ↑ | CA ↑ | random MA | random PA |")
+        emit("|---|---|---|---|---|---|---|---|---|---|")
     rows = [(c, s, r) for c, s, r in cats]
     if len(cats) > 1 and len(n_seeds) == 1:
         pooled = [sum((s[i] for _, s, _ in cats), []) for i in range(n_seeds.pop())]
@@ -115,7 +115,7 @@ def main():
                 cells = [cell(sel, m) for m, _ in METRICS]
                 if not a.no_random:
                     cells += [cell(r, "ma"), cell(r, "pa")]
-                print(f"| {cat} | {items} | {k} | {tk} | {len(sel[0])} | " + " | ".join(cells) + " |")
+                emit(f"| {cat} | {items} | {k} | {tk} | {len(sel[0])} | " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
     if not a.out:
         sys.stdout.write(text)
