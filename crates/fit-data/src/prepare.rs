@@ -647,7 +647,7 @@ pub fn prepare_meshes_with(
         })
         .unzip();
     let canon: Vec<_> = fps.iter().map(|f| canonicalise(f)).collect();
-    let clouds: Vec<Vec<crate::Point>> = canon.iter().map(|c| c.points.clone()).collect();
+    let clouds: Vec<&[crate::Point]> = canon.iter().map(|c| c.points.as_slice()).collect();
     let geo = geometric_classes(&clouds, s.equivalence_tolerance, s.equivalence_chamfer);
     let poses: Vec<crate::Pose> = canon.iter().map(|c| c.pose).collect();
     let contacts = contact_points(&fps, &dense, &poses, s.contact_threshold);

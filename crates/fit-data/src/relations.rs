@@ -112,7 +112,7 @@ pub fn canonical_chamfer(a: &[Point], b: &[Point]) -> f64 {
 /// `chamfer_tol` (times `EQUIVALENCE_REFERENCE_POINTS / N` for clouds of N < 256 points,
 /// whose sampling noise is larger). Greedy: each part joins the first class whose first member
 /// it matches. Classes are numbered 0.. in order of first appearance.
-pub fn geometric_classes(clouds: &[Vec<Point>], tol: f32, chamfer_tol: f32) -> Vec<usize> {
+pub fn geometric_classes(clouds: &[&[Point]], tol: f32, chamfer_tol: f32) -> Vec<usize> {
     let extents: Vec<[f32; 3]> = clouds
         .iter()
         .map(|c| crate::canonical::extents(c))
@@ -124,7 +124,7 @@ pub fn geometric_classes(clouds: &[Vec<Point>], tol: f32, chamfer_tol: f32) -> V
             let n = clouds[r].len().min(clouds[i].len()).max(1);
             let noise = (EQUIVALENCE_REFERENCE_POINTS as f64 / n as f64).max(1.0);
             same_geometry(&extents[r], &extents[i], tol)
-                && canonical_chamfer(&clouds[r], &clouds[i]) <= chamfer_tol as f64 * noise
+                && canonical_chamfer(clouds[r], clouds[i]) <= chamfer_tol as f64 * noise
         };
         match reps.iter().position(same) {
             Some(c) => class.push(c),
@@ -406,7 +406,7 @@ mod tests {
         let round = frustum(0.02, 0.005, 0.4, 24);
         let back = cuboid([0.2, 0.15, 0.01]);
         let seat = cuboid([0.24, 0.15, 0.01]);
-        let clouds = vec![
+        let clouds = [
             canonical_cloud(&leg, 256, 1),
             canonical_cloud(&leg, 256, 2),
             canonical_cloud(&round, 256, 3),
@@ -414,8 +414,9 @@ mod tests {
             canonical_cloud(&seat, 256, 5),
             canonical_cloud(&back, 256, 6),
         ];
+        let refs: Vec<&[Point]> = clouds.iter().map(Vec::as_slice).collect();
         let classes = geometric_classes(
-            &clouds,
+            &refs,
             DEFAULT_EQUIVALENCE_TOLERANCE,
             DEFAULT_EQUIVALENCE_CHAMFER,
         );
