@@ -668,6 +668,7 @@ fn gpu_parity_forward_loss_and_step_match_the_cpu() {
         seed: 3,
         classes: fit_data::batch::ClassScope::Joint,
         frame: fit_data::frame::Frame::Shape,
+        augment: Default::default(),
     };
     let samples = fit_train::train::loader::batch_samples(&data.shapes, &plan, 1, 0, &[0, 1, 2, 3]);
     let batch = Batch::collate(&data.shapes, &samples);
@@ -1286,6 +1287,7 @@ fn given_frame_training_batches_are_the_prepared_ones_renormalised() {
             seed: 3,
             classes: fit_data::batch::ClassScope::Joint,
             frame,
+            augment: Default::default(),
         };
         let loader = TrainLoader::new(shapes.clone(), plan, 1, burn::train::Interrupter::new());
         let item = loader.iter().next().unwrap().unwrap();

@@ -14,6 +14,7 @@
 //! - [`toolkit`]: missing-part combinations and the original / blended / training toolkits.
 //! - [`batch`]: padded, masked batches for the model (part-aware class scope).
 //! - [`frame`]: the given-parts frame a user's assembly is normalised in.
+//! - [`augment`]: training-time quarter turns and stretches of whole assemblies.
 //! - [`axes`]: up-axis conventions (the training frame is +Y up; a user's may be Z-up).
 //! - [`assignment`]: minimum-cost assignment (Kuhn–Munkres), for the matcher and the metrics.
 //! - `preview`, `cli` (feature `cli`, on by default): contact sheets of generated shapes
@@ -23,6 +24,7 @@
 //! `Vec<f32>` buffers with their shapes, which the model crate turns into tensors.
 
 pub mod assignment;
+pub mod augment;
 pub mod axes;
 pub mod batch;
 pub mod canonical;

@@ -91,6 +91,9 @@ pub struct TrainConfig {
     pub val_toolkits: Vec<String>,
     /// Use at most this many training shapes; 0 = all.
     pub max_train_shapes: usize,
+    /// `[train.augment]`: quarter turns about the up axis and stretches of each training
+    /// sample (none by default; `fit_data::augment`).
+    pub augment: fit_data::augment::Augment,
 }
 
 /// `train.lr_schedule`.
@@ -180,6 +183,7 @@ impl Default for TrainConfig {
             val_samples: 500,
             val_toolkits: vec!["original".into()],
             max_train_shapes: 0,
+            augment: fit_data::augment::Augment::default(),
         }
     }
 }
@@ -331,6 +335,7 @@ impl Config {
             ));
         }
         self.train.val_toolkit_kinds()?;
+        t.augment.validate()?;
         if self.eval.ks.is_empty() || self.eval.ks.contains(&0) || self.eval.batch_size == 0 {
             return Err(
                 "eval.ks must be non-empty positive numbers and eval.batch_size positive".into(),

@@ -462,6 +462,7 @@ fn loaders(
         seed: t.seed,
         classes: cfg.model.class_scope,
         frame: t.frame,
+        augment: t.augment,
     };
     let train_loader = TrainLoader::new(
         Arc::new(train_data.shapes),

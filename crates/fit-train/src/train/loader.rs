@@ -25,6 +25,7 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
+use fit_data::augment::{Augment, apply_to_samples};
 use fit_data::batch::Batch;
 use fit_data::frame::{Frame, in_frame};
 use fit_data::prepare::stable_hash;
@@ -44,6 +45,8 @@ pub struct TrainPlan {
     pub classes: fit_data::batch::ClassScope,
     /// The frame the samples are shown in (`train.frame`).
     pub frame: Frame,
+    /// What is applied to each training sample (`train.augment`), after the frame.
+    pub augment: Augment,
 }
 
 /// One training step's input: a collated batch (or this device's share of it).
@@ -171,15 +174,34 @@ impl Iterator for TrainIter<'_> {
         let samples = batch_samples(&l.shapes, &l.plan, self.epoch, self.index, &chunk);
         let (lo, hi) = l.bounds(samples.len());
         self.done += hi - lo;
+        // Drawn for the whole batch, so every device's share sees the transforms one device
+        // would.
+        let transforms = (!l.plan.augment.is_off()).then(|| {
+            let mut rng = ChaCha8Rng::seed_from_u64(step_seed(
+                b"augment",
+                l.plan.seed,
+                self.epoch,
+                self.index,
+            ));
+            (0..samples.len())
+                .map(|_| l.plan.augment.draw(&mut rng))
+                .collect::<Vec<_>>()
+        });
         let collate = || {
             let mine = &samples[lo..hi];
-            if l.plan.frame == Frame::Shape {
+            if l.plan.frame == Frame::Shape && transforms.is_none() {
                 return Batch::collate_with(&l.shapes, mine, l.plan.classes);
             }
             // Each sample's shapes re-normalised by its given parts (targets included, so
-            // the loss is taken in the frame the model sees).
+            // the loss is taken in the frame the model sees), then augmented.
             let (local, moved, _) = in_frame(&l.shapes, mine, l.plan.frame);
-            Batch::collate_with(&local, &moved, l.plan.classes)
+            match &transforms {
+                None => Batch::collate_with(&local, &moved, l.plan.classes),
+                Some(tf) => {
+                    let (aug, moved) = apply_to_samples(&local, &moved, &tf[lo..hi]);
+                    Batch::collate_with(&aug, &moved, l.plan.classes)
+                }
+            }
         };
         let item = TrainItem {
             batch: (hi > lo).then(collate),
