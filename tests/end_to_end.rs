@@ -4,66 +4,12 @@
 use std::path::{Path, PathBuf};
 
 use fit_data::partnet::Split;
-use fit_data::prepare::{PrepareOptions, prepare};
-use fit_data::prepared::PrepareSettings;
 use fit_train::config::Config;
 use fit_train::train::checkpoint;
 use fit_train::train::engine::{RunOptions, train};
 
 mod util;
-use util::{RunExt, bin, parameters};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// 16 procedural chairs prepared with 64 points per part.
-fn prepared(dir: &Path) -> PathBuf {
-    let (pn, prep) = (dir.join("partnet"), dir.join("prep"));
-    fit_data::synth::generate("chair", 16, 1, &pn).unwrap();
-    let settings = PrepareSettings {
-        points_per_part: 64,
-        dense_points: 512,
-        ..PrepareSettings::defaults()
-    };
-    prepare(&PrepareOptions {
-        partnet: pn,
-        category: "chair".into(),
-        out: prep.clone(),
-        split_dir: None,
-        settings,
-        force: false,
-        progress: false,
-    })
-    .unwrap();
-    prep
-}
-
-/// A fresh run without progress bars, to the end.
-fn fresh_run() -> RunOptions {
-    RunOptions {
-        resume: false,
-        allow_changes: false,
-        progress: false,
-        stop_after: 0,
-        ddp: false,
-    }
-}
-
-/// The tiny config pointed at `prep` and `out`, with extra TOML lines appended to [train].
-fn tiny(prep: &Path, out: &Path, train_extra: &str) -> (Config, String) {
-    let text = std::fs::read_to_string(root().join("configs/tiny.toml")).unwrap();
-    let text = text
-        .replace(
-            "prep = \"runs/tiny/prep\"",
-            &format!("prep = {:?}", prep.display().to_string()),
-        )
-        .replace(
-            "out = \"runs/tiny/train\"",
-            &format!("out = {:?}\n{train_extra}", out.display().to_string()),
-        );
-    (Config::parse(&text, Path::new("tiny.toml")).unwrap(), text)
-}
+use util::{RunExt, bin, fresh_run, parameters, prepared, root, tiny};
 
 /// `fit-train --print-config` (what `scripts/table.sh` compares to find a run of the same
 /// training): a setting at its default prints as if left out, another value does not, the
@@ -853,7 +799,8 @@ fn fit_complete_finishes_a_users_assembly_and_rejects_bad_input() {
     let dir = tmp.path();
     let prep = prepared(dir);
     let run = dir.join("run");
-    let (cfg, text) = tiny(&prep, &run, "");
+    // In the given parts' frame, the one fit-complete normalises a user's assembly in.
+    let (cfg, text) = tiny(&prep, &run, "frame = \"given\"");
     let cpu = fit_train::device::parse("cpu").unwrap();
     train(&cfg, &text, std::slice::from_ref(&cpu), &fresh_run()).unwrap();
     assert!(

@@ -2,6 +2,19 @@
 
 use std::process::ExitCode;
 
+/// Restores the default action of `SIGPIPE` (end the process quietly), as command-line tools
+/// do: `fit-complete … | head -1` then stops when `head` has its line instead of panicking in
+/// `println!` (Rust ignores `SIGPIPE`, so a write to a closed pipe is an error that `println!`
+/// turns into a panic). Call first thing in `main`.
+pub fn quiet_broken_pipe() {
+    #[cfg(unix)]
+    // SAFETY: `signal` with a valid signal number and `SIG_DFL` only changes the disposition;
+    // it runs before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// The exit of a binary: success, or the error with its whole context chain on one line.
 pub fn exit_code(result: anyhow::Result<()>) -> ExitCode {
     match result {

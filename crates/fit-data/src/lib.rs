@@ -13,6 +13,7 @@
 //! - [`synth`]: procedural chairs, tables and lamps written in PartNet's layout.
 //! - [`toolkit`]: missing-part combinations and the original / blended / training toolkits.
 //! - [`batch`]: padded, masked batches for the model (part-aware class scope).
+//! - [`example`]: an incomplete procedural assembly and a box of parts (`fit-data example`).
 //! - [`frame`]: the given-parts frame a user's assembly is normalised in.
 //! - [`augment`]: training-time quarter turns and stretches of whole assemblies.
 //! - [`axes`]: up-axis conventions (the training frame is +Y up; a user's may be Z-up).
@@ -32,6 +33,7 @@ pub mod chamfer;
 #[cfg(feature = "cli")]
 pub mod cli;
 pub mod error;
+pub mod example;
 pub mod frame;
 pub mod geometry;
 pub mod import;

@@ -6,6 +6,10 @@
 //! - **Blended toolkit** (M = 30): the k missing parts, `m1 = 10 − k` from the same assembly and
 //!   `m2 = 20` from the negative assembly, the previous one of the split taken as a circular
 //!   queue.
+//! - **Box toolkit** (M = 10, not in the paper): the k missing parts and `10 − k` parts of the
+//!   negative assembly, none of the assembly's own. A user's box of loose parts holds no copy of
+//!   a part already assembled, unlike both of the paper's toolkits, whose `m1` own parts are
+//!   copies of given parts (so a copy of a given leg is a right answer for a missing leg).
 //! - **Training toolkit** (M = 30): `m1 = 10 − k` from the assembly and `m2 = 20` from the other
 //!   assemblies of the same batch.
 //!
@@ -75,6 +79,9 @@ pub enum ToolkitKind {
     Original,
     /// M = 30, 20 of them from the negative assembly.
     Blended,
+    /// M = 10: the missing parts and parts of the negative assembly, no copies of given parts
+    /// (a user's box; see the module docs).
+    Box,
 }
 
 impl ToolkitKind {
@@ -83,6 +90,7 @@ impl ToolkitKind {
         match self {
             ToolkitKind::Original => "original",
             ToolkitKind::Blended => "blended",
+            ToolkitKind::Box => "box",
         }
     }
 }
@@ -93,8 +101,9 @@ impl std::str::FromStr for ToolkitKind {
         match s {
             "original" => Ok(ToolkitKind::Original),
             "blended" => Ok(ToolkitKind::Blended),
+            "box" => Ok(ToolkitKind::Box),
             _ => Err(crate::DataError::Invalid(format!(
-                "unknown toolkit '{s}' (expected original or blended)"
+                "unknown toolkit '{s}' (expected original, blended or box)"
             ))),
         }
     }
@@ -287,6 +296,15 @@ pub fn eval_samples(
                     NEGATIVES,
                     &mut rng,
                 ),
+                ToolkitKind::Box => build_toolkit(
+                    shapes,
+                    si,
+                    &missing,
+                    0,
+                    &[negative_of(si, shapes.len())],
+                    m1,
+                    &mut rng,
+                ),
             };
             out.push(Sample {
                 shape: si,
@@ -343,6 +361,10 @@ pub struct TrainingDraw {
     /// The share of samples whose toolkit has no foreign parts (the original test toolkit's
     /// form, `10 − k` own parts); 0 in the paper, where every training toolkit has 30.
     pub no_negatives_share: f64,
+    /// The share of training samples whose toolkit has no copies of given parts (`m1 = 0`:
+    /// the box toolkit's form, a user's box of loose parts); 0 in the paper. Drawn among the
+    /// samples that keep their foreign parts.
+    pub no_copies_share: f64,
 }
 
 impl TrainingDraw {
@@ -354,6 +376,7 @@ impl TrainingDraw {
             missing: MissingDraw::Parts,
             source: NegativeSource::Batch,
             no_negatives_share: 0.0,
+            no_copies_share: 0.0,
         }
     }
 }
@@ -434,15 +457,17 @@ pub fn training_samples_with(
             } else {
                 negatives
             };
-            let toolkit = build_toolkit(
-                shapes,
-                si,
-                &missing,
-                ORIGINAL_SIZE.saturating_sub(k),
-                &others,
-                negatives,
-                rng,
-            );
+            // Only for samples that keep foreign parts (a toolkit of the missing parts alone
+            // would give the answer away); drawn only when asked for, as above.
+            let own = if negatives > 0
+                && draw.no_copies_share > 0.0
+                && rng.random_bool(draw.no_copies_share.min(1.0))
+            {
+                0
+            } else {
+                ORIGINAL_SIZE.saturating_sub(k)
+            };
+            let toolkit = build_toolkit(shapes, si, &missing, own, &others, negatives, rng);
             Sample {
                 shape: si,
                 missing,

@@ -404,3 +404,61 @@ fn no_negatives_share_gives_that_share_original_sized_toolkits() {
     let half = own_only(0.5);
     assert!((540..=660).contains(&half), "{half}");
 }
+
+/// `no_copies_share` gives that share of the samples (all keep their foreign parts here) a
+/// toolkit of the missing parts and foreign parts only: no copy of a given part.
+#[test]
+fn no_copies_share_drops_the_given_parts_copies() {
+    let shapes = chairs(6);
+    let batch: Vec<usize> = (0..6).collect();
+    let count = |share: f64| {
+        let d = TrainingDraw {
+            no_copies_share: share,
+            ..TrainingDraw::paper(1, 20)
+        };
+        let mut without = 0;
+        for seed in 0..200 {
+            let samples =
+                training_samples_with(&shapes, &batch, &d, &mut ChaCha8Rng::seed_from_u64(seed));
+            for s in samples {
+                let own: Vec<_> = s.toolkit.iter().filter(|c| c.shape == s.shape).collect();
+                let foreign = s.toolkit.len() - own.len();
+                assert_eq!(foreign, 20);
+                // Own parts are either the missing one alone or the missing one and 9 copies.
+                assert!(own.len() == 1 || own.len() == 10, "{} own parts", own.len());
+                assert!(own.iter().any(|c| s.missing.contains(&c.part)));
+                without += usize::from(own.len() == 1);
+            }
+        }
+        without
+    };
+    assert_eq!(count(0.0), 0);
+    assert_eq!(count(1.0), 1200);
+    let half = count(0.5);
+    assert!((540..=660).contains(&half), "{half}");
+}
+
+/// The box toolkit: the missing parts, then `10 − k` parts of the negative assembly and none of
+/// the assembly's other parts.
+#[test]
+fn box_toolkits_hold_the_missing_parts_and_foreign_parts_only() {
+    let shapes = chairs(4);
+    for k in 1..=2 {
+        let samples = eval_samples(&shapes, k, ToolkitKind::Box, 0);
+        assert!(!samples.is_empty());
+        for s in samples {
+            assert_eq!(s.toolkit.len(), 10);
+            let neg = negative_of(s.shape, shapes.len());
+            for c in &s.toolkit {
+                if c.shape == s.shape {
+                    assert!(s.missing.contains(&c.part) && c.correct);
+                } else {
+                    assert_eq!(c.shape, neg);
+                    assert!(!c.correct);
+                }
+            }
+            assert_eq!(s.toolkit.iter().filter(|c| c.shape == s.shape).count(), k);
+        }
+    }
+    assert_eq!("box".parse::<ToolkitKind>().unwrap(), ToolkitKind::Box);
+}

@@ -76,6 +76,10 @@ pub struct TrainConfig {
     /// toolkit (10 candidates) has none (0, the paper: every training toolkit has
     /// 10 + `negatives`).
     pub no_negatives_share: f64,
+    /// The share of training samples (among those with foreign parts) whose toolkit has no
+    /// copies of the given parts, as a user's box of loose parts has none (0, the paper:
+    /// every training toolkit holds `10 − k` of them).
+    pub no_copies_share: f64,
     /// The frame training and validation samples are shown in: `shape` (the prepared frame,
     /// the complete shape's box; the paper's) or `given` (each sample re-normalised by its
     /// given parts' box, the only frame `fit-complete` can compute for a user's assembly).
@@ -178,6 +182,7 @@ impl Default for TrainConfig {
             missing: fit_data::toolkit::MissingDraw::Parts,
             negative_source: fit_data::toolkit::NegativeSource::Batch,
             no_negatives_share: 0.0,
+            no_copies_share: 0.0,
             frame: fit_data::frame::Frame::Shape,
             seed: 0,
             val_samples: 500,
@@ -326,6 +331,12 @@ impl Config {
             return Err(format!(
                 "train.learning_rate must be positive, got {}",
                 t.learning_rate
+            ));
+        }
+        if !(0.0..=1.0).contains(&t.no_copies_share) {
+            return Err(format!(
+                "train.no_copies_share must be in [0, 1], got {}",
+                t.no_copies_share
             ));
         }
         if !(0.0..=1.0).contains(&t.no_negatives_share) {

@@ -9,6 +9,8 @@
 //!   Table 3, the random and oracle references, the `--k auto` calibration and pictures of
 //!   evaluated samples.
 //! - [`complete`]: `fit-complete`, a user's assembly finished from their parts.
+//! - [`bundle`]: model folders (`models/chair`: safetensors weights and a card), written by
+//!   `fit-train export` and read by `fit-complete --model`.
 //! - [`config`]: TOML configs (serde, unknown keys rejected, explicit defaults, `--set`).
 //! - [`device`]: `--device` / `BURN_DEVICE` → a Burn device.
 //! - [`error`]: the library's error type (`thiserror`; `anyhow` is for the binaries).
@@ -18,6 +20,7 @@
 
 pub mod allocator;
 pub mod bench;
+pub mod bundle;
 pub mod complete;
 pub mod config;
 pub mod device;

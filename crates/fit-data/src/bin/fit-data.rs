@@ -27,6 +27,9 @@ enum Command {
     /// Turn real furniture (a folder per item of part meshes, or a file per item whose
     /// objects / nodes are the parts: OBJ, STL, PLY, glTF/GLB) into PartNet's layout.
     Import(ImportArgs),
+    /// Write an incomplete procedural assembly and a box of parts (the input of
+    /// fit-complete) with the answer: DIR/{assembly.obj, toolkit.obj, answer.json}.
+    Example(ExampleArgs),
     /// Print statistics of a prepared folder.
     Stats {
         /// Prepared folder.
@@ -66,6 +69,44 @@ struct SynthArgs {
     /// convention (train on y).
     #[arg(long, default_value = "y")]
     up: fit_data::axes::UpAxis,
+}
+
+/// `fit-data example`.
+#[derive(Args)]
+struct ExampleArgs {
+    /// chair, table or storage (v2); chair, table or lamp (v1).
+    #[arg(long)]
+    category: String,
+    /// The generator.
+    #[arg(long, default_value = "v2")]
+    generator: fit_data::synth::Generator,
+    /// The generator's seed (the training data's is 0: use another for an unseen item).
+    #[arg(long, default_value_t = 7)]
+    seed: u64,
+    /// Which item of that seed.
+    #[arg(long, default_value_t = 0)]
+    item: usize,
+    /// Parts of another item put in the box beside the missing one.
+    #[arg(long, default_value_t = 5)]
+    foreign: usize,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn example(a: ExampleArgs) -> Result<()> {
+    let ex = fit_data::example::example(a.generator, &a.category, a.seed, a.item, a.foreign)?;
+    ex.write(&a.out)?;
+    println!(
+        "wrote {}/{{assembly.obj, toolkit.obj, answer.json}}: {} given parts, {} in the box; \
+         missing '{}' (the box's {})",
+        a.out.display(),
+        ex.given.len(),
+        ex.toolkit.len(),
+        ex.answer.missing,
+        ex.answer.toolkit_name
+    );
+    Ok(())
 }
 
 /// `fit-data import`.
@@ -148,6 +189,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Synth(args) => synth(args),
         Command::Prepare(args) => prepare_folder(args),
         Command::Import(args) => import(args),
+        Command::Example(args) => example(args),
         Command::Stats { prep, compare } if compare.is_empty() => stats(&prep),
         Command::Stats { prep, compare } => realism(&prep, &compare),
     }
@@ -307,5 +349,6 @@ fn stats(prep: &std::path::Path) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    fit_data::cli::quiet_broken_pipe();
     fit_data::cli::exit_code(run(Cli::parse()))
 }

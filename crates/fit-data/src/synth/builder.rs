@@ -72,6 +72,23 @@ impl Spec {
         }
     }
 
+    /// The leaves in depth-first order: each part's name and its meshes merged.
+    pub fn parts(&self) -> Vec<(String, TriMesh)> {
+        fn walk(s: &Spec, out: &mut Vec<(String, TriMesh)>) {
+            match s {
+                Spec::Group { children, .. } => children.iter().for_each(|c| walk(c, out)),
+                Spec::Leaf { name, meshes } => {
+                    let mut merged = TriMesh::default();
+                    meshes.iter().for_each(|m| merged.append(m));
+                    out.push((name.clone(), merged));
+                }
+            }
+        }
+        let mut out = Vec::new();
+        walk(self, &mut out);
+        out
+    }
+
     /// Drops groups that ended up with no leaves.
     fn prune(self) -> Option<Spec> {
         match self {

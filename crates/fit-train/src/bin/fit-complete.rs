@@ -1,4 +1,5 @@
-//! `fit-complete --checkpoint RUN --assembly partial.obj --toolkit parts.obj [--k N | --k auto] --out DIR`
+//! `fit-complete --model chair --assembly partial.obj --toolkit parts.obj [--k N | --k auto] --out DIR`
+//! (or `--checkpoint RUN`, a training run)
 //!
 //! Finishes a half-built assembly from a box of loose parts and writes `DIR/completed.obj`,
 //! `DIR/completion.json` and `DIR/completion.png`.
@@ -10,6 +11,7 @@ use anyhow::{Result, bail};
 use clap::Parser;
 use serde::Serialize;
 
+use fit_data::frame::Frame;
 use fit_data::mesh::{TriMesh, write_obj_objects};
 use fit_data::prepared::{Manifest, PrepareSettings};
 use fit_render::{Item, Rgb, Scene};
@@ -19,9 +21,18 @@ use fit_train::complete::{Completion, KChoice, Request, complete, read_assembly,
 #[derive(Parser)]
 #[command(name = "fit-complete", version)]
 struct Cli {
-    /// A run folder (its best epoch) or a RUN/checkpoint/model-E.bpk file.
+    /// A model folder: a bundled model's name (chair, table, storage: looked up in FIT_MODELS,
+    /// then share/fit-rs/models beside the binary, then the checkout's models/) or a path.
+    #[arg(
+        long,
+        required_unless_present = "checkpoint",
+        conflicts_with = "checkpoint"
+    )]
+    model: Option<String>,
+    /// A training run instead of a model folder: the run folder (its best epoch) or a
+    /// RUN/checkpoint/model-E.bpk file.
     #[arg(long)]
-    checkpoint: PathBuf,
+    checkpoint: Option<PathBuf>,
     /// The incomplete assembly: one OBJ object (`o`) or group (`g`) per part, posed.
     #[arg(long)]
     assembly: PathBuf,
@@ -34,9 +45,14 @@ struct Cli {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
-    /// Points per part [default: the run's prepared data, else 1000].
+    /// Points per part [default: the model's, as it was trained].
     #[arg(long)]
     points: Option<usize>,
+    /// Use a model trained in the complete shape's frame (`train.frame = "shape"`), which sees
+    /// a user's assembly in another frame than it learnt in and places parts worse; without
+    /// it such a model is refused.
+    #[arg(long)]
+    allow_other_frame: bool,
     /// The up axis of the user's meshes: y (the training data's, PartNet's), -y, z (Blender's
     /// default export, many CAD tools), -z, x, -x. The meshes are turned into the training
     /// frame and the result turned back: completed.obj and the poses are in the user's frame.
@@ -52,7 +68,8 @@ struct Cli {
 
 #[derive(Serialize)]
 struct Report<'a> {
-    checkpoint: String,
+    /// The model folder or checkpoint file.
+    model: String,
     epoch: usize,
     device: String,
     assembly: String,
@@ -62,18 +79,82 @@ struct Report<'a> {
     completion: &'a Completion,
 }
 
-/// The run's preparation settings (so the user's parts are sampled as the training data was).
-fn settings(run: &std::path::Path, points: Option<usize>) -> PrepareSettings {
-    let from_run = fit_train::config::Config::load(&run.join("config.toml"))
-        .ok()
-        .and_then(|c| Manifest::read(&c.data.prep, fit_data::partnet::Split::Train).ok())
-        .map(|m| m.settings);
-    let mut s = from_run.unwrap_or_else(PrepareSettings::defaults);
-    if let Some(n) = points {
-        s.points_per_part = n;
-        s.dense_points = 10 * n;
+/// A model with what using it needs: how parts are sampled, the frame, the `--k auto` cut.
+struct Loaded {
+    model: fit_model::Model,
+    /// The model folder or checkpoint file, for messages and the report.
+    label: String,
+    epoch: usize,
+    settings: PrepareSettings,
+    frame: Frame,
+    threshold: Option<f64>,
+}
+
+/// `--model` or `--checkpoint`, loaded on `device`.
+fn load(cli: &Cli, device: &burn::prelude::Device) -> Result<Loaded> {
+    let mut loaded = if let Some(name) = &cli.model {
+        let dir = fit_train::bundle::find(name)?;
+        let b = fit_train::bundle::load(&dir, device)?;
+        Loaded {
+            label: dir.display().to_string(),
+            epoch: b.card.epoch,
+            settings: b.card.prepare.clone(),
+            frame: b.card.frame,
+            threshold: b.card.calibration.as_ref().map(|c| c.threshold),
+            model: b.model,
+        }
+    } else {
+        let path = cli
+            .checkpoint
+            .as_ref()
+            .expect("clap requires --model or --checkpoint");
+        let resolved = fit_train::train::checkpoint::resolve(path)?;
+        let model = fit_train::train::checkpoint::load(&resolved, device)?;
+        // The run's preparation settings, so the user's parts are sampled as the training
+        // data was; a run whose prepared data is gone needs --points.
+        let config = resolved.run.join("config.toml");
+        let from_run = fit_train::config::Config::load(&config)
+            .map_err(anyhow::Error::from)
+            .and_then(|c| {
+                Ok(Manifest::read(&c.data.prep, fit_data::partnet::Split::Train)?.settings)
+            });
+        let settings = match (from_run, cli.points) {
+            (Ok(s), _) => s,
+            (Err(_), Some(_)) => PrepareSettings::defaults(),
+            (Err(e), None) => bail!(
+                "{}: the run's prepared data says how many points a part gets ({e:#}); give --points N",
+                config.display()
+            ),
+        };
+        Loaded {
+            label: resolved.model_file.display().to_string(),
+            epoch: resolved.epoch,
+            settings,
+            frame: resolved.frame,
+            threshold: fit_train::eval::calibration::read(&resolved.run)
+                .ok()
+                .map(|c| c.threshold),
+            model,
+        }
+    };
+    if let Some(n) = cli.points {
+        loaded.settings.points_per_part = n;
+        loaded.settings.dense_points = 10 * n;
     }
-    s
+    if loaded.frame != Frame::Given {
+        let message = format!(
+            "{}: trained in the complete shape's frame (train.frame = \"shape\"); fit-complete \
+             can only normalise by the given parts, so its poses will be off",
+            loaded.label
+        );
+        if !cli.allow_other_frame {
+            bail!("{message} (--allow-other-frame to use it anyway)");
+        }
+        if !cli.quiet {
+            eprintln!("warning: {message}");
+        }
+    }
+    Ok(loaded)
 }
 
 fn picture(given: &[TriMesh], added: &[TriMesh]) -> fit_render::RgbImage {
@@ -111,7 +192,7 @@ fn picture(given: &[TriMesh], added: &[TriMesh]) -> fit_render::RgbImage {
 /// Writes `OUT/completed.obj`, `completion.json` and `completion.png`.
 fn write_outputs(
     cli: &Cli,
-    resolved: &fit_train::train::checkpoint::Resolved,
+    loaded: &Loaded,
     name: &str,
     given: &[fit_train::complete::Part],
     toolkit: &[fit_train::complete::Part],
@@ -129,8 +210,8 @@ fn write_outputs(
     );
     write_obj_objects(&cli.out.join("completed.obj"), &objects)?;
     let report = Report {
-        checkpoint: resolved.model_file.display().to_string(),
-        epoch: resolved.epoch,
+        model: loaded.label.clone(),
+        epoch: loaded.epoch,
         device: name.to_string(),
         assembly: cli.assembly.display().to_string(),
         given: given.iter().map(|p| p.name.clone()).collect(),
@@ -159,41 +240,47 @@ fn write_outputs(
 fn run(cli: Cli) -> Result<()> {
     let (device, name) =
         fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
-    let resolved = fit_train::train::checkpoint::resolve(&cli.checkpoint)?;
-    let k = match cli.k.as_str() {
-        "auto" => KChoice::Auto(fit_train::eval::calibration::read(&resolved.run)?.threshold),
+    let fixed = match cli.k.as_str() {
+        "auto" => None,
         n => match n.parse::<usize>() {
-            Ok(n) if n > 0 => KChoice::Fixed(n),
+            Ok(n) if n > 0 => Some(n),
             _ => bail!("--k {n}: expected a positive number or `auto`"),
         },
     };
+    let loaded = load(&cli, &device)?;
     let given = read_assembly(&cli.assembly)?;
     let toolkit = read_toolkit(&cli.toolkit)?;
-    let model = fit_train::train::checkpoint::load(&resolved, &device)?;
-    let settings = settings(&resolved.run, cli.points);
+    let k = match (fixed, loaded.threshold) {
+        (Some(n), _) => KChoice::Fixed(n),
+        (None, Some(t)) => KChoice::Auto(t),
+        (None, None) => bail!(
+            "{}: no `--k auto` calibration with this model; give --k N",
+            loaded.label
+        ),
+    };
     if !cli.quiet {
         eprintln!(
-            "device: {name}; checkpoint {} (epoch {}); {} given parts, {} candidates",
-            resolved.model_file.display(),
-            resolved.epoch,
+            "device: {name}; model {} (epoch {}); {} given parts, {} candidates",
+            loaded.label,
+            loaded.epoch,
             given.len(),
             toolkit.len()
         );
     }
     let done = complete(
-        &model,
+        &loaded.model,
         &device,
         &Request {
             given: &given,
             toolkit: &toolkit,
             k,
-            settings: &settings,
+            settings: &loaded.settings,
             toolkit_path: &cli.toolkit,
             up: cli.up,
         },
     )?;
 
-    write_outputs(&cli, &resolved, &name, &given, &toolkit, &done)?;
+    write_outputs(&cli, &loaded, &name, &given, &toolkit, &done)?;
     if let Some(t) = done.threshold {
         println!("k = auto: threshold {t:.3} → {} part(s)", done.k);
     }
@@ -214,6 +301,7 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    fit_data::cli::quiet_broken_pipe();
     fit_train::allocator::tune_for_tensors();
     fit_data::cli::exit_code(run(Cli::parse()))
 }

@@ -560,6 +560,7 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    fit_data::cli::quiet_broken_pipe();
     fit_train::allocator::tune_for_tensors();
     fit_data::cli::exit_code(run(Cli::parse()))
 }

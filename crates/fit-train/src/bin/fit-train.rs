@@ -1,4 +1,5 @@
 //! `fit-train --config configs/chair.toml [--set KEY=VALUE …] [--resume] [--device cpu | --devices cuda:0,cuda:1]`
+//! `fit-train export --run RUN --out models/chair …`: a run as a model folder for fit-complete.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -11,8 +12,10 @@ use fit_train::train::engine::{RunOptions, train};
 
 /// Train FiT on prepared data.
 #[derive(Parser)]
-#[command(name = "fit-train", version)]
+#[command(name = "fit-train", version, subcommand_negates_reqs = true)]
 struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
     /// TOML configuration (required to train; optional with --bench-step / --bench-eval,
     /// whose default is the paper's model).
     #[arg(long, required_unless_present_any = ["bench_step", "bench_eval"])]
@@ -69,6 +72,87 @@ struct Cli {
     print_config: bool,
 }
 
+#[derive(clap::Subcommand)]
+enum Command {
+    /// Write a run's best checkpoint as a model folder (weights as safetensors, a card with
+    /// the given figures, the config), the form `fit-complete --model` reads.
+    Export(ExportArgs),
+}
+
+#[derive(clap::Args)]
+struct ExportArgs {
+    /// The training run.
+    #[arg(long)]
+    run: PathBuf,
+    /// The model folder to write (e.g. models/chair).
+    #[arg(long)]
+    out: PathBuf,
+    /// The card's name [default: the folder's name].
+    #[arg(long, default_value = "")]
+    name: String,
+    /// The recipe's config file, as the card names it.
+    #[arg(long)]
+    recipe: String,
+    /// The training data's generator (v1, v2).
+    #[arg(long)]
+    generator: String,
+    /// The code commit.
+    #[arg(long)]
+    commit: String,
+    /// The machine the figures were measured on.
+    #[arg(long)]
+    machine: String,
+    /// The weights' licence.
+    #[arg(long, default_value = "MIT OR Apache-2.0 (the project's)")]
+    licence: String,
+    /// `SET|COMMAND|TABLE.json`: a fit-eval table of this run, what it was measured on and
+    /// the command (repeatable).
+    #[arg(long = "figures", value_name = "SET|COMMAND|JSON")]
+    figures: Vec<String>,
+    /// Write over an existing model folder.
+    #[arg(long)]
+    replace: bool,
+}
+
+fn export(a: ExportArgs) -> Result<()> {
+    let figures = a
+        .figures
+        .iter()
+        .map(|f| {
+            let (set, rest) = f
+                .split_once('|')
+                .context(format!("--figures {f}: expected SET|COMMAND|JSON"))?;
+            let (command, path) = rest
+                .rsplit_once('|')
+                .context(format!("--figures {f}: expected SET|COMMAND|JSON"))?;
+            Ok((set.to_string(), command.to_string(), PathBuf::from(path)))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let plan = fit_train::bundle::ExportPlan {
+        run: a.run,
+        out: a.out,
+        name: a.name,
+        recipe: a.recipe,
+        generator: a.generator,
+        commit: a.commit,
+        machine: a.machine,
+        licence: a.licence,
+        figures,
+        replace: a.replace,
+    };
+    let (device, _) = fit_train::device::select(None).map_err(anyhow::Error::msg)?;
+    let card = fit_train::bundle::export(&plan, &device)?;
+    println!(
+        "wrote {} (model '{}', {}, epoch {}, {} figure set(s))",
+        plan.out.display(),
+        card.name,
+        card.category,
+        card.epoch,
+        card.figures.len()
+    );
+    Ok(())
+}
+
 /// The config file at `path` with the `--set` overrides applied, and its effective text.
 fn read_config(path: &Path, sets: &[String]) -> Result<(Config, String)> {
     let text =
@@ -77,6 +161,9 @@ fn read_config(path: &Path, sets: &[String]) -> Result<(Config, String)> {
 }
 
 fn run(cli: Cli) -> Result<()> {
+    if let Some(Command::Export(a)) = cli.command {
+        return export(a);
+    }
     if cli.print_config {
         let path = cli
             .config
@@ -197,6 +284,7 @@ fn run(cli: Cli) -> Result<()> {
 }
 
 fn main() -> ExitCode {
+    fit_data::cli::quiet_broken_pipe();
     fit_train::allocator::tune_for_tensors();
     fit_data::cli::exit_code(run(Cli::parse()))
 }

@@ -270,6 +270,18 @@ pub fn trainee(
     })
 }
 
+/// An untrained model of `config` on `device` (weights to be loaded into it).
+pub fn fresh_model(config: &FitConfig, device: &Device) -> Result<Model> {
+    let t = trainee(
+        config,
+        &LossConfig::default(),
+        Validation::default(),
+        device,
+        None,
+    )?;
+    Ok(t.fit)
+}
+
 /// Loads a resolved checkpoint's weights onto `device`.
 pub fn load(resolved: &Resolved, device: &Device) -> Result<Model> {
     let path = &resolved.model_file;

@@ -458,6 +458,7 @@ fn loaders(
             missing: t.missing,
             source: t.negative_source,
             no_negatives_share: t.no_negatives_share,
+            no_copies_share: t.no_copies_share,
         },
         seed: t.seed,
         classes: cfg.model.class_scope,

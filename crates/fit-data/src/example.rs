@@ -1,0 +1,183 @@
+//! `fit-data example`: an incomplete assembly and a box of parts made by the generator, the
+//! input `fit-complete` takes, with the answer beside it.
+//!
+//! The assembly is one procedural item with one part taken away: a part of the largest group
+//! of parts sharing a name (a chair's or table's legs, a bookcase's shelves), the last of that
+//! group. The box holds that part and `foreign` parts of another item of the same category,
+//! shuffled, named `part-1`, `part-2`, … so the names do not give the answer away.
+
+use std::path::Path;
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::Result;
+use crate::error::DataError;
+use crate::mesh::{TriMesh, write_obj_objects};
+use crate::synth::{Generator, build_with};
+
+/// An example and its answer.
+#[derive(Debug, Clone)]
+pub struct Example {
+    /// The assembly's parts, posed, named `NAME-i` (`leg-1`, …).
+    pub given: Vec<(String, TriMesh)>,
+    /// The box of parts, shuffled.
+    pub toolkit: Vec<(String, TriMesh)>,
+    /// What `answer.json` says.
+    pub answer: Answer,
+}
+
+/// `answer.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Answer {
+    /// The part taken away, as it was named in the assembly.
+    pub missing: String,
+    /// Its name in the box.
+    pub toolkit_name: String,
+    /// Its index in the box (0-based).
+    pub toolkit_index: usize,
+    /// Where the example came from.
+    pub generator: String,
+    /// The category.
+    pub category: String,
+    /// The generator's seed.
+    pub seed: u64,
+    /// The item's index.
+    pub item: usize,
+    /// The item the foreign parts come from.
+    pub foreign_item: usize,
+}
+
+/// Names with a running number per name: `leg, leg, seat` → `leg-1, leg-2, seat-1`.
+fn numbered(parts: Vec<(String, TriMesh)>) -> Vec<(String, TriMesh)> {
+    let mut seen = std::collections::HashMap::<String, usize>::new();
+    parts
+        .into_iter()
+        .map(|(n, m)| {
+            let i = seen.entry(n.clone()).or_default();
+            *i += 1;
+            (format!("{n}-{i}"), m)
+        })
+        .collect()
+}
+
+/// Builds the example (see the module docs).
+pub fn example(
+    generator: Generator,
+    category: &str,
+    seed: u64,
+    item: usize,
+    foreign: usize,
+) -> Result<Example> {
+    let parts = build_with(generator, category, item, seed)?.parts();
+    if parts.len() < 2 {
+        return Err(DataError::Invalid(format!(
+            "{category} item {item} (seed {seed}) has {} part(s): nothing to take away",
+            parts.len()
+        )));
+    }
+    // The largest group of same-named parts (ties: the first in order); its last part.
+    let mut counts: Vec<(String, usize)> = Vec::new();
+    for (n, _) in &parts {
+        match counts.iter_mut().find(|(c, _)| c == n) {
+            Some((_, k)) => *k += 1,
+            None => counts.push((n.clone(), 1)),
+        }
+    }
+    let group = counts
+        .iter()
+        .fold(&counts[0], |best, c| if c.1 > best.1 { c } else { best })
+        .0
+        .clone();
+    let mut given = numbered(parts);
+    let at = given
+        .iter()
+        .rposition(|(n, _)| n.rsplit_once('-').map(|(b, _)| b) == Some(group.as_str()))
+        .unwrap_or(given.len() - 1);
+    let (missing, missing_mesh) = given.remove(at);
+
+    let foreign_item = item + 1;
+    let mut others = build_with(generator, category, foreign_item, seed)?.parts();
+    let mut rng = ChaCha8Rng::seed_from_u64(crate::prepare::stable_hash(&[
+        b"example",
+        category.as_bytes(),
+        &seed.to_le_bytes(),
+        &(item as u64).to_le_bytes(),
+    ]));
+    others.shuffle(&mut rng);
+    let mut boxed: Vec<(bool, TriMesh)> = vec![(true, missing_mesh)];
+    boxed.extend(others.into_iter().take(foreign).map(|(_, m)| (false, m)));
+    boxed.shuffle(&mut rng);
+    let toolkit_index = boxed.iter().position(|(right, _)| *right).unwrap_or(0);
+    let toolkit: Vec<(String, TriMesh)> = boxed
+        .into_iter()
+        .enumerate()
+        .map(|(i, (_, m))| (format!("part-{}", i + 1), m))
+        .collect();
+    let answer = Answer {
+        missing,
+        toolkit_name: toolkit[toolkit_index].0.clone(),
+        toolkit_index,
+        generator: format!("{generator:?}").to_lowercase(),
+        category: category.to_string(),
+        seed,
+        item,
+        foreign_item,
+    };
+    Ok(Example {
+        given,
+        toolkit,
+        answer,
+    })
+}
+
+impl Example {
+    /// Writes `DIR/assembly.obj`, `DIR/toolkit.obj` and `DIR/answer.json`.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        write_obj_objects(&dir.join("assembly.obj"), &self.given)?;
+        write_obj_objects(&dir.join("toolkit.obj"), &self.toolkit)?;
+        crate::io::write_json(&dir.join("answer.json"), &self.answer)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_chair_loses_its_last_leg_and_the_box_holds_it() {
+        let ex = example(Generator::V2, "chair", 0, 3, 5).unwrap();
+        let whole = build_with(Generator::V2, "chair", 3, 0).unwrap().parts();
+        assert_eq!(ex.given.len() + 1, whole.len());
+        assert_eq!(ex.toolkit.len(), 6);
+        // The box's right part is the removed mesh, bit for bit.
+        let removed = whole
+            .iter()
+            .find(|(_, m)| !ex.given.iter().any(|(_, g)| g.vertices == m.vertices))
+            .unwrap();
+        assert_eq!(
+            ex.toolkit[ex.answer.toolkit_index].1.vertices,
+            removed.1.vertices
+        );
+        assert!(ex.answer.missing.starts_with(&removed.0));
+        // Deterministic.
+        let again = example(Generator::V2, "chair", 0, 3, 5).unwrap();
+        assert_eq!(again.answer.toolkit_index, ex.answer.toolkit_index);
+    }
+
+    #[test]
+    fn numbering_runs_per_name() {
+        let m = TriMesh::default();
+        let names: Vec<String> = numbered(vec![
+            ("leg".into(), m.clone()),
+            ("seat".into(), m.clone()),
+            ("leg".into(), m),
+        ])
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect();
+        assert_eq!(names, ["leg-1", "seat-1", "leg-2"]);
+    }
+}
