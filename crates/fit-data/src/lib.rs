@@ -16,6 +16,7 @@
 //! - [`example`]: an incomplete procedural assembly and a box of parts (`fit-data example`).
 //! - [`frame`]: the given-parts frame a user's assembly is normalised in.
 //! - [`augment`]: training-time quarter turns and stretches of whole assemblies.
+//! - [`glb`]: binary glTF output (`completed.glb`), a named node per part.
 //! - [`axes`]: up-axis conventions (the training frame is +Y up; a user's may be Z-up).
 //! - [`assignment`]: minimum-cost assignment (Kuhn–Munkres), for the matcher and the metrics.
 //! - `preview`, `cli` (feature `cli`, on by default): contact sheets of generated shapes
@@ -36,6 +37,7 @@ pub mod error;
 pub mod example;
 pub mod frame;
 pub mod geometry;
+pub mod glb;
 pub mod import;
 pub mod io;
 pub mod mesh;

@@ -249,3 +249,25 @@ fn the_second_generator_makes_real_looking_furniture() {
     .unwrap_err();
     assert!(err.to_string().contains("generator v2"), "{err}");
 }
+
+/// The examples in the repository (`examples/CATEGORY/`, what README's first command completes)
+/// are what `fit-data example` writes today, byte for byte: regenerate them with
+/// `fit-data example --category CATEGORY --out examples/CATEGORY` after a generator change.
+#[test]
+fn the_committed_examples_are_what_fit_data_example_writes() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let tmp = tempfile::tempdir().unwrap();
+    for category in ["chair", "table", "storage"] {
+        let ex =
+            fit_data::example::example(fit_data::synth::Generator::V2, category, 7, 0, 5).unwrap();
+        let out = tmp.path().join(category);
+        ex.write(&out).unwrap();
+        for f in ["assembly.obj", "toolkit.obj", "answer.json"] {
+            assert_eq!(
+                std::fs::read(out.join(f)).unwrap(),
+                std::fs::read(root.join(category).join(f)).unwrap(),
+                "examples/{category}/{f} differs from `fit-data example --category {category}`"
+            );
+        }
+    }
+}

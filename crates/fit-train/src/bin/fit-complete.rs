@@ -2,7 +2,8 @@
 //! (or `--checkpoint RUN`, a training run)
 //!
 //! Finishes a half-built assembly from a box of loose parts and writes `DIR/completed.obj`,
-//! `DIR/completion.json` and `DIR/completion.png`.
+//! `DIR/completed.glb` (for Blender and other tools), `DIR/completion.json`,
+//! `DIR/completion.png` and `DIR/completion.html` (a 3-D view that opens offline).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,9 +13,11 @@ use clap::Parser;
 use serde::Serialize;
 
 use fit_data::frame::Frame;
+use fit_data::glb::{GlbPart, write_glb};
 use fit_data::mesh::{TriMesh, write_obj_objects};
 use fit_data::prepared::{Manifest, PrepareSettings};
 use fit_render::{Item, Rgb, Scene};
+use fit_train::complete::html::{self, Role, ViewPart};
 use fit_train::complete::{Completion, KChoice, Request, complete, read_assembly, read_toolkit};
 
 /// Complete an assembly with a trained FiT model.
@@ -189,7 +192,8 @@ fn picture(given: &[TriMesh], added: &[TriMesh]) -> fit_render::RgbImage {
     )
 }
 
-/// Writes `OUT/completed.obj`, `completion.json` and `completion.png`.
+/// Writes `OUT/completed.obj`, `completed.glb`, `completion.json`, `completion.png` and
+/// `completion.html`.
 fn write_outputs(
     cli: &Cli,
     loaded: &Loaded,
@@ -230,6 +234,69 @@ fn write_outputs(
             .map(|c| upright(&c.placed))
             .collect::<Vec<_>>(),
     );
+    let mut view: Vec<ViewPart> = given
+        .iter()
+        .map(|p| ViewPart {
+            name: p.name.clone(),
+            role: Role::Given,
+            mesh: p.mesh.clone(),
+        })
+        .collect();
+    view.extend(done.chosen.iter().map(|c| ViewPart {
+        name: c.name.clone(),
+        role: Role::Added(c.score),
+        mesh: c.placed.clone(),
+    }));
+    view.extend(
+        toolkit
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| !done.chosen.iter().any(|c| c.candidate == *j))
+            .map(|(j, p)| ViewPart {
+                name: p.name.clone(),
+                role: Role::Other(done.scores[j]),
+                mesh: p.mesh.clone(),
+            }),
+    );
+    let title = format!(
+        "{}: {} given part(s), {} added",
+        cli.assembly
+            .file_name()
+            .map_or("assembly".into(), |n| n.to_string_lossy().into_owned()),
+        given.len(),
+        done.chosen.len()
+    );
+    // completed.glb: the same parts and colours (glTF colours are linear, the page's sRGB).
+    let linear = |c: [u8; 3]| {
+        c.map(|v| {
+            let v = f32::from(v) / 255.0;
+            if v <= 0.04045 {
+                v / 12.92
+            } else {
+                ((v + 0.055) / 1.055).powf(2.4)
+            }
+        })
+    };
+    let glb: Vec<GlbPart> = view
+        .iter()
+        .filter(|p| !matches!(p.role, Role::Other(_)))
+        .enumerate()
+        .map(|(i, p)| GlbPart {
+            name: p.name.clone(),
+            mesh: p.mesh.clone(),
+            colour: linear(match p.role {
+                Role::Added(_) => {
+                    html::ADDED_COLOURS[(i - given.len()) % html::ADDED_COLOURS.len()]
+                }
+                _ => html::GIVEN_COLOUR,
+            }),
+        })
+        .collect();
+    write_glb(&cli.out.join("completed.glb"), &glb)?;
+    let html_path = cli.out.join("completion.html");
+    fit_data::io::write_atomic(&html_path, |w| {
+        w.write_all(html::page(&view, cli.up, &title).as_bytes())
+    })?;
     let png_path = cli.out.join("completion.png");
     fit_data::io::write_atomic(&png_path, |w| {
         w.write_all(&fit_render::png_bytes(&png).map_err(std::io::Error::other)?)
@@ -294,7 +361,7 @@ fn run(cli: Cli) -> Result<()> {
         );
     }
     println!(
-        "wrote {}/{{completed.obj, completion.json, completion.png}}",
+        "wrote {}/{{completed.obj, completed.glb, completion.json, completion.png, completion.html}}",
         cli.out.display()
     );
     Ok(())

@@ -8,6 +8,8 @@
 //! candidates and predicts their poses in the normalised frame; each chosen candidate's own mesh
 //! is then mapped canonical → predicted pose → the user's frame.
 
+pub mod html;
+
 use std::path::Path;
 
 use burn::prelude::Device;
