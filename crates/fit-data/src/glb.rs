@@ -26,7 +26,7 @@ pub struct GlbPart {
 }
 
 fn pad4(bytes: &mut Vec<u8>) {
-    while bytes.len() % 4 != 0 {
+    while !bytes.len().is_multiple_of(4) {
         bytes.push(0);
     }
 }
@@ -169,7 +169,7 @@ pub fn glb_bytes(parts: &[GlbPart]) -> Result<Vec<u8>> {
     root.scene = Some(scene);
     let mut text = json::serialize::to_vec(&root)
         .map_err(|e| DataError::Invalid(format!("glTF JSON: {e}")))?;
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let length = 12 + 8 + text.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };

@@ -209,14 +209,11 @@ pub fn page(parts: &[ViewPart], up: UpAxis, title: &str) -> String {
         ("three-module", THREE_MODULE),
         ("orbit-controls", ORBIT_CONTROLS),
     ] {
-        let _ = write!(
-            s,
-            "<script type=\"text/plain\" id=\"{id}\">{text}</script>\n"
-        );
+        let _ = writeln!(s, "<script type=\"text/plain\" id=\"{id}\">{text}</script>");
     }
-    let _ = write!(
+    let _ = writeln!(
         s,
-        "<script>window.FIT_PARTS={};window.FIT_UP=[{},{},{}];window.FIT_TITLE={};</script>\n",
+        "<script>window.FIT_PARTS={};window.FIT_UP=[{},{},{}];window.FIT_TITLE={};</script>",
         parts_json(parts),
         up_vec[0],
         up_vec[1],
