@@ -5,7 +5,13 @@ use std::path::{Path, PathBuf};
 
 use burn::prelude::Device;
 
-use super::{CARD, Card, FORMAT_VERSION, FigureSet, WEIGHTS, save_weights};
+use super::{CARD, Card, CountCheck, FORMAT_VERSION, FigureSet, WEIGHTS, save_weights};
+use crate::eval::calibration::{CalibrationRun, calibrate, count_accuracy};
+use fit_data::prepared::Dataset;
+use fit_data::toolkit::ToolkitKind;
+
+/// Samples of the `--k auto` calibration and of its check (k = 1, 2, 3 a third each).
+const COUNT_SAMPLES: usize = 1500;
 use crate::config::Config;
 use crate::error::{Error, Result, ResultExt};
 use crate::eval::tables::{Row, markdown};
@@ -103,11 +109,22 @@ pub(crate) fn card_markdown(card: &Card) -> String {
                 .as_ref()
                 .map_or("not calibrated".into(), |c| {
                     format!(
-                        "{:.3} (right count on {:.1} % of {} validation samples, k = {:?})",
-                        c.threshold,
-                        100.0 * c.count_accuracy,
-                        c.samples,
-                        c.ks
+                        "{:.3}, calibrated on {} validation samples ({} toolkit, k = {:?})",
+                        c.threshold, c.samples, c.toolkit, c.ks
+                    )
+                }),
+        ),
+        (
+            "`--k auto` right count",
+            card.k_auto_test
+                .as_ref()
+                .map_or("not measured".into(), |t| {
+                    format!(
+                        "{:.1} % of {} {} samples ({} toolkit, k = 1, 2, 3)",
+                        100.0 * t.share,
+                        t.samples,
+                        t.split,
+                        t.toolkit
                     )
                 }),
         ),
@@ -164,7 +181,37 @@ pub fn export(plan: &ExportPlan, device: &Device) -> Result<Card> {
         )
     })?;
     let model = checkpoint::load(&resolved, device)?;
-    let calibration = crate::eval::calibration::read(&plan.run).ok();
+    // `--k auto`: calibrated on the validation split, checked on the test split.
+    let count_run = CalibrationRun {
+        k_max: 3,
+        seed: cfg.eval.seed,
+        limit: COUNT_SAMPLES,
+        batch_size: cfg.eval.batch_size,
+        epoch: resolved.epoch,
+        toolkit: ToolkitKind::Box,
+    };
+    let split = |sp: Split| {
+        Dataset::load(&cfg.data.prep, sp).with_context(|| {
+            format!(
+                "{}: the run's prepared data (data.prep)",
+                config_path.display()
+            )
+        })
+    };
+    let calibration = calibrate(&model, device, &split(Split::Val)?.shapes, count_run);
+    let (share, samples) = count_accuracy(
+        &model,
+        device,
+        &split(Split::Test)?.shapes,
+        calibration.threshold,
+        count_run,
+    );
+    let k_auto_test = Some(CountCheck {
+        share,
+        samples,
+        split: "test".into(),
+        toolkit: ToolkitKind::Box.name().into(),
+    });
     let figures = plan
         .figures
         .iter()
@@ -198,7 +245,8 @@ pub fn export(plan: &ExportPlan, device: &Device) -> Result<Card> {
         frame: cfg.train.frame,
         prepare: manifest.settings.clone(),
         model: cfg.model.clone(),
-        calibration,
+        calibration: Some(calibration),
+        k_auto_test,
         figures,
         licence: plan.licence.clone(),
     };

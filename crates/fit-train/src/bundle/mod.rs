@@ -77,12 +77,28 @@ pub struct Card {
     pub prepare: PrepareSettings,
     /// The model's settings.
     pub model: FitConfig,
-    /// The `--k auto` threshold, calibrated on the validation split.
+    /// The `--k auto` threshold, calibrated on the validation split (box toolkit, k = 1..3).
     pub calibration: Option<Calibration>,
+    /// How often that threshold adds exactly the missing count on the test split.
+    pub k_auto_test: Option<CountCheck>,
     /// Figures measured on the exported weights.
     pub figures: Vec<FigureSet>,
     /// Licence of the weights.
     pub licence: String,
+}
+
+/// `--k auto` checked on held-out samples.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CountCheck {
+    /// The share of samples given exactly their missing count.
+    pub share: f64,
+    /// Samples (k = 1, 2, 3 in equal numbers, where the shapes allow).
+    pub samples: usize,
+    /// Their split.
+    pub split: String,
+    /// Their toolkit.
+    pub toolkit: String,
 }
 
 /// One evaluation of the exported weights.

@@ -1,8 +1,10 @@
 //! `--k auto`: how many parts are missing, read off the scores. The threshold is calibrated on
-//! the validation split with the original toolkit over k = 1..=k_max (at most 3): the score
-//! cut that most often leaves exactly k candidates above it. The samples are shown in the
+//! the validation split over k = 1, 2, 3 missing parts with the box toolkit (the missing parts
+//! and parts of another assembly, no copies of the given parts: what a user's box holds): the
+//! score cut that most often leaves exactly k candidates above it. The samples are shown in the
 //! given parts' frame, the one `fit-complete` computes for a user's assembly, whatever frame
-//! the run trained in. `fit-train` stores it as `RUN/calibration.json` beside the checkpoints.
+//! the run trained in. `fit-train` stores it as `RUN/calibration.json` beside the checkpoints;
+//! `fit-train export` calibrates again and measures the share of test samples it counts right.
 
 use std::path::{Path, PathBuf};
 
@@ -29,6 +31,14 @@ pub struct Calibration {
     pub ks: Vec<usize>,
     /// The checkpoint epoch it was calibrated with.
     pub epoch: usize,
+    /// The toolkit of the calibration samples (`original` for files written before it was
+    /// recorded).
+    #[serde(default = "original")]
+    pub toolkit: String,
+}
+
+fn original() -> String {
+    "original".into()
 }
 
 /// `RUN/calibration.json`.
@@ -79,23 +89,19 @@ pub struct CalibrationRun {
     pub batch_size: usize,
     /// The checkpoint's epoch (recorded).
     pub epoch: usize,
+    /// The toolkit the samples are drawn with.
+    pub toolkit: ToolkitKind,
 }
 
-/// Calibrates `model` on validation shapes.
-pub fn calibrate(
+/// Each sample's scores and its count k, for counts 1..=k_max (at most 3), shown in the given
+/// parts' frame.
+fn scored(
     model: &Model,
     device: &Device,
     shapes: &[PreparedShape],
-    run: CalibrationRun,
-) -> Calibration {
-    let CalibrationRun {
-        k_max,
-        seed,
-        limit,
-        batch_size,
-        epoch,
-    } = run;
-    let ks: Vec<usize> = (1..=k_max.clamp(1, 3)).collect();
+    run: &CalibrationRun,
+) -> (Vec<usize>, Vec<(Vec<f32>, usize)>) {
+    let ks: Vec<usize> = (1..=run.k_max.clamp(1, 3)).collect();
     let mut scored = Vec::new();
     for &k in &ks {
         let eligible: Vec<PreparedShape> = shapes
@@ -106,27 +112,66 @@ pub fn calibrate(
         let samples = limited_samples(
             &eligible,
             k,
-            ToolkitKind::Original,
-            seed,
-            limit.div_ceil(ks.len()),
+            run.toolkit,
+            run.seed,
+            run.limit.div_ceil(ks.len()),
         );
         let preds = predict_in(
             fit_data::frame::Frame::Given,
             &Predictor::Model(model, device),
             &eligible,
             &samples,
-            batch_size,
+            run.batch_size,
         );
         scored.extend(preds.into_iter().map(|(scores, _)| (scores, k)));
     }
+    (ks, scored)
+}
+
+/// Calibrates `model` on validation shapes.
+pub fn calibrate(
+    model: &Model,
+    device: &Device,
+    shapes: &[PreparedShape],
+    run: CalibrationRun,
+) -> Calibration {
+    let (ks, scored) = scored(model, device, shapes, &run);
     let (threshold, count_accuracy) = best_threshold(&scored);
     Calibration {
         threshold,
         count_accuracy,
         samples: scored.len(),
         ks,
-        epoch,
+        epoch: run.epoch,
+        toolkit: run.toolkit.name().into(),
     }
+}
+
+/// How often `--k auto` with `threshold` adds exactly the missing count on `shapes` (samples
+/// drawn as `run` says), counted as fit-complete adds: the candidates above the threshold, at
+/// least one. Returns `(share, samples)`.
+pub fn count_accuracy(
+    model: &Model,
+    device: &Device,
+    shapes: &[PreparedShape],
+    threshold: f64,
+    run: CalibrationRun,
+) -> (f64, usize) {
+    let (_, scored) = scored(model, device, shapes, &run);
+    let right = scored
+        .iter()
+        .filter(|(s, k)| auto_count(s, threshold) == *k)
+        .count();
+    (right as f64 / scored.len().max(1) as f64, scored.len())
+}
+
+/// fit-complete's `--k auto`: the candidates scoring above `threshold`, at least one.
+pub fn auto_count(scores: &[f32], threshold: f64) -> usize {
+    scores
+        .iter()
+        .filter(|&&v| f64::from(v) > threshold)
+        .count()
+        .max(1)
 }
 
 /// Reads `RUN/calibration.json`.

@@ -405,12 +405,15 @@ fn calibrate_best(
             &fit,
             device,
             val_shapes,
+            // The counts a user's box may lack (1..=3, whatever the training's k_max), drawn
+            // as a box of loose parts is: no copies of the given parts.
             calibration::CalibrationRun {
-                k_max: t.k_max,
+                k_max: 3,
                 seed: cfg.eval.seed,
                 limit: t.val_samples,
                 batch_size: cfg.eval.batch_size,
                 epoch: best,
+                toolkit: fit_data::toolkit::ToolkitKind::Box,
             },
         );
         fit_data::io::write_json(&calibration::path(out), &cal)?;
