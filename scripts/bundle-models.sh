@@ -25,7 +25,7 @@ real="${REAL_DEV:-../shared/real-dev}"
 bin=target/release
 cargo build --release -p fit-data -p fit-train
 commit=$(git rev-parse --short HEAD)
-git diff --quiet HEAD -- crates configs scripts || commit="$commit-dirty"
+git diff --quiet HEAD -- crates configs scripts Cargo.toml Cargo.lock || commit="$commit-dirty"
 cpu=$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -1)
 machine="${cpu:-unknown CPU}, $(nproc) cores"
 for c in "${categories[@]}"; do
