@@ -6,10 +6,13 @@
 //! - **Blended toolkit** (M = 30): the k missing parts, `m1 = 10 − k` from the same assembly and
 //!   `m2 = 20` from the negative assembly, the previous one of the split taken as a circular
 //!   queue.
-//! - **Box toolkit** (M = 10, not in the paper): the k missing parts and `10 − k` parts of the
-//!   negative assembly, none of the assembly's own. A user's box of loose parts holds no copy of
-//!   a part already assembled, unlike both of the paper's toolkits, whose `m1` own parts are
-//!   copies of given parts (so a copy of a given leg is a right answer for a missing leg).
+//! - **Box toolkit** (M ≤ 10, not in the paper): the k missing parts and up to `10 − k`
+//!   distinct parts of the negative assembly (each drawn once: fewer when it has fewer), none of
+//!   the assembly's own. A user's box of loose parts holds no copy of a part already assembled
+//!   and each loose part once, unlike both of the paper's toolkits, whose `m1` own parts are
+//!   copies of given parts (so a copy of a given leg is a right answer for a missing leg) and
+//!   whose draws repeat parts when a pool is smaller than asked (so the right part is often the
+//!   one candidate that appears once).
 //! - **Training toolkit** (M = 30): `m1 = 10 − k` from the assembly and `m2 = 20` from the other
 //!   assemblies of the same batch.
 //!
@@ -79,8 +82,8 @@ pub enum ToolkitKind {
     Original,
     /// M = 30, 20 of them from the negative assembly.
     Blended,
-    /// M = 10: the missing parts and parts of the negative assembly, no copies of given parts
-    /// (a user's box; see the module docs).
+    /// M ≤ 10: the missing parts and up to `10 − k` distinct parts of the negative assembly, no
+    /// copies of given parts and no part twice (a user's box; see the module docs).
     Box,
 }
 
@@ -163,9 +166,21 @@ pub fn balanced_sample<K: Ord + Clone, T: Copy>(
     count: usize,
     rng: &mut impl Rng,
 ) -> Vec<T> {
+    balanced_sample_with(pool, count, true, rng)
+}
+
+/// [`balanced_sample`], or with `repeat = false` one pass only: each item at most once, so
+/// fewer than `count` items when the pool is smaller (as a real box holds each part once).
+pub fn balanced_sample_with<K: Ord + Clone, T: Copy>(
+    pool: &[(K, T)],
+    count: usize,
+    repeat: bool,
+    rng: &mut impl Rng,
+) -> Vec<T> {
     if pool.is_empty() {
         return Vec::new();
     }
+    let count = if repeat { count } else { count.min(pool.len()) };
     let mut classes: BTreeMap<K, Vec<T>> = BTreeMap::new();
     for (k, t) in pool {
         classes.entry(k.clone()).or_default().push(*t);
@@ -206,6 +221,23 @@ pub fn build_toolkit(
     m2: usize,
     rng: &mut impl Rng,
 ) -> Vec<Candidate> {
+    build_toolkit_with(shapes, shape, missing, others, (m1, m2), true, rng)
+}
+
+/// [`build_toolkit`] with `counts = (m1, m2)`; with `repeat = false` no part is drawn twice
+/// (each pool gives at most its size: a smaller toolkit), as a real box holds each part once.
+/// The paper's draw repeats parts when a pool is smaller than asked, and the right part is
+/// then the one candidate that appears once, a cue no real box offers.
+pub fn build_toolkit_with(
+    shapes: &[PreparedShape],
+    shape: usize,
+    missing: &[usize],
+    others: &[usize],
+    counts: (usize, usize),
+    repeat: bool,
+    rng: &mut impl Rng,
+) -> Vec<Candidate> {
+    let (m1, m2) = counts;
     let s = &shapes[shape];
     let missing_classes: Vec<i64> = missing.iter().map(|&i| s.geo_part_ids[i]).collect();
     let correct = |src: usize, part: usize| {
@@ -224,7 +256,7 @@ pub fn build_toolkit(
         .map(|i| (s.geo_part_ids[i], i))
         .collect();
     out.extend(
-        balanced_sample(&own, m1, rng)
+        balanced_sample_with(&own, m1, repeat, rng)
             .into_iter()
             .map(|p| Candidate {
                 shape,
@@ -239,7 +271,7 @@ pub fn build_toolkit(
         })
         .collect();
     out.extend(
-        balanced_sample(&pool, m2, rng)
+        balanced_sample_with(&pool, m2, repeat, rng)
             .into_iter()
             .map(|(o, p)| Candidate {
                 shape: o,
@@ -296,13 +328,13 @@ pub fn eval_samples(
                     NEGATIVES,
                     &mut rng,
                 ),
-                ToolkitKind::Box => build_toolkit(
+                ToolkitKind::Box => build_toolkit_with(
                     shapes,
                     si,
                     &missing,
-                    0,
                     &[negative_of(si, shapes.len())],
-                    m1,
+                    (0, m1),
+                    false,
                     &mut rng,
                 ),
             };
@@ -365,6 +397,9 @@ pub struct TrainingDraw {
     /// the box toolkit's form, a user's box of loose parts); 0 in the paper. Drawn among the
     /// samples that keep their foreign parts.
     pub no_copies_share: f64,
+    /// Draw no part twice: each pool (the given parts, the other assemblies' parts) gives at
+    /// most its size, so toolkits are smaller when pools are (false in the paper).
+    pub distinct: bool,
 }
 
 impl TrainingDraw {
@@ -377,6 +412,7 @@ impl TrainingDraw {
             source: NegativeSource::Batch,
             no_negatives_share: 0.0,
             no_copies_share: 0.0,
+            distinct: false,
         }
     }
 }
@@ -467,7 +503,15 @@ pub fn training_samples_with(
             } else {
                 ORIGINAL_SIZE.saturating_sub(k)
             };
-            let toolkit = build_toolkit(shapes, si, &missing, own, &others, negatives, rng);
+            let toolkit = build_toolkit_with(
+                shapes,
+                si,
+                &missing,
+                &others,
+                (own, negatives),
+                !draw.distinct,
+                rng,
+            );
             Sample {
                 shape: si,
                 missing,

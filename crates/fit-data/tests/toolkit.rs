@@ -438,8 +438,8 @@ fn no_copies_share_drops_the_given_parts_copies() {
     assert!((540..=660).contains(&half), "{half}");
 }
 
-/// The box toolkit: the missing parts, then `10 − k` parts of the negative assembly and none of
-/// the assembly's other parts.
+/// The box toolkit: the missing parts, then up to `10 − k` distinct parts of the negative
+/// assembly and none of the assembly's other parts.
 #[test]
 fn box_toolkits_hold_the_missing_parts_and_foreign_parts_only() {
     let shapes = chairs(4);
@@ -447,8 +447,12 @@ fn box_toolkits_hold_the_missing_parts_and_foreign_parts_only() {
         let samples = eval_samples(&shapes, k, ToolkitKind::Box, 0);
         assert!(!samples.is_empty());
         for s in samples {
-            assert_eq!(s.toolkit.len(), 10);
             let neg = negative_of(s.shape, shapes.len());
+            // Distinct parts: the negative's parts once each, up to 10 − k of them.
+            let foreign = shapes[neg].num_parts().min(10 - k);
+            assert_eq!(s.toolkit.len(), k + foreign);
+            let mut seen = HashSet::new();
+            assert!(s.toolkit.iter().all(|c| seen.insert((c.shape, c.part))));
             for c in &s.toolkit {
                 if c.shape == s.shape {
                     assert!(s.missing.contains(&c.part) && c.correct);
@@ -461,4 +465,42 @@ fn box_toolkits_hold_the_missing_parts_and_foreign_parts_only() {
         }
     }
     assert_eq!("box".parse::<ToolkitKind>().unwrap(), ToolkitKind::Box);
+}
+
+/// `distinct` draws no part twice: a toolkit is then the missing parts, at most each given part
+/// once and at most each foreign part once; without it (the paper) small pools repeat.
+#[test]
+fn distinct_draws_repeat_no_part() {
+    let shapes = chairs(6);
+    let batch: Vec<usize> = (0..6).collect();
+    for distinct in [false, true] {
+        let d = TrainingDraw {
+            distinct,
+            source: NegativeSource::OneShape,
+            ..TrainingDraw::paper(1, 20)
+        };
+        let mut repeats = 0;
+        for seed in 0..20 {
+            for s in
+                training_samples_with(&shapes, &batch, &d, &mut ChaCha8Rng::seed_from_u64(seed))
+            {
+                let mut seen = HashSet::new();
+                repeats += s
+                    .toolkit
+                    .iter()
+                    .filter(|c| !seen.insert((c.shape, c.part)))
+                    .count();
+                let n = shapes[s.shape].num_parts();
+                if distinct {
+                    let other = s.toolkit.iter().find(|c| c.shape != s.shape).unwrap().shape;
+                    assert_eq!(s.toolkit.len(), n + shapes[other].num_parts().min(20));
+                }
+            }
+        }
+        assert_eq!(
+            repeats == 0,
+            distinct,
+            "{repeats} repeated parts (distinct = {distinct})"
+        );
+    }
 }

@@ -80,6 +80,10 @@ pub struct TrainConfig {
     /// copies of the given parts, as a user's box of loose parts has none (0, the paper:
     /// every training toolkit holds `10 − k` of them).
     pub no_copies_share: f64,
+    /// Draw no toolkit part twice (each pool gives at most its size), as a real box holds each
+    /// part once; false, the paper: pools smaller than asked are drawn again, and the right
+    /// part is then often the one candidate that appears once.
+    pub distinct_parts: bool,
     /// The frame training and validation samples are shown in: `shape` (the prepared frame,
     /// the complete shape's box; the paper's) or `given` (each sample re-normalised by its
     /// given parts' box, the only frame `fit-complete` can compute for a user's assembly).
@@ -183,6 +187,7 @@ impl Default for TrainConfig {
             negative_source: fit_data::toolkit::NegativeSource::Batch,
             no_negatives_share: 0.0,
             no_copies_share: 0.0,
+            distinct_parts: false,
             frame: fit_data::frame::Frame::Shape,
             seed: 0,
             val_samples: 500,

@@ -462,6 +462,7 @@ fn loaders(
             source: t.negative_source,
             no_negatives_share: t.no_negatives_share,
             no_copies_share: t.no_copies_share,
+            distinct: t.distinct_parts,
         },
         seed: t.seed,
         classes: cfg.model.class_scope,
