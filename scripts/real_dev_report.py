@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The real-furniture table: runs evaluated by scripts/real-dev.sh, per category and pooled
-over categories (each category through its own model), k = 1 and 2, both toolkits, beside
-the random reference on the same samples.
+over categories (each category through its own model), k = 1 and 2, each toolkit evaluated
+(original, blended, box), beside the random reference on the same samples.
 
     scripts/real_dev_report.py [--real-dev-out runs/real-dev] [--title TEXT] \\
         chair=RUN[,RUN…] table=RUN[,RUN…] storage=RUN[,RUN…]  >  table.md
@@ -107,7 +107,7 @@ def main():
     for cat, seeds, rnd in rows:
         items = len({s["shape"] for s in seeds[0]})
         for k in (1, 2):
-            for tk in ("original", "blended"):
+            for tk in ("original", "blended", "box"):
                 sel = [[s for s in seed if s["k"] == k and s["toolkit_kind"] == tk] for seed in seeds]
                 if not sel[0]:
                     continue
