@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::geometry::{Point, Pose};
 use crate::prepared::PreparedShape;
-use crate::toolkit::{Candidate, Sample};
+use crate::toolkit::Sample;
 
 /// `train.augment`: what is applied to each training sample (nothing by default).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -153,37 +153,13 @@ pub fn apply_to_samples(
     transforms: &[Transform],
 ) -> (Vec<PreparedShape>, Vec<Sample>) {
     assert_eq!(samples.len(), transforms.len(), "one transform per sample");
-    let mut local = Vec::new();
-    let mut moved = Vec::with_capacity(samples.len());
-    for (s, tf) in samples.iter().zip(transforms) {
-        let mut index = std::collections::HashMap::new();
-        let mut copy = |shape: usize, local: &mut Vec<PreparedShape>| {
-            *index.entry(shape).or_insert_with(|| {
-                local.push(tf.apply(&shapes[shape]));
-                local.len() - 1
-            })
-        };
-        let own = copy(s.shape, &mut local);
-        let toolkit = s
-            .toolkit
-            .iter()
-            .map(|c| Candidate {
-                shape: copy(c.shape, &mut local),
-                ..*c
-            })
-            .collect();
-        moved.push(Sample {
-            shape: own,
-            missing: s.missing.clone(),
-            toolkit,
-        });
-    }
-    (local, moved)
+    crate::frame::copies_per_sample(shapes, samples, |i, shape| transforms[i].apply(shape))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::toolkit::Candidate;
     use rand::SeedableRng;
 
     fn shape() -> PreparedShape {

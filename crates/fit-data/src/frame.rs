@@ -96,15 +96,30 @@ pub fn in_frame(
             vec![identity; samples.len()],
         );
     }
+    let norms: Vec<Normalisation> = samples
+        .iter()
+        .map(|s| given_normalisation(shapes, s))
+        .collect();
+    let (local, moved) =
+        copies_per_sample(shapes, samples, |i, shape| shape.renormalised(&norms[i]));
+    (local, moved, norms)
+}
+
+/// Each sample with its own copy of its shape and of each candidate's shape, made by
+/// `make(sample index, shape)` (one copy per shape a sample uses), and the samples pointing at
+/// those copies.
+pub fn copies_per_sample(
+    shapes: &[PreparedShape],
+    samples: &[Sample],
+    make: impl Fn(usize, &PreparedShape) -> PreparedShape,
+) -> (Vec<PreparedShape>, Vec<Sample>) {
     let mut local = Vec::new();
     let mut moved = Vec::with_capacity(samples.len());
-    let mut norms = Vec::with_capacity(samples.len());
-    for s in samples {
-        let n = given_normalisation(shapes, s);
+    for (i, s) in samples.iter().enumerate() {
         let mut index = std::collections::HashMap::new();
         let mut copy = |shape: usize, local: &mut Vec<PreparedShape>| {
             *index.entry(shape).or_insert_with(|| {
-                local.push(shapes[shape].renormalised(&n));
+                local.push(make(i, &shapes[shape]));
                 local.len() - 1
             })
         };
@@ -122,9 +137,8 @@ pub fn in_frame(
             missing: s.missing.clone(),
             toolkit,
         });
-        norms.push(n);
     }
-    (local, moved, norms)
+    (local, moved)
 }
 
 /// A pose predicted in the frame `n` defines, back in the shape's frame: the rotation is
