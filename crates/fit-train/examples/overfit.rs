@@ -64,7 +64,7 @@ fn main() -> Result<()> {
     let t = &cfg.train;
     let mut shapes = Dataset::load(&cfg.data.prep, Split::Train)?.shapes;
     shapes.truncate(args.shapes);
-    let device = fit_train::device::parse(&args.device).map_err(anyhow::Error::msg)?;
+    let device = fit_train::device::parse(&args.device)?;
     let ad = device.clone().autodiff();
     ad.seed(t.seed);
     let mut model = cfg.model.init(&ad);

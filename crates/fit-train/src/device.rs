@@ -8,6 +8,47 @@ use burn::prelude::Device;
 /// The device names understood.
 pub const HELP: &str = "cpu[:N] (= flex), flex, ndarray, wgpu[:N], vulkan[:N], metal[:N], cuda[:N]";
 
+/// A device name that cannot be used, with what was asked.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DeviceError {
+    /// `kind:N` whose `N` is not a number.
+    #[error("device '{name}': '{index}' is not an index")]
+    BadIndex {
+        /// The name as given (lower-cased).
+        name: String,
+        /// What followed the colon.
+        index: String,
+    },
+    /// A kind no backend answers to.
+    #[error("unknown device '{name}' (expected {HELP})")]
+    Unknown {
+        /// The kind as given.
+        name: String,
+    },
+    /// A list without a name in it.
+    #[error("no device in '{names}' (expected {HELP})")]
+    Empty {
+        /// The list as given.
+        names: String,
+    },
+    /// Several devices where a command runs on one.
+    #[error("'{names}' names {count} devices; this command runs on one")]
+    Several {
+        /// The list as given.
+        names: String,
+        /// How many it names.
+        count: usize,
+    },
+    /// A backend this binary was built without.
+    #[error("the {backend} backend is not compiled in: build with `--features {feature}`")]
+    NotCompiled {
+        /// The backend's name.
+        backend: &'static str,
+        /// The Cargo feature that compiles it in.
+        feature: &'static str,
+    },
+}
+
 /// A backend kind as named on the command line; the one place that knows the names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {
@@ -27,15 +68,15 @@ enum Kind {
 
 impl Kind {
     /// Splits `name` (`kind[:index]`, any case) into its kind and index.
-    fn split(name: &str) -> Result<(Kind, Option<usize>), String> {
+    fn split(name: &str) -> Result<(Kind, Option<usize>), DeviceError> {
         let name = name.trim().to_lowercase();
         let (kind, index) = match name.split_once(':') {
             Some((k, i)) => (
                 k,
-                Some(
-                    i.parse::<usize>()
-                        .map_err(|_| format!("device '{name}': '{i}' is not an index"))?,
-                ),
+                Some(i.parse::<usize>().map_err(|_| DeviceError::BadIndex {
+                    name: name.clone(),
+                    index: i.to_string(),
+                })?),
             ),
             None => (name.as_str(), None),
         };
@@ -46,7 +87,11 @@ impl Kind {
             "vulkan" => Kind::Vulkan,
             "metal" => Kind::Metal,
             "cuda" => Kind::Cuda,
-            other => return Err(format!("unknown device '{other}' (expected {HELP})")),
+            other => {
+                return Err(DeviceError::Unknown {
+                    name: other.to_string(),
+                });
+            }
         };
         Ok((kind, index))
     }
@@ -58,7 +103,7 @@ impl Kind {
 }
 
 /// Parses one device name.
-pub fn parse(name: &str) -> Result<Device, String> {
+pub fn parse(name: &str) -> Result<Device, DeviceError> {
     match Kind::split(name)? {
         // The CPU backends have one device; `cpu:N` names the N-th worker of a data-parallel
         // run on it.
@@ -72,26 +117,28 @@ pub fn parse(name: &str) -> Result<Device, String> {
 }
 
 /// Parses a comma-separated list of devices.
-pub fn parse_list(names: &str) -> Result<Vec<Device>, String> {
+pub fn parse_list(names: &str) -> Result<Vec<Device>, DeviceError> {
     let devices = names
         .split(',')
         .filter(|n| !n.trim().is_empty())
         .map(parse)
         .collect::<Result<Vec<_>, _>>()?;
     if devices.is_empty() {
-        return Err(format!("no device in '{names}' (expected {HELP})"));
+        return Err(DeviceError::Empty {
+            names: names.to_string(),
+        });
     }
     Ok(devices)
 }
 
 /// `--device` if given, else `BURN_DEVICE`, else `cpu`; with the name used.
-pub fn select(arg: Option<&str>) -> Result<(Device, String), String> {
+pub fn select(arg: Option<&str>) -> Result<(Device, String), DeviceError> {
     let (devices, name) = select_list(arg)?;
     if devices.len() > 1 {
-        return Err(format!(
-            "'{name}' names {} devices; this command runs on one",
-            devices.len()
-        ));
+        return Err(DeviceError::Several {
+            names: name,
+            count: devices.len(),
+        });
     }
     Ok((
         devices
@@ -103,7 +150,7 @@ pub fn select(arg: Option<&str>) -> Result<(Device, String), String> {
 }
 
 /// Like [`select`], for a list of devices.
-pub fn select_list(arg: Option<&str>) -> Result<(Vec<Device>, String), String> {
+pub fn select_list(arg: Option<&str>) -> Result<(Vec<Device>, String), DeviceError> {
     let name = arg
         .map(str::to_string)
         .or_else(|| std::env::var("BURN_DEVICE").ok())
@@ -131,36 +178,47 @@ pub fn cpu_pool_threads(names: &str, cores: usize) -> Option<usize> {
 }
 
 #[cfg(feature = "flex")]
-fn flex() -> Result<Device, String> {
+fn flex() -> Result<Device, DeviceError> {
     Ok(Device::flex())
 }
 #[cfg(not(feature = "flex"))]
-fn flex() -> Result<Device, String> {
-    Err("the flex CPU backend is not compiled in: build with `--features flex`".into())
+fn flex() -> Result<Device, DeviceError> {
+    Err(DeviceError::NotCompiled {
+        backend: "flex CPU",
+        feature: "flex",
+    })
 }
 
 #[cfg(feature = "ndarray")]
 #[allow(deprecated)]
-fn ndarray() -> Result<Device, String> {
+fn ndarray() -> Result<Device, DeviceError> {
     Ok(Device::ndarray())
 }
 #[cfg(not(feature = "ndarray"))]
-fn ndarray() -> Result<Device, String> {
-    Err("the ndarray backend is not compiled in: build with `--features ndarray`".into())
+fn ndarray() -> Result<Device, DeviceError> {
+    Err(DeviceError::NotCompiled {
+        backend: "ndarray",
+        feature: "ndarray",
+    })
 }
 
 #[cfg(feature = "cuda")]
-fn cuda(index: usize) -> Result<Device, String> {
+fn cuda(index: usize) -> Result<Device, DeviceError> {
     Ok(Device::cuda(index))
 }
 #[cfg(not(feature = "cuda"))]
-fn cuda(_index: usize) -> Result<Device, String> {
-    Err("the CUDA backend is not compiled in: build with `--features cuda`".into())
+fn cuda(_index: usize) -> Result<Device, DeviceError> {
+    Err(DeviceError::NotCompiled {
+        backend: "CUDA",
+        feature: "cuda",
+    })
 }
 
 mod gpu {
     //! The wgpu family. Without an index the backend picks its default adapter (on machines
     //! without a GPU, Mesa's software Vulkan driver); `:N` asks for the N-th discrete GPU.
+    #[allow(unused_imports)]
+    use super::DeviceError;
     #[allow(unused_imports)]
     use burn::prelude::Device;
     #[cfg(any(feature = "wgpu", feature = "vulkan", feature = "metal"))]
@@ -176,19 +234,15 @@ mod gpu {
     macro_rules! family {
         ($name:ident, $feature:literal) => {
             #[cfg(feature = $feature)]
-            pub fn $name(index: Option<usize>) -> Result<Device, String> {
+            pub fn $name(index: Option<usize>) -> Result<Device, DeviceError> {
                 Ok(Device::$name(kind(index)))
             }
             #[cfg(not(feature = $feature))]
-            pub fn $name(_index: Option<usize>) -> Result<Device, String> {
-                Err(concat!(
-                    "the ",
-                    $feature,
-                    " backend is not compiled in: build with `--features ",
-                    $feature,
-                    "`"
-                )
-                .into())
+            pub fn $name(_index: Option<usize>) -> Result<Device, DeviceError> {
+                Err(DeviceError::NotCompiled {
+                    backend: $feature,
+                    feature: $feature,
+                })
             }
         };
     }
@@ -227,9 +281,23 @@ mod tests {
     #[test]
     fn lists_and_errors() {
         assert_eq!(parse_list("cpu:0, cpu:1").unwrap().len(), 2);
-        assert!(parse("tpu").unwrap_err().contains("unknown device 'tpu'"));
-        assert!(parse("cpu:x").unwrap_err().contains("not an index"));
-        assert!(parse_list(" , ").is_err());
+        assert_eq!(
+            parse("tpu").unwrap_err(),
+            DeviceError::Unknown { name: "tpu".into() }
+        );
+        assert!(
+            parse("tpu")
+                .unwrap_err()
+                .to_string()
+                .contains("unknown device 'tpu'")
+        );
+        assert!(
+            parse("cpu:x")
+                .unwrap_err()
+                .to_string()
+                .contains("not an index")
+        );
+        assert!(matches!(parse_list(" , "), Err(DeviceError::Empty { .. })));
         assert_eq!(cpu_pool_threads("cpu:0,cpu:1", 2), Some(1));
         assert_eq!(cpu_pool_threads("CPU:0, cpu:1", 8), Some(4));
         assert_eq!(cpu_pool_threads("cpu:0,cpu:1,cpu:2", 2), Some(1));
@@ -240,8 +308,19 @@ mod tests {
         assert_eq!(cpu_pool_threads("flex:0,ndarray", 2), Some(1));
         assert_eq!(cpu_pool_threads("tpu:0,tpu:1", 2), None);
         #[cfg(not(feature = "wgpu"))]
-        assert!(parse("wgpu:0").unwrap_err().contains("--features wgpu"));
+        assert!(
+            parse("wgpu:0")
+                .unwrap_err()
+                .to_string()
+                .contains("--features wgpu")
+        );
         #[cfg(not(feature = "cuda"))]
-        assert!(parse("cuda:1").unwrap_err().contains("--features cuda"));
+        assert_eq!(
+            parse("cuda:1").unwrap_err(),
+            DeviceError::NotCompiled {
+                backend: "CUDA",
+                feature: "cuda"
+            }
+        );
     }
 }

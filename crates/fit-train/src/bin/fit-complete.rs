@@ -305,8 +305,7 @@ fn write_outputs(
 }
 
 fn run(cli: Cli) -> Result<()> {
-    let (device, name) =
-        fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
+    let (device, name) = fit_train::device::select(cli.device.as_deref())?;
     let fixed = match cli.k.as_str() {
         "auto" => None,
         n => match n.parse::<usize>() {

@@ -450,8 +450,7 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
         cli.table,
         cli.force,
     )?;
-    let (device, name) =
-        fit_train::device::select(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
+    let (device, name) = fit_train::device::select(cli.device.as_deref())?;
     let loaded;
     let predictor = match &source {
         Source::Random => Predictor::Random(cli.random_seed.unwrap_or(cfg.eval.seed)),

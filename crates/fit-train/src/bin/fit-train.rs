@@ -140,7 +140,7 @@ fn export(a: ExportArgs) -> Result<()> {
         figures,
         replace: a.replace,
     };
-    let (device, _) = fit_train::device::select(None).map_err(anyhow::Error::msg)?;
+    let (device, _) = fit_train::device::select(None)?;
     let card = fit_train::bundle::export(&plan, &device)?;
     println!(
         "wrote {} (model '{}', {}, epoch {}, {} figure set(s))",
@@ -173,8 +173,7 @@ fn run(cli: Cli) -> Result<()> {
         print!("{}", cfg.to_toml()?);
         return Ok(());
     }
-    let (devices, name) =
-        fit_train::device::select_list(cli.device.as_deref()).map_err(anyhow::Error::msg)?;
+    let (devices, name) = fit_train::device::select_list(cli.device.as_deref())?;
     let device = devices[0].clone();
     if cli.bench_step || cli.bench_eval {
         let (model, loss) = match &cli.config {
