@@ -40,13 +40,10 @@ impl Augment {
         !self.quarter_turns && self.scale == 0.0
     }
 
-    /// Checks the ranges; the message names the offending key.
+    /// Checks the ranges: `Err(problem)` for `scale` outside `[0, 0.9]`.
     pub fn validate(&self) -> std::result::Result<(), String> {
         if !(0.0..=0.9).contains(&self.scale) {
-            return Err(format!(
-                "train.augment.scale = {}: expected a value in [0, 0.9]",
-                self.scale
-            ));
+            return Err(format!("must be in [0, 0.9], got {}", self.scale));
         }
         Ok(())
     }

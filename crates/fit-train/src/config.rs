@@ -14,6 +14,23 @@ use serde::{Deserialize, Serialize};
 use fit_data::toolkit::ToolkitKind;
 use fit_model::{FitConfig, LossConfig};
 
+/// A config value that cannot be used: its key and what is wrong with it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{key}: {problem}")]
+pub struct InvalidValue {
+    /// The dotted key (`train.batch_size`), or the keys that conflict.
+    pub key: String,
+    /// What is wrong, with the value.
+    pub problem: String,
+}
+
+fn invalid(key: &str, problem: impl Into<String>) -> InvalidValue {
+    InvalidValue {
+        key: key.to_string(),
+        problem: problem.into(),
+    }
+}
+
 /// A whole configuration file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -117,7 +134,7 @@ pub enum LrSchedule {
 impl TrainConfig {
     /// burn's scheduler for [`TrainConfig::learning_rate_at`] over `total` steps: a linear
     /// warm-up, then constant or cosine (burn's own schedulers, in sequence).
-    pub fn scheduler(&self, total: usize) -> Result<ModuleLrScheduler, String> {
+    pub fn scheduler(&self, total: usize) -> Result<ModuleLrScheduler, InvalidValue> {
         let lr = self.learning_rate;
         let w = self.effective_warmup();
         let after = match self.lr_schedule {
@@ -130,7 +147,9 @@ impl TrainConfig {
         if w <= 1 {
             return match after {
                 LrSchedulerConfig::Constant(lr) => Ok(lr.into()),
-                LrSchedulerConfig::Cosine(c) => c.init(),
+                LrSchedulerConfig::Cosine(c) => {
+                    c.init().map_err(|e| invalid("train.lr_schedule", e))
+                }
                 _ => unreachable!("constant or cosine"),
             };
         }
@@ -139,6 +158,7 @@ impl TrainConfig {
         let warm = LinearLrSchedulerConfig::new(lr / w as f64, lr, w - 1);
         SequentialLrSchedulerConfig::new(vec![LrSchedulerConfig::Linear(warm), after], vec![w])
             .init()
+            .map_err(|e| invalid("train.lr_schedule / train.warmup_steps", e))
     }
 
     /// Warm-up steps in effect: a warm-up of one step is the full rate at step 1, i.e. none.
@@ -230,15 +250,18 @@ impl Default for EvalConfig {
 
 impl TrainConfig {
     /// The validation toolkit kinds, checked: at least one, none twice.
-    pub fn val_toolkit_kinds(&self) -> Result<Vec<ToolkitKind>, String> {
+    pub fn val_toolkit_kinds(&self) -> Result<Vec<ToolkitKind>, InvalidValue> {
         let kinds = toolkit_kinds(&self.val_toolkits, "train.val_toolkits")?;
         let mut unique = kinds.clone();
         unique.sort();
         unique.dedup();
         if kinds.is_empty() || unique.len() != kinds.len() {
-            return Err(format!(
-                "train.val_toolkits must name each toolkit at most once and at least one, got {:?}",
-                self.val_toolkits
+            return Err(invalid(
+                "train.val_toolkits",
+                format!(
+                    "must name each toolkit at most once and at least one, got {:?}",
+                    self.val_toolkits
+                ),
             ));
         }
         Ok(kinds)
@@ -247,16 +270,19 @@ impl TrainConfig {
 
 impl EvalConfig {
     /// The toolkit kinds, checked.
-    pub fn toolkit_kinds(&self) -> Result<Vec<ToolkitKind>, String> {
+    pub fn toolkit_kinds(&self) -> Result<Vec<ToolkitKind>, InvalidValue> {
         toolkit_kinds(&self.toolkits, "eval.toolkits")
     }
 }
 
 /// Toolkit names parsed, an error naming `key` for the first that is not one.
-fn toolkit_kinds(names: &[String], key: &str) -> Result<Vec<ToolkitKind>, String> {
+fn toolkit_kinds(names: &[String], key: &str) -> Result<Vec<ToolkitKind>, InvalidValue> {
     names
         .iter()
-        .map(|t| t.parse::<ToolkitKind>().map_err(|e| format!("{key}: {e}")))
+        .map(|t| {
+            t.parse::<ToolkitKind>()
+                .map_err(|e| invalid(key, e.to_string()))
+        })
         .collect()
 }
 
@@ -326,36 +352,46 @@ impl Config {
     }
 
     /// Checks values serde cannot.
-    pub fn validate(&self) -> Result<(), String> {
-        self.model.validate().map_err(|e| e.to_string())?;
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        self.model
+            .validate()
+            .map_err(|e| invalid("model", e.to_string()))?;
         let t = &self.train;
-        if t.batch_size == 0 || t.epochs == 0 || t.k_max == 0 {
-            return Err("train.batch_size, train.epochs and train.k_max must be positive".into());
+        for (key, v) in [
+            ("train.batch_size", t.batch_size),
+            ("train.epochs", t.epochs),
+            ("train.k_max", t.k_max),
+        ] {
+            if v == 0 {
+                return Err(invalid(key, "must be positive, got 0"));
+            }
         }
         if t.learning_rate.is_nan() || t.learning_rate <= 0.0 {
-            return Err(format!(
-                "train.learning_rate must be positive, got {}",
-                t.learning_rate
+            return Err(invalid(
+                "train.learning_rate",
+                format!("must be positive, got {}", t.learning_rate),
             ));
         }
-        if !(0.0..=1.0).contains(&t.no_copies_share) {
-            return Err(format!(
-                "train.no_copies_share must be in [0, 1], got {}",
-                t.no_copies_share
-            ));
-        }
-        if !(0.0..=1.0).contains(&t.no_negatives_share) {
-            return Err(format!(
-                "train.no_negatives_share must be in [0, 1], got {}",
-                t.no_negatives_share
-            ));
+        for (key, v) in [
+            ("train.no_copies_share", t.no_copies_share),
+            ("train.no_negatives_share", t.no_negatives_share),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(invalid(key, format!("must be in [0, 1], got {v}")));
+            }
         }
         self.train.val_toolkit_kinds()?;
-        t.augment.validate()?;
-        if self.eval.ks.is_empty() || self.eval.ks.contains(&0) || self.eval.batch_size == 0 {
-            return Err(
-                "eval.ks must be non-empty positive numbers and eval.batch_size positive".into(),
-            );
+        t.augment
+            .validate()
+            .map_err(|e| invalid("train.augment.scale", e))?;
+        if self.eval.ks.is_empty() || self.eval.ks.contains(&0) {
+            return Err(invalid(
+                "eval.ks",
+                format!("must be non-empty positive numbers, got {:?}", self.eval.ks),
+            ));
+        }
+        if self.eval.batch_size == 0 {
+            return Err(invalid("eval.batch_size", "must be positive, got 0"));
         }
         self.eval.toolkit_kinds()?;
         let l = &self.loss;
@@ -371,7 +407,7 @@ impl Config {
         .iter()
         .any(|w| w.is_nan() || *w < 0.0)
         {
-            return Err("loss weights must be non-negative".into());
+            return Err(invalid("loss", "weights must be non-negative"));
         }
         Ok(())
     }

@@ -230,7 +230,7 @@ fn plan(cli: &Cli) -> Result<Plan> {
     }
     let kinds: Vec<ToolkitKind> = match &cli.toolkit {
         Some(list) => list.iter().map(|t| t.parse()).collect::<Result<_, _>>()?,
-        None => cfg.eval.toolkit_kinds().map_err(anyhow::Error::msg)?,
+        None => cfg.eval.toolkit_kinds()?,
     };
     if cli.table != 1 && cli.table != 3 {
         bail!(
