@@ -289,16 +289,9 @@ fn toolkit_kinds(names: &[String], key: &str) -> Result<Vec<ToolkitKind>, Invali
 impl Config {
     /// Parses TOML text; `origin` names the file in errors.
     pub fn parse(text: &str, origin: &Path) -> Result<Config> {
-        let config: Config = toml::from_str(text).map_err(|e| {
-            Error::Config(format!(
-                "{}: {}",
-                origin.display(),
-                e.to_string().trim_end()
-            ))
-        })?;
-        config
-            .validate()
-            .map_err(|e| Error::Config(format!("{}: {e}", origin.display())))?;
+        let config: Config = toml::from_str(text)
+            .map_err(|e| Error::config(origin, e.to_string().trim_end().to_string()))?;
+        config.validate().map_err(|e| Error::config(origin, e))?;
         Ok(config)
     }
 
@@ -315,11 +308,7 @@ impl Config {
             return Ok((Self::parse(text, origin)?, text.to_string()));
         }
         let mut table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            Error::Config(format!(
-                "{}: {}",
-                origin.display(),
-                e.to_string().trim_end()
-            ))
+            Error::config(origin, e.to_string().trim_end().to_string())
         })?;
         for o in overrides {
             apply_override(&mut table, o).map_err(|message| Error::Override {
@@ -331,8 +320,7 @@ impl Config {
             "# {} with --set {}\n{}",
             origin.display(),
             overrides.join(" --set "),
-            toml::to_string(&table)
-                .map_err(|e| Error::Config(format!("{}: {e}", origin.display())))?
+            toml::to_string(&table).map_err(|e| Error::config(origin, e))?
         );
         let what = format!("{} with --set {}", origin.display(), overrides.join(", "));
         Ok((Self::parse(&effective, Path::new(&what))?, effective))
@@ -341,13 +329,17 @@ impl Config {
     /// The whole configuration as TOML, every default written out (`fit-train
     /// --print-config`): two configs that give the same text train the same way.
     pub fn to_toml(&self) -> Result<String> {
-        toml::to_string(self).map_err(|e| Error::Config(format!("cannot write the config: {e}")))
+        toml::to_string(self).map_err(|e| {
+            Error::Invalid(invalid(
+                "(the whole config)",
+                format!("cannot be written as TOML: {e}"),
+            ))
+        })
     }
 
     /// Reads and parses a config file.
     pub fn load(path: &Path) -> Result<Config> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::config(path, e))?;
         Self::parse(&text, path)
     }
 

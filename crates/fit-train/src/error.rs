@@ -4,13 +4,22 @@
 //! returns [`Error`].
 
 use std::fmt::Display;
+use std::path::{Path, PathBuf};
 
 /// What went wrong.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// A config file or a config value: the message names the file and the key.
-    #[error("{0}")]
-    Config(String),
+    /// A config file that cannot be read or parsed.
+    #[error("{}: {problem}", file.display())]
+    Config {
+        /// The file (or `FILE with --set …`).
+        file: PathBuf,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A config value that cannot be used.
+    #[error(transparent)]
+    Invalid(#[from] crate::config::InvalidValue),
     /// A `--set KEY=VALUE` assignment that cannot be applied.
     #[error("--set {assignment}: {message}")]
     Override {
@@ -19,15 +28,46 @@ pub enum Error {
         /// Why it cannot be applied.
         message: String,
     },
-    /// A checkpoint or run folder that cannot be used: the message names the file.
-    #[error("{0}")]
-    Checkpoint(String),
-    /// A user's input (an assembly, a toolkit, an argument): the message names it.
-    #[error("{0}")]
-    Input(String),
-    /// Training stopped (a non-finite loss, a failed learner, a device set-up).
-    #[error("{0}")]
-    Training(String),
+    /// A checkpoint, run folder or model folder that cannot be used.
+    #[error("{}: {problem}", path.display())]
+    Checkpoint {
+        /// The file or folder.
+        path: PathBuf,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// No model folder of that name where `--model` looks.
+    #[error(
+        "no model '{name}' in {} (set FIT_MODELS=DIR or give --model PATH)",
+        if looked.is_empty() { "any models folder".to_string() } else {
+            looked.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+        }
+    )]
+    ModelNotFound {
+        /// The name asked for.
+        name: String,
+        /// The folders searched.
+        looked: Vec<PathBuf>,
+    },
+    /// A user's input file (an assembly, a toolkit, a table, a picture to write).
+    #[error("{}: {problem}", path.display())]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// Training stopped (a non-finite loss, a failed learner, no device).
+    #[error("{}: {problem}", run.display())]
+    Training {
+        /// The run folder.
+        run: PathBuf,
+        /// Why it stopped.
+        problem: String,
+    },
+    /// A device that cannot be used.
+    #[error(transparent)]
+    Device(#[from] crate::device::DeviceError),
     /// The data side (prepared folders, meshes, JSON).
     #[error(transparent)]
     Data(#[from] fit_data::DataError),
@@ -49,13 +89,39 @@ pub enum Error {
     },
 }
 
-/// Returns early with `Err(Error::Variant(format!(…)))`, as `anyhow::bail!` does, typed.
-macro_rules! fail {
-    ($variant:ident, $($arg:tt)+) => {
-        return Err($crate::error::Error::$variant(format!($($arg)+)))
-    };
+impl Error {
+    /// [`Error::Config`].
+    pub fn config(file: impl AsRef<Path>, problem: impl Display) -> Error {
+        Error::Config {
+            file: file.as_ref().to_path_buf(),
+            problem: problem.to_string(),
+        }
+    }
+
+    /// [`Error::Checkpoint`].
+    pub fn checkpoint(path: impl AsRef<Path>, problem: impl Display) -> Error {
+        Error::Checkpoint {
+            path: path.as_ref().to_path_buf(),
+            problem: problem.to_string(),
+        }
+    }
+
+    /// [`Error::Input`].
+    pub fn input(path: impl AsRef<Path>, problem: impl Display) -> Error {
+        Error::Input {
+            path: path.as_ref().to_path_buf(),
+            problem: problem.to_string(),
+        }
+    }
+
+    /// [`Error::Training`].
+    pub fn training(run: impl AsRef<Path>, problem: impl Display) -> Error {
+        Error::Training {
+            run: run.as_ref().to_path_buf(),
+            problem: problem.to_string(),
+        }
+    }
 }
-pub(crate) use fail;
 
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
@@ -90,7 +156,7 @@ mod tests {
 
     #[test]
     fn context_reads_as_one_line() {
-        let e: Result<()> = Err(Error::Input("parts.obj: no parts".into()));
+        let e: Result<()> = Err(Error::input("parts.obj", "no parts"));
         let e = e.context("completing partial.obj").unwrap_err();
         assert_eq!(e.to_string(), "completing partial.obj: parts.obj: no parts");
         let io: std::result::Result<(), std::io::Error> =

@@ -212,8 +212,7 @@ pub fn write_png(rows: &[EpochRow], path: &Path) -> Result<()> {
 }
 
 fn write_image(img: &RgbImage, path: &Path) -> Result<()> {
-    let bytes =
-        fit_render::png_bytes(img).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+    let bytes = fit_render::png_bytes(img).map_err(|e| Error::input(path, e))?;
     fit_data::io::write_atomic(path, |w| w.write_all(&bytes))?;
     Ok(())
 }
@@ -303,10 +302,11 @@ pub fn render_fig3a(rows: &[SeedRow]) -> RgbImage {
 /// a Fig. 3(a) variant at k = 1 (an empty figure would say nothing).
 pub fn write_fig3a_png(rows: &[SeedRow], path: &Path) -> Result<()> {
     if fig3a_series(rows, 0).is_empty() {
-        return Err(Error::Input(format!(
-            "{}: no run is a Fig. 3(a) variant at k = 1 (self-attn-m2-N, no-self-attn-m2-N)",
-            path.display()
-        )));
+        return Err(Error::input(
+            path,
+            "no run is a Fig. 3(a) variant at k = 1 (self-attn-m2-N, no-self-attn-m2-N)"
+                .to_string(),
+        ));
     }
     write_image(&render_fig3a(rows), path)
 }

@@ -69,12 +69,8 @@ fn today() -> String {
 
 fn read_rows(path: &Path) -> Result<Vec<Row>> {
     let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
-    serde_json::from_str(&text).map_err(|e| {
-        Error::Input(format!(
-            "{}: not a fit-eval table (table1-*.json): {e}",
-            path.display()
-        ))
-    })
+    serde_json::from_str(&text)
+        .map_err(|e| Error::input(path, format!("not a fit-eval table (table1-*.json): {e}")))
 }
 
 /// The card as Markdown (the folder's README.md).
@@ -166,10 +162,10 @@ pub(crate) fn card_markdown(card: &Card) -> String {
 /// sibling first, loaded back to check it, then renamed into place.
 pub fn export(plan: &ExportPlan, device: &Device) -> Result<Card> {
     if plan.out.exists() && !plan.replace {
-        return Err(Error::Input(format!(
-            "{}: already exists (--replace to write the new model over it)",
-            plan.out.display()
-        )));
+        return Err(Error::input(
+            &plan.out,
+            "already exists (--replace to write the new model over it)".to_string(),
+        ));
     }
     let resolved = checkpoint::resolve(&plan.run)?;
     let config_path = plan.run.join("config.toml");

@@ -127,27 +127,29 @@ pub struct Bundle {
 pub fn read_card(dir: &Path) -> Result<Card> {
     let path = dir.join(CARD);
     let text = std::fs::read_to_string(&path).map_err(|e| {
-        Error::Checkpoint(format!(
-            "{}: {e} (a model folder holds {CARD} and {WEIGHTS})",
-            path.display()
-        ))
+        Error::checkpoint(
+            &path,
+            format!("{e} (a model folder holds {CARD} and {WEIGHTS})"),
+        )
     })?;
     #[derive(Deserialize)]
     struct Version {
         format_version: u32,
     }
     let version: Version = serde_json::from_str(&text)
-        .map_err(|e| Error::Checkpoint(format!("{}: not a model card: {e}", path.display())))?;
+        .map_err(|e| Error::checkpoint(&path, format!("not a model card: {e}")))?;
     if version.format_version != FORMAT_VERSION {
-        return Err(Error::Checkpoint(format!(
-            "{}: model folder format {} (this fit-complete reads format {FORMAT_VERSION}; \
+        return Err(Error::checkpoint(
+            &path,
+            format!(
+                "model folder format {} (this fit-complete reads format {FORMAT_VERSION}; \
              export the model again with this version's `fit-train export`)",
-            path.display(),
-            version.format_version
-        )));
+                version.format_version
+            ),
+        ));
     }
     serde_json::from_str(&text)
-        .map_err(|e| Error::Checkpoint(format!("{}: not a model card: {e}", path.display())))
+        .map_err(|e| Error::checkpoint(&path, format!("not a model card: {e}")))
 }
 
 /// The model folder `--model` names (see the module docs for the search order).
@@ -157,10 +159,10 @@ pub fn find(name: &str) -> Result<PathBuf> {
         return Ok(as_path.to_path_buf());
     }
     if as_path.components().count() > 1 || as_path.is_dir() {
-        return Err(Error::Checkpoint(format!(
-            "{}: not a model folder (no {CARD})",
-            as_path.display()
-        )));
+        return Err(Error::checkpoint(
+            as_path,
+            format!("not a model folder (no {CARD})"),
+        ));
     }
     let roots = search_roots();
     for root in &roots {
@@ -169,15 +171,10 @@ pub fn find(name: &str) -> Result<PathBuf> {
             return Ok(dir);
         }
     }
-    let looked: Vec<String> = roots.iter().map(|r| r.display().to_string()).collect();
-    Err(Error::Checkpoint(format!(
-        "no model '{name}' in {} (set {MODELS_ENV}=DIR or give --model PATH)",
-        if looked.is_empty() {
-            "any models folder".to_string()
-        } else {
-            looked.join(", ")
-        }
-    )))
+    Err(Error::ModelNotFound {
+        name: name.to_string(),
+        looked: roots,
+    })
 }
 
 /// The folders [`find`] looks in, in order.
@@ -206,7 +203,7 @@ pub fn save_weights(model: &Model, path: &Path) -> Result<()> {
         .metadata("fit_rs_format_version", FORMAT_VERSION.to_string());
     model
         .save_into(&mut store)
-        .map_err(|e| Error::Checkpoint(format!("{}: cannot write weights: {e}", path.display())))
+        .map_err(|e| Error::checkpoint(path, format!("cannot write weights: {e}")))
 }
 
 /// A model of `config` on `device` with the weights of `path`; every tensor of the model
@@ -216,7 +213,7 @@ pub fn load_weights(config: &FitConfig, path: &Path, device: &Device) -> Result<
     let mut store = SafetensorsStore::from_file(path);
     let applied = model
         .load_from(&mut store)
-        .map_err(|e| Error::Checkpoint(format!("{}: cannot read weights: {e}", path.display())))?;
+        .map_err(|e| Error::checkpoint(path, format!("cannot read weights: {e}")))?;
     let problem = if let Some(e) = applied.errors.first() {
         Some(format!("{e:?}"))
     } else if let Some((p, _)) = applied.missing.first() {
@@ -233,10 +230,10 @@ pub fn load_weights(config: &FitConfig, path: &Path, device: &Device) -> Result<
         })
     };
     match problem {
-        Some(p) => Err(Error::Checkpoint(format!(
-            "{}: the weights do not fit the card's model: {p}",
-            path.display()
-        ))),
+        Some(p) => Err(Error::checkpoint(
+            path,
+            format!("the weights do not fit the card's model: {p}"),
+        )),
         None => Ok(model),
     }
 }

@@ -83,7 +83,7 @@ pub struct Completion {
 }
 
 fn problem(path: &Path, what: String) -> Error {
-    Error::Input(format!("{}: {what}", path.display()))
+    Error::input(path, what.to_string())
 }
 
 fn checked(path: &Path, parts: Vec<(String, TriMesh)>) -> Result<Vec<Part>> {

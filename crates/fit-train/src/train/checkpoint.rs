@@ -196,10 +196,10 @@ impl Resolved {
 pub fn resolve(path: &Path) -> Result<Resolved> {
     let (run, epoch) = if path.is_dir() {
         let epoch = best(path).ok_or_else(|| {
-            Error::Checkpoint(format!(
-                "{}: no checkpoint in this run folder (expected checkpoint/model-E.bpk)",
-                path.display()
-            ))
+            Error::checkpoint(
+                path,
+                "no checkpoint in this run folder (expected checkpoint/model-E.bpk)".to_string(),
+            )
         })?;
         (path.to_path_buf(), epoch)
     } else if path.is_file() {
@@ -213,11 +213,12 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
                     .ok()
             })
             .ok_or_else(|| {
-                Error::Checkpoint(format!(
-                    "{}: not a model checkpoint (expected RUN/checkpoint/model-E.bpk or a run \
-                     folder)",
-                    path.display()
-                ))
+                Error::checkpoint(
+                    path,
+                    "not a model checkpoint (expected RUN/checkpoint/model-E.bpk or a run \
+                     folder)"
+                        .to_string(),
+                )
             })?;
         let run = path
             .parent()
@@ -226,10 +227,10 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
             .unwrap_or_default();
         (run, epoch)
     } else {
-        return Err(Error::Checkpoint(format!(
-            "{}: no such checkpoint (give a run folder or RUN/checkpoint/model-E.bpk)",
-            path.display()
-        )));
+        return Err(Error::checkpoint(
+            path,
+            "no such checkpoint (give a run folder or RUN/checkpoint/model-E.bpk)".to_string(),
+        ));
     };
     let config = run.join("config.toml");
     let cfg = Config::load(&config).with_context(|| {
@@ -285,9 +286,8 @@ pub fn fresh_model(config: &FitConfig, device: &Device) -> Result<Model> {
 /// Loads a resolved checkpoint's weights onto `device`.
 pub fn load(resolved: &Resolved, device: &Device) -> Result<Model> {
     let path = &resolved.model_file;
-    let record = ModuleRecord::load(path).map_err(|e| {
-        Error::Checkpoint(format!("{}: cannot read weights: {e:?}", path.display()))
-    })?;
+    let record = ModuleRecord::load(path)
+        .map_err(|e| Error::checkpoint(path, format!("cannot read weights: {e:?}")))?;
     let t = trainee(
         &resolved.model,
         &LossConfig::default(),
@@ -295,18 +295,15 @@ pub fn load(resolved: &Resolved, device: &Device) -> Result<Model> {
         device,
         None,
     )
-    .map_err(|e| {
-        Error::Config(format!(
-            "{}: {e}",
-            resolved.run.join("config.toml").display()
-        ))
-    })?;
+    .map_err(|e| Error::config(resolved.run.join("config.toml"), e))?;
     let t = t.try_load_record(record).map_err(|e| {
-        Error::Checkpoint(format!(
-            "{}: the weights do not fit the model in {}: {e:?}",
-            path.display(),
-            resolved.run.join("config.toml").display()
-        ))
+        Error::checkpoint(
+            path,
+            format!(
+                "the weights do not fit the model in {}: {e:?}",
+                resolved.run.join("config.toml").display()
+            ),
+        )
     })?;
     Ok(t.fit)
 }

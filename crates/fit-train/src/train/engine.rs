@@ -16,7 +16,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use crate::error::{Error, Result, ResultExt, fail};
+use crate::error::{Error, Result, ResultExt};
 use burn::optim::AdamWConfig;
 use burn::prelude::*;
 use burn::tensor::distributed::{DistributedConfig, ReduceOperation};
@@ -100,7 +100,7 @@ pub fn train(
     let t = &cfg.train;
     let out = t.out.clone();
     let Some(device) = devices.first() else {
-        fail!(Training, "no device to train on")
+        return Err(Error::training(&out, "no device to train on"));
     };
     // Held to the end of the run: another training of this folder stops at once.
     let _lock = crate::train::lock::RunLock::acquire(&out)?;
@@ -131,9 +131,7 @@ pub fn train(
         .with_weight_decay(t.weight_decay as f32)
         .init();
     let steps = train_data.shapes.len().div_ceil(t.batch_size);
-    let scheduler = t
-        .scheduler((steps * t.epochs).max(1))
-        .map_err(|e| Error::Config(format!("train.lr_schedule / warmup_steps: {e}")))?;
+    let scheduler = t.scheduler((steps * t.epochs).max(1))?;
     let learner = Learner::new(model, optim, scheduler);
 
     let interrupter = Interrupter::new();
@@ -232,11 +230,10 @@ fn load_splits(cfg: &Config) -> Result<(Dataset, Dataset)> {
         train_data.shapes.truncate(t.max_train_shapes);
     }
     if train_data.shapes.is_empty() {
-        fail!(
-            Config,
-            "{}: the training split has no shapes",
-            cfg.data.prep.display()
-        );
+        return Err(Error::input(
+            &cfg.data.prep,
+            "the training split has no shapes",
+        ));
     }
     Ok((train_data, val_data))
 }
@@ -246,18 +243,22 @@ fn check_devices(batch_size: usize, devices: &[Device], ddp: bool) -> Result<()>
     // burn 0.22 implements DDP's all-reduce for CUDA (and remote) devices only; elsewhere it
     // panics mid-launch.
     if ddp && devices.len() > 1 && !devices.iter().all(|d| format!("{d:?}").contains("Cuda")) {
-        fail!(
-            Training,
-            "--ddp: burn 0.22 runs DDP's all-reduce on CUDA devices only; without --ddp the multi-device strategy trains on {devices:?}"
-        );
+        return Err(Error::Invalid(crate::config::InvalidValue {
+            key: "--ddp".into(),
+            problem: format!(
+                "burn 0.22 runs DDP's all-reduce on CUDA devices only; without --ddp the \
+                 multi-device strategy trains on {devices:?}"
+            ),
+        }));
     }
     if batch_size < devices.len() {
-        fail!(
-            Config,
-            "train.batch_size = {} is smaller than the {} devices it is split across",
-            batch_size,
-            devices.len()
-        );
+        return Err(Error::Invalid(crate::config::InvalidValue {
+            key: "train.batch_size".into(),
+            problem: format!(
+                "{batch_size} is smaller than the {} devices it is split across",
+                devices.len()
+            ),
+        }));
     }
     Ok(())
 }
@@ -296,23 +297,24 @@ fn run_folder(
             }
         }
         if saved.model != cfg.model {
-            fail!(
-                Config,
-                "{}: the run was trained with a different [model]; resume with the config it was trained with",
-                out.join("config.toml").display()
-            );
+            return Err(Error::config(
+                out.join("config.toml"),
+                "the run was trained with a different [model]; resume with the config it was \
+                 trained with",
+            ));
         }
         // A changed draw, loss weight or schedule resumed silently makes a run that no config
         // describes (it happened: a preset resumed after its config had moved on).
         let changes = saved.training_changes(cfg);
         if !changes.is_empty() && !allow_changes {
-            fail!(
-                Config,
-                "{}: the run was trained with other settings ({}); resume with the config it was \
-                 trained with, or pass --allow-changes",
-                out.join("config.toml").display(),
-                changes.join("; ")
-            );
+            return Err(Error::config(
+                out.join("config.toml"),
+                format!(
+                    "the run was trained with other settings ({}); resume with the config it \
+                     was trained with, or pass --allow-changes",
+                    changes.join("; ")
+                ),
+            ));
         }
         for change in &changes {
             eprintln!("resuming with a changed setting: {change}");
@@ -371,10 +373,10 @@ fn finished<M>(
     out: &std::path::Path,
 ) -> Result<()> {
     if let Some(e) = result.error {
-        fail!(Training, "training stopped: {e}");
+        return Err(Error::training(out, format!("training stopped: {e}")));
     }
     if let Some(e) = log_error.lock().unwrap_or_else(|e| e.into_inner()).take() {
-        fail!(Training, "{e}");
+        return Err(Error::training(out, e));
     }
     if let Some(stop) = result.interrupted {
         let reason = stop.reason.unwrap_or_else(|| "interrupted".into());
@@ -385,7 +387,10 @@ fn finished<M>(
             ),
             None => "no checkpoint was written yet".into(),
         };
-        fail!(Training, "{reason}; training stopped, {kept}");
+        return Err(Error::training(
+            out,
+            format!("{reason}; training stopped, {kept}"),
+        ));
     }
     Ok(())
 }

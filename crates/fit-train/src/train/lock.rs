@@ -27,7 +27,7 @@ impl RunLock {
     /// and start time into it; an error naming the folder and the holder when another process
     /// holds it.
     pub fn acquire(run: &Path) -> Result<RunLock> {
-        let ctx = |e: std::io::Error| Error::Checkpoint(format!("{}: {e}", run.display()));
+        let ctx = |e: std::io::Error| Error::checkpoint(run, e);
         std::fs::create_dir_all(run).map_err(ctx)?;
         let path = Self::path(run);
         let mut file = std::fs::OpenOptions::new()
@@ -36,26 +36,28 @@ impl RunLock {
             .create(true)
             .truncate(false)
             .open(&path)
-            .map_err(|e| Error::Checkpoint(format!("{}: {e}", path.display())))?;
+            .map_err(|e| Error::checkpoint(&path, e))?;
         match file.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
                 let mut holder = String::new();
                 let _ = file.read_to_string(&mut holder);
                 let holder = holder.split_whitespace().collect::<Vec<_>>().join(" ");
-                return Err(Error::Checkpoint(format!(
-                    "{}: in use by another training ({}); wait for it to end or stop it, or \
+                return Err(Error::checkpoint(
+                    run,
+                    format!(
+                        "in use by another training ({}); wait for it to end or stop it, or \
                      set another train.out",
-                    run.display(),
-                    if holder.is_empty() {
-                        "holder unknown".to_string()
-                    } else {
-                        holder
-                    }
-                )));
+                        if holder.is_empty() {
+                            "holder unknown".to_string()
+                        } else {
+                            holder
+                        }
+                    ),
+                ));
             }
             Err(std::fs::TryLockError::Error(e)) => {
-                return Err(Error::Checkpoint(format!("{}: {e}", path.display())));
+                return Err(Error::checkpoint(&path, e));
             }
         }
         let started = std::time::SystemTime::now()
@@ -71,7 +73,7 @@ impl RunLock {
             f.write_all(text.as_bytes())?;
             f.flush()
         };
-        write(&mut file).map_err(|e| Error::Checkpoint(format!("{}: {e}", path.display())))?;
+        write(&mut file).map_err(|e| Error::checkpoint(&path, e))?;
         Ok(RunLock { _file: file, path })
     }
 
