@@ -19,6 +19,7 @@ use nalgebra::{Matrix3, Vector3};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
+use crate::error::DataError;
 use crate::geometry::{Point, Pose};
 use crate::prepared::PreparedShape;
 use crate::toolkit::Sample;
@@ -40,10 +41,13 @@ impl Augment {
         !self.quarter_turns && self.scale == 0.0
     }
 
-    /// Checks the ranges: `Err(problem)` for `scale` outside `[0, 0.9]`.
-    pub fn validate(&self) -> std::result::Result<(), String> {
+    /// Checks the ranges: `scale` must be in `[0, 0.9]`.
+    pub fn validate(&self) -> crate::Result<()> {
         if !(0.0..=0.9).contains(&self.scale) {
-            return Err(format!("must be in [0, 0.9], got {}", self.scale));
+            return Err(DataError::Invalid(format!(
+                "scale must be in [0, 0.9], got {}",
+                self.scale
+            )));
         }
         Ok(())
     }

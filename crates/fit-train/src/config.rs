@@ -311,10 +311,7 @@ impl Config {
             Error::config(origin, e.to_string().trim_end().to_string())
         })?;
         for o in overrides {
-            apply_override(&mut table, o).map_err(|message| Error::Override {
-                assignment: o.clone(),
-                message,
-            })?;
+            apply_override(&mut table, o)?;
         }
         let effective = format!(
             "# {} with --set {}\n{}",
@@ -375,7 +372,7 @@ impl Config {
         self.train.val_toolkit_kinds()?;
         t.augment
             .validate()
-            .map_err(|e| invalid("train.augment.scale", e))?;
+            .map_err(|e| invalid("train.augment", e.to_string()))?;
         if self.eval.ks.is_empty() || self.eval.ks.contains(&0) {
             return Err(invalid(
                 "eval.ks",
@@ -445,11 +442,18 @@ fn flat(config: &Config) -> std::collections::BTreeMap<String, String> {
 }
 
 /// Sets `key.path = value` in a TOML table (see [`Config::parse_with_overrides`]).
-fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), String> {
-    let (key, value) = assignment.split_once('=').ok_or("expected KEY=VALUE")?;
+/// Applies one `--set KEY=VALUE` to `table`; the error names the assignment.
+fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<()> {
+    let problem = |message: String| Error::Override {
+        assignment: assignment.to_string(),
+        message,
+    };
+    let (key, value) = assignment
+        .split_once('=')
+        .ok_or_else(|| problem("expected KEY=VALUE".into()))?;
     let path: Vec<&str> = key.trim().split('.').collect();
     if path.iter().any(|p| p.is_empty()) {
-        return Err(format!("'{}' is not a dotted key", key.trim()));
+        return Err(problem(format!("'{}' is not a dotted key", key.trim())));
     }
     let value = value.trim();
     let parsed = format!("v = {value}")
@@ -464,7 +468,7 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Strin
             .entry(p.to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()))
             .as_table_mut()
-            .ok_or_else(|| format!("'{p}' is not a table"))?;
+            .ok_or_else(|| problem(format!("'{p}' is not a table")))?;
     }
     at.insert(last.to_string(), parsed);
     Ok(())
