@@ -134,7 +134,8 @@ def main():
                 break
     except OSError:
         pass
-    cmd = "scripts/real_dev_report.py " + " ".join(a.groups)
+    out_flag = "" if a.real_dev_out == "runs/real-dev" else f"--real-dev-out {a.real_dev_out} "
+    cmd = "scripts/real_dev_report.py " + out_flag + " ".join(a.groups)
     meta = (f"`{cmd}` at `{commit}`, {datetime.date.today().isoformat()}, {cpu} "
             f"({os.cpu_count()} cores, {platform.system()}); the runs' evaluations by "
             "`scripts/real-dev.sh`.\n\n")
