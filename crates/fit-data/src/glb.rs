@@ -25,6 +25,22 @@ pub struct GlbPart {
     pub colour: [f32; 3],
 }
 
+impl GlbPart {
+    /// A part whose colour is given in sRGB bytes (as web pages and pictures take it); glTF's
+    /// base colour is linear, so it is converted (the sRGB transfer function, exactly).
+    pub fn from_srgb(name: String, mesh: TriMesh, srgb: [u8; 3]) -> GlbPart {
+        let colour = srgb.map(|v| {
+            let v = f32::from(v) / 255.0;
+            if v <= 0.04045 {
+                v / 12.92
+            } else {
+                ((v + 0.055) / 1.055).powf(2.4)
+            }
+        });
+        GlbPart { name, mesh, colour }
+    }
+}
+
 fn pad4(bytes: &mut Vec<u8>) {
     while !bytes.len().is_multiple_of(4) {
         bytes.push(0);
@@ -202,6 +218,18 @@ mod tests {
             vertices: vec![[x, 0.0, 0.0], [x + 1.0, 0.0, 0.0], [x, 1.0, 0.5]],
             faces: vec![[0, 1, 2]],
         }
+    }
+
+    #[test]
+    fn srgb_bytes_become_linear_colours() {
+        let p = GlbPart::from_srgb("p".into(), tri(0.0), [0, 255, 10]);
+        // 10/255 = 0.0392 is on the linear segment: 0.0392 / 12.92.
+        assert_eq!(p.colour[0], 0.0);
+        assert!((p.colour[1] - 1.0).abs() < 1e-6);
+        assert!((p.colour[2] - 10.0 / 255.0 / 12.92).abs() < 1e-7);
+        // Mid grey, 128: ((128/255 + 0.055) / 1.055)^2.4 = 0.2158.
+        let g = GlbPart::from_srgb("g".into(), tri(0.0), [128, 128, 128]);
+        assert!((g.colour[0] - 0.2158605).abs() < 1e-5, "{}", g.colour[0]);
     }
 
     #[test]

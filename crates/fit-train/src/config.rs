@@ -24,7 +24,8 @@ pub struct InvalidValue {
     pub problem: String,
 }
 
-fn invalid(key: &str, problem: impl Into<String>) -> InvalidValue {
+/// [`InvalidValue`] of `key`.
+pub(crate) fn invalid(key: &str, problem: impl Into<String>) -> InvalidValue {
     InvalidValue {
         key: key.to_string(),
         problem: problem.into(),

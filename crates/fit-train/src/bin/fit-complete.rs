@@ -266,31 +266,12 @@ fn write_outputs(
         given.len(),
         done.chosen.len()
     );
-    // completed.glb: the same parts and colours (glTF colours are linear, the page's sRGB).
-    let linear = |c: [u8; 3]| {
-        c.map(|v| {
-            let v = f32::from(v) / 255.0;
-            if v <= 0.04045 {
-                v / 12.92
-            } else {
-                ((v + 0.055) / 1.055).powf(2.4)
-            }
-        })
-    };
+    // completed.glb: the given and added parts in the page's colours.
     let glb: Vec<GlbPart> = view
         .iter()
-        .filter(|p| !matches!(p.role, Role::Other(_)))
-        .enumerate()
-        .map(|(i, p)| GlbPart {
-            name: p.name.clone(),
-            mesh: p.mesh.clone(),
-            colour: linear(match p.role {
-                Role::Added(_) => {
-                    html::ADDED_COLOURS[(i - given.len()) % html::ADDED_COLOURS.len()]
-                }
-                _ => html::GIVEN_COLOUR,
-            }),
-        })
+        .zip(html::colours(&view))
+        .filter(|(p, _)| !matches!(p.role, Role::Other(_)))
+        .map(|(p, c)| GlbPart::from_srgb(p.name.clone(), p.mesh.clone(), c))
         .collect();
     write_glb(&cli.out.join("completed.glb"), &glb)?;
     let html_path = cli.out.join("completion.html");

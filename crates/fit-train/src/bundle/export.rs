@@ -164,7 +164,7 @@ pub fn export(plan: &ExportPlan, device: &Device) -> Result<Card> {
     if plan.out.exists() && !plan.replace {
         return Err(Error::input(
             &plan.out,
-            "already exists (--replace to write the new model over it)".to_string(),
+            "already exists (--replace to write the new model over it)",
         ));
     }
     let resolved = checkpoint::resolve(&plan.run)?;

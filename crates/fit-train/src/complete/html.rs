@@ -33,6 +33,26 @@ pub const ADDED_COLOURS: [[u8; 3]; 6] = [
 /// The given parts' colour.
 pub const GIVEN_COLOUR: [u8; 3] = [170, 170, 170];
 
+/// The colour of candidates not chosen (drawn pale and half transparent).
+pub const OTHER_COLOUR: [u8; 3] = [205, 205, 205];
+
+/// Each part's colour (sRGB): given parts grey, the added parts [`ADDED_COLOURS`] in turn,
+/// the others pale. The page and `completed.glb` both colour parts by it.
+pub fn colours(parts: &[ViewPart]) -> Vec<[u8; 3]> {
+    let mut added = 0;
+    parts
+        .iter()
+        .map(|p| match p.role {
+            Role::Given => GIVEN_COLOUR,
+            Role::Added(_) => {
+                added += 1;
+                ADDED_COLOURS[(added - 1) % ADDED_COLOURS.len()]
+            }
+            Role::Other(_) => OTHER_COLOUR,
+        })
+        .collect()
+}
+
 /// What a part is in the view.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Role {
@@ -137,8 +157,7 @@ fn json_str(s: &str) -> String {
 fn parts_json(parts: &[ViewPart]) -> String {
     let total: usize = parts.iter().map(|p| p.mesh.faces.len()).sum();
     let mut s = String::from("[");
-    let mut added = 0;
-    for (i, p) in parts.iter().enumerate() {
+    for (i, (p, colour)) in parts.iter().zip(colours(parts)).enumerate() {
         // Each part gets its share of the budget by its own size.
         let budget = if total > TRIANGLE_BUDGET {
             (TRIANGLE_BUDGET * p.mesh.faces.len() / total).max(12)
@@ -146,14 +165,10 @@ fn parts_json(parts: &[ViewPart]) -> String {
             usize::MAX
         };
         let mesh = reduce(&p.mesh, budget);
-        let (role, score, colour) = match p.role {
-            Role::Given => ("given", None, GIVEN_COLOUR),
-            Role::Added(sc) => {
-                let c = ADDED_COLOURS[added % ADDED_COLOURS.len()];
-                added += 1;
-                ("added", Some(sc), c)
-            }
-            Role::Other(sc) => ("other", Some(sc), [205, 205, 205]),
+        let (role, score) = match p.role {
+            Role::Given => ("given", None),
+            Role::Added(sc) => ("added", Some(sc)),
+            Role::Other(sc) => ("other", Some(sc)),
         };
         if i > 0 {
             s.push(',');

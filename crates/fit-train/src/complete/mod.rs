@@ -323,7 +323,7 @@ fn complete_in_training_frame(
     .expect("one sample in, one out");
     let n = match k {
         KChoice::Fixed(n) => n,
-        KChoice::Auto(t) => scores.iter().filter(|&&s| f64::from(s) > t).count().max(1),
+        KChoice::Auto(t) => crate::eval::calibration::auto_count(&scores, t),
     };
     let chosen = select_top_k(&scores, n)
         .into_iter()

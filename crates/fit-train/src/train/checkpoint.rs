@@ -198,7 +198,7 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
         let epoch = best(path).ok_or_else(|| {
             Error::checkpoint(
                 path,
-                "no checkpoint in this run folder (expected checkpoint/model-E.bpk)".to_string(),
+                "no checkpoint in this run folder (expected checkpoint/model-E.bpk)",
             )
         })?;
         (path.to_path_buf(), epoch)
@@ -216,8 +216,7 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
                 Error::checkpoint(
                     path,
                     "not a model checkpoint (expected RUN/checkpoint/model-E.bpk or a run \
-                     folder)"
-                        .to_string(),
+                     folder)",
                 )
             })?;
         let run = path
@@ -229,7 +228,7 @@ pub fn resolve(path: &Path) -> Result<Resolved> {
     } else {
         return Err(Error::checkpoint(
             path,
-            "no such checkpoint (give a run folder or RUN/checkpoint/model-E.bpk)".to_string(),
+            "no such checkpoint (give a run folder or RUN/checkpoint/model-E.bpk)",
         ));
     };
     let config = run.join("config.toml");

@@ -243,22 +243,22 @@ fn check_devices(batch_size: usize, devices: &[Device], ddp: bool) -> Result<()>
     // burn 0.22 implements DDP's all-reduce for CUDA (and remote) devices only; elsewhere it
     // panics mid-launch.
     if ddp && devices.len() > 1 && !devices.iter().all(|d| format!("{d:?}").contains("Cuda")) {
-        return Err(Error::Invalid(crate::config::InvalidValue {
-            key: "--ddp".into(),
-            problem: format!(
+        return Err(Error::Invalid(crate::config::invalid(
+            "--ddp",
+            format!(
                 "burn 0.22 runs DDP's all-reduce on CUDA devices only; without --ddp the \
                  multi-device strategy trains on {devices:?}"
             ),
-        }));
+        )));
     }
     if batch_size < devices.len() {
-        return Err(Error::Invalid(crate::config::InvalidValue {
-            key: "train.batch_size".into(),
-            problem: format!(
+        return Err(Error::Invalid(crate::config::invalid(
+            "train.batch_size",
+            format!(
                 "{batch_size} is smaller than the {} devices it is split across",
                 devices.len()
             ),
-        }));
+        )));
     }
     Ok(())
 }

@@ -189,16 +189,20 @@ impl Iterator for TrainIter<'_> {
         });
         let collate = || {
             let mine = &samples[lo..hi];
-            if l.plan.frame == Frame::Shape && transforms.is_none() {
-                return Batch::collate_with(&l.shapes, mine, l.plan.classes);
-            }
-            // Each sample's shapes re-normalised by its given parts (targets included, so
-            // the loss is taken in the frame the model sees), then augmented.
-            let (local, moved, _) = in_frame(&l.shapes, mine, l.plan.frame);
+            // In the given frame each sample's shapes are re-normalised by its given parts
+            // (targets included, so the loss is taken in the frame the model sees).
+            let framed = (l.plan.frame != Frame::Shape).then(|| {
+                let (local, moved, _) = in_frame(&l.shapes, mine, l.plan.frame);
+                (local, moved)
+            });
+            let (shapes, mine) = match &framed {
+                Some((local, moved)) => (local.as_slice(), moved.as_slice()),
+                None => (l.shapes.as_slice(), mine),
+            };
             match &transforms {
-                None => Batch::collate_with(&local, &moved, l.plan.classes),
+                None => Batch::collate_with(shapes, mine, l.plan.classes),
                 Some(tf) => {
-                    let (aug, moved) = apply_to_samples(&local, &moved, &tf[lo..hi]);
+                    let (aug, moved) = apply_to_samples(shapes, mine, &tf[lo..hi]);
                     Batch::collate_with(&aug, &moved, l.plan.classes)
                 }
             }
