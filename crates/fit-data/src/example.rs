@@ -86,16 +86,15 @@ pub fn example(
             None => counts.push((n.clone(), 1)),
         }
     }
-    let group = counts
+    let group = &counts
         .iter()
         .fold(&counts[0], |best, c| if c.1 > best.1 { c } else { best })
-        .0
-        .clone();
-    let mut given = numbered(parts);
-    let at = given
+        .0;
+    let at = parts
         .iter()
-        .rposition(|(n, _)| n.rsplit_once('-').map(|(b, _)| b) == Some(group.as_str()))
-        .unwrap_or(given.len() - 1);
+        .rposition(|(n, _)| n == group)
+        .expect("the group is one of the parts' names");
+    let mut given = numbered(parts);
     let (missing, missing_mesh) = given.remove(at);
 
     let foreign_item = item + 1;
