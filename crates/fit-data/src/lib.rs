@@ -16,6 +16,7 @@
 //! - [`example`]: an incomplete procedural assembly and a box of parts (`fit-data example`).
 //! - [`frame`]: the given-parts frame a user's assembly is normalised in.
 //! - [`augment`]: training-time quarter turns and stretches of whole assemblies.
+//! - [`slots`]: slot placement, a picked part put at a free mirror image of an identical given part.
 //! - [`glb`]: binary glTF output (`completed.glb`), a named node per part.
 //! - [`axes`]: up-axis conventions (the training frame is +Y up; a user's may be Z-up).
 //! - [`assignment`]: minimum-cost assignment (Kuhn–Munkres), for the matcher and the metrics.
@@ -49,6 +50,7 @@ pub mod prepared;
 pub mod preview;
 pub mod relations;
 pub mod sampling;
+pub mod slots;
 pub mod stats;
 pub mod synth;
 pub mod toolkit;

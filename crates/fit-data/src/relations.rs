@@ -121,10 +121,12 @@ pub fn geometric_classes(clouds: &[&[Point]], tol: f32, chamfer_tol: f32) -> Vec
     let mut class = Vec::with_capacity(clouds.len());
     for i in 0..clouds.len() {
         let same = |&r: &usize| {
-            let n = clouds[r].len().min(clouds[i].len()).max(1);
-            let noise = (EQUIVALENCE_REFERENCE_POINTS as f64 / n as f64).max(1.0);
-            same_geometry(&extents[r], &extents[i], tol)
-                && canonical_chamfer(clouds[r], clouds[i]) <= chamfer_tol as f64 * noise
+            identical_with_extents(
+                (clouds[r], &extents[r]),
+                (clouds[i], &extents[i]),
+                tol,
+                chamfer_tol,
+            )
         };
         match reps.iter().position(same) {
             Some(c) => class.push(c),
@@ -135,6 +137,26 @@ pub fn geometric_classes(clouds: &[&[Point]], tol: f32, chamfer_tol: f32) -> Vec
         }
     }
     class
+}
+
+/// Whether two canonical clouds are one part by the rule of [`geometric_classes`] (extents
+/// within `tol`, [`canonical_chamfer`] at most `chamfer_tol`, scaled for clouds under 256
+/// points).
+pub fn identical(a: &[Point], b: &[Point], tol: f32, chamfer_tol: f32) -> bool {
+    let (ea, eb) = (crate::canonical::extents(a), crate::canonical::extents(b));
+    identical_with_extents((a, &ea), (b, &eb), tol, chamfer_tol)
+}
+
+/// [`identical`] with the clouds' canonical extents already computed.
+fn identical_with_extents(
+    (a, ea): (&[Point], &[f32; 3]),
+    (b, eb): (&[Point], &[f32; 3]),
+    tol: f32,
+    chamfer_tol: f32,
+) -> bool {
+    let n = a.len().min(b.len()).max(1);
+    let noise = (EQUIVALENCE_REFERENCE_POINTS as f64 / n as f64).max(1.0);
+    same_geometry(ea, eb, tol) && canonical_chamfer(a, b) <= chamfer_tol as f64 * noise
 }
 
 /// Part-aware position indices of a set from its class ids: `(inter, intra)`, where `inter` is

@@ -18,7 +18,7 @@ use fit_data::prepared::Dataset;
 use fit_data::toolkit::ToolkitKind;
 use fit_train::config::Config;
 use fit_train::eval::tables;
-use fit_train::eval::{EvalRun, Predictor, SampleRecord, evaluate};
+use fit_train::eval::{EvalRun, Placement, Predictor, SampleRecord, evaluate};
 
 /// Evaluate FiT (or a reference) on every missing-part combination and toolkit.
 #[derive(Parser)]
@@ -87,6 +87,12 @@ struct Cli {
     /// than the run's the tables are written as tableN-SPLIT-FRAME.{json,csv}.
     #[arg(long, value_parser = parse_frame)]
     frame: Option<Frame>,
+    /// Where the selected parts go: `model` (the predicted poses; the paper's) or `slots` (a
+    /// selected part identical to a given part goes to the free mirror image or half turn of
+    /// that part nearest its predicted pose; docs/metrics.md). With `slots` the tables are
+    /// written as tableN-SPLIT[-FRAME]-slots.{json,csv}.
+    #[arg(long, default_value = "model")]
+    place: Placement,
     /// Evaluate at most this many samples per setting (spread evenly); 0 = all.
     #[arg(long, default_value_t = 0)]
     max_samples: usize,
@@ -272,7 +278,11 @@ fn plan(cli: &Cli) -> Result<Plan> {
         Frame::Given => "-given",
         Frame::Shape => "-shape",
     };
-    let stem = format!("table{}-{}{suffix}", cli.table, split.name());
+    let place = match cli.place {
+        Placement::Model => "",
+        Placement::Slots => "-slots",
+    };
+    let stem = format!("table{}-{}{suffix}{place}", cli.table, split.name());
     let title = match (&cli.baseline, cli.table) {
         (Some(b), t) => format!("Table {t} — baseline {b}, {} split", split.name()),
         (None, t) => format!(
@@ -283,6 +293,10 @@ fn plan(cli: &Cli) -> Result<Plan> {
                 .unwrap_or_default(),
             split.name()
         ),
+    };
+    let title = match cli.place {
+        Placement::Model => title,
+        Placement::Slots => format!("{title}, slot placement"),
     };
     Ok(Plan {
         cfg,
@@ -488,6 +502,7 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
                 limit: cli.max_samples,
                 known_parts,
                 frame,
+                placement: cli.place,
             };
             records.extend(evaluate(&predictor, &data.shapes, k, kind, run, &progress));
         }

@@ -22,7 +22,7 @@ use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::{Sample, ToolkitKind, eval_samples};
 use fit_model::{FitInput, Model};
 
-use crate::eval::metrics::{SampleMetrics, posed_parts_index, score_sample_indexed};
+use crate::eval::metrics::{SampleMetrics, posed_parts_index, score_sample_indexed, select_top_k};
 
 /// What produces scores and poses.
 pub enum Predictor<'a> {
@@ -32,6 +32,77 @@ pub enum Predictor<'a> {
     Random(u64),
     /// The oracle: the right parts at the ground-truth poses (`references::oracle`).
     Oracle,
+}
+
+/// Where the selected candidates are put.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Placement {
+    /// At the poses the predictor gives (the paper's).
+    #[default]
+    Model,
+    /// A selected candidate identical to a given part goes to the free slot of the given
+    /// parts' symmetry nearest its predicted pose ([`fit_data::slots`]); the others stay at
+    /// their predicted poses.
+    Slots,
+}
+
+impl Placement {
+    /// `model` or `slots`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Placement::Model => "model",
+            Placement::Slots => "slots",
+        }
+    }
+}
+
+impl std::str::FromStr for Placement {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Placement, String> {
+        match s {
+            "model" => Ok(Placement::Model),
+            "slots" => Ok(Placement::Slots),
+            other => Err(format!("no placement '{other}' (model or slots)")),
+        }
+    }
+}
+
+/// Moves the selected candidates of one sample (the `k` best by `scores`, best first) that are
+/// identical to a given part into free slots ([`fit_data::slots`]), the given parts at their
+/// ground-truth poses; each placed part takes its slot from the next. Returns, per selected
+/// candidate, the motion that placed it (`None`: its predicted pose stays).
+pub fn place_in_slots(
+    shapes: &[PreparedShape],
+    sample: &Sample,
+    scores: &[f32],
+    poses: &mut [Pose],
+) -> Vec<Option<fit_data::slots::Motion>> {
+    use fit_data::slots::{Assembly, GivenPart};
+    let shape = &shapes[sample.shape];
+    let given: Vec<GivenPart> = sample
+        .given(shape.num_parts())
+        .into_iter()
+        .map(|i| GivenPart {
+            canonical: &shape.part_pcs[i],
+            pose: shape.part_poses[i],
+        })
+        .collect();
+    let assembly = Assembly::new(&given);
+    let mut placed: Vec<Vec<fit_data::Point>> = Vec::new();
+    select_top_k(scores, sample.missing.len())
+        .into_iter()
+        .map(|j| {
+            let c = sample.toolkit[j];
+            let cloud = &shapes[c.shape].part_pcs[c.part];
+            let slot = assembly.place(cloud, &poses[j], &placed);
+            if let Some(s) = &slot {
+                poses[j] = s.pose;
+            }
+            placed.push(poses[j].apply(cloud));
+            slot.map(|s| s.motion)
+        })
+        .collect()
 }
 
 /// Scores and poses per sample.
@@ -146,6 +217,10 @@ pub struct SampleRecord {
     pub selected: Vec<usize>,
     /// Predicted poses `[tx,ty,tz,qw,qx,qy,qz]` of the selected candidates (normalised frame).
     pub poses: Vec<[f32; 7]>,
+    /// With `--place slots`, how each selected candidate was placed: the slot's motion
+    /// (`mirror x`, `half turn`, …) or `null` for its predicted pose (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slots: Option<Vec<Option<&'static str>>>,
     /// Whether the two missing parts are geometrically identical (k = 2; Table 3).
     pub identical: bool,
     /// This sample's metrics.
@@ -175,6 +250,8 @@ pub struct EvalRun {
     /// The frame the samples are shown in (see [`fit_data::frame`]); scores are always taken
     /// in the prepared frame.
     pub frame: Frame,
+    /// Where the selected candidates are put.
+    pub placement: Placement,
 }
 
 /// Table 6's "pose pred" setting, where the ground-truth missing parts are known: the
@@ -216,23 +293,41 @@ pub(crate) fn predict_in(
         .collect()
 }
 
-/// Predicts and scores samples. With `known_parts`, the selection is given
-/// (`with_known_parts`) and MA, which then measures nothing, is NaN ("n/a" in tables).
+/// Predicts and scores samples (`run.seed` and `run.limit` are not used here). With
+/// `known_parts`, the selection is given (`with_known_parts`) and MA, which then measures
+/// nothing, is NaN ("n/a" in tables).
 pub fn predict_and_score(
     predictor: &Predictor,
     shapes: &[PreparedShape],
     samples: &[Sample],
-    batch_size: usize,
     kind: ToolkitKind,
-    known_parts: bool,
-    frame: Frame,
+    run: &EvalRun,
 ) -> Vec<SampleRecord> {
-    let mut preds = predict_in(frame, predictor, shapes, samples, batch_size);
-    if known_parts {
+    let mut preds = predict_in(run.frame, predictor, shapes, samples, run.batch_size);
+    if run.known_parts {
         preds = with_known_parts(shapes, samples, preds);
     }
+    let motions: Option<Vec<Vec<Option<&'static str>>>> =
+        (run.placement == Placement::Slots).then(|| {
+            samples
+                .par_iter()
+                .zip(preds.par_iter_mut())
+                .map(|(s, (scores, poses))| {
+                    place_in_slots(shapes, s, scores, poses)
+                        .into_iter()
+                        .map(|m| m.map(|m| m.name()))
+                        .collect()
+                })
+                .collect()
+        });
     let mut records = score_chunk(shapes, samples, &preds, kind);
-    if known_parts {
+    if let Some(motions) = motions {
+        records
+            .iter_mut()
+            .zip(motions)
+            .for_each(|(r, m)| r.slots = Some(m));
+    }
+    if run.known_parts {
         records.iter_mut().for_each(|r| r.metrics.ma = f64::NAN);
     }
     records
@@ -266,27 +361,12 @@ pub fn evaluate(
     run: EvalRun,
     progress: &indicatif::ProgressBar,
 ) -> Vec<SampleRecord> {
-    let EvalRun {
-        seed,
-        batch_size,
-        limit,
-        known_parts,
-        frame,
-    } = run;
-    let samples = limited_samples(shapes, k, kind, seed, limit);
+    let samples = limited_samples(shapes, k, kind, run.seed, run.limit);
     progress.set_length(progress.length().unwrap_or(0) + samples.len() as u64);
     let mut records = Vec::with_capacity(samples.len());
     // Chunks of whole assemblies too: `score_chunk` indexes each assembly's parts once a chunk.
-    for chunk in assembly_batches(&samples, batch_size.max(1) * 4) {
-        records.extend(predict_and_score(
-            predictor,
-            shapes,
-            chunk,
-            batch_size,
-            kind,
-            known_parts,
-            frame,
-        ));
+    for chunk in assembly_batches(&samples, run.batch_size.max(1) * 4) {
+        records.extend(predict_and_score(predictor, shapes, chunk, kind, &run));
         progress.inc(chunk.len() as u64);
     }
     records
@@ -329,6 +409,7 @@ pub fn score_chunk(
                 scores: scores.clone(),
                 poses: r.selected.iter().map(|&j| poses[j].to_array()).collect(),
                 selected: r.selected,
+                slots: None,
                 identical: s.missing.len() == 2 && geo[s.missing[0]] == geo[s.missing[1]],
                 metrics: r.metrics,
             }

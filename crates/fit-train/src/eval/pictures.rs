@@ -127,6 +127,7 @@ mod tests {
             scores: vec![0.9, 0.8, 0.7, 0.1],
             selected: vec![0, 1, 2],
             poses: vec![Pose::IDENTITY.to_array(); 3],
+            slots: None,
             identical: false,
             metrics: SampleMetrics {
                 ma: 0.5,

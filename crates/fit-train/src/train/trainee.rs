@@ -16,7 +16,7 @@ use fit_model::matcher::match_output;
 use fit_model::{FitInput, LossConfig, Model, seed_dropout};
 
 use crate::eval::metrics::SampleMetrics;
-use crate::eval::{Predictor, predict_and_score};
+use crate::eval::{EvalRun, Placement, Predictor, predict_and_score};
 use crate::train::loader::{TrainItem, ValItem};
 
 /// The model being trained and how its loss is computed. Checkpoints store this module, so
@@ -137,16 +137,22 @@ impl InferenceStep for Trainee {
 
     fn step(&self, item: ValItem) -> ValStepOutput {
         let device = self.device();
+        let run = EvalRun {
+            seed: 0,
+            batch_size: self.validation.batch,
+            limit: 0,
+            known_parts: self.validation.known_parts,
+            frame: self.validation.frame,
+            placement: Placement::Model,
+        };
         let records = predict_and_score(
             &Predictor::Model(&self.fit, &device),
             &item.shapes,
             &item.samples,
-            self.validation.batch,
             // Only the records' label: the metrics do not depend on it, and validation
             // samples may come from either toolkit (`train.val_toolkits`).
             ToolkitKind::Original,
-            self.validation.known_parts,
-            self.validation.frame,
+            &run,
         );
         ValStepOutput {
             metrics: records.into_iter().map(|r| r.metrics).collect(),
