@@ -58,11 +58,19 @@ pub const EQUIVALENCE_REFERENCE_POINTS: usize = 256;
 const THIN_AXIS: f32 = 0.05;
 
 /// The four proper sign flips of the canonical axes (the identity and the three half turns).
-const FLIPS: [[f32; 3]; 4] = [
+pub const PROPER_FLIPS: [[f32; 3]; 4] = [
     [1.0, 1.0, 1.0],
     [1.0, -1.0, -1.0],
     [-1.0, 1.0, -1.0],
     [-1.0, -1.0, 1.0],
+];
+
+/// The four improper sign flips of the canonical axes (the three mirrors and the inversion).
+pub const IMPROPER_FLIPS: [[f32; 3]; 4] = [
+    [-1.0, 1.0, 1.0],
+    [1.0, -1.0, 1.0],
+    [1.0, 1.0, -1.0],
+    [-1.0, -1.0, -1.0],
 ];
 
 /// How different two parts' shapes are, whatever their poses and scale: the Chamfer distance
@@ -73,18 +81,27 @@ const FLIPS: [[f32; 3]; 4] = [
 /// axis' sign to a convention that two copies of a part turned differently may resolve
 /// differently). Two samplings of one surface differ by sampling noise only.
 pub fn canonical_chamfer(a: &[Point], b: &[Point]) -> f64 {
+    canonical_chamfer_flipped(a, b, &PROPER_FLIPS)
+        .into_iter()
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// [`canonical_chamfer`]'s distance for each of `flips` (applied to `b`'s canonical axes), in
+/// order: with [`IMPROPER_FLIPS`], how far `b`'s mirror image is from `a`.
+pub fn canonical_chamfer_flipped(a: &[Point], b: &[Point], flips: &[[f32; 3]]) -> Vec<f64> {
     if a.is_empty() || b.is_empty() {
-        return if a.len() == b.len() {
+        let d = if a.len() == b.len() {
             0.0
         } else {
             f64::INFINITY
         };
+        return vec![d; flips.len()];
     }
     let (ea, eb) = (crate::canonical::extents(a), crate::canonical::extents(b));
     let e = [ea[0].max(eb[0]), ea[1].max(eb[1]), ea[2].max(eb[2])];
     let longest = e[0].max(e[1]).max(e[2]);
     if longest <= 0.0 {
-        return 0.0;
+        return vec![0.0; flips.len()];
     }
     let unit = e.map(|x| 1.0 / x.max(THIN_AXIS * longest));
     let scaled = |c: &[Point], f: &[f32; 3]| -> Vec<Point> {
@@ -98,11 +115,19 @@ pub fn canonical_chamfer(a: &[Point], b: &[Point]) -> f64 {
             })
             .collect()
     };
-    let a = scaled(a, &FLIPS[0]);
-    FLIPS
+    let a = scaled(a, &PROPER_FLIPS[0]);
+    flips
         .iter()
         .map(|f| crate::chamfer::chamfer_small(&a, &scaled(b, f)))
-        .fold(f64::INFINITY, f64::min)
+        .collect()
+}
+
+/// The Chamfer bound of [`geometric_classes`] for clouds of `a` and `b` points: `chamfer_tol`,
+/// scaled by `256 / n` for clouds of `n < 256` points, whose sampling noise is larger.
+pub fn equivalence_bound(a: usize, b: usize, chamfer_tol: f32) -> f64 {
+    let n = a.min(b).max(1);
+    let noise = (EQUIVALENCE_REFERENCE_POINTS as f64 / n as f64).max(1.0);
+    chamfer_tol as f64 * noise
 }
 
 /// Geometric-equivalence classes decided by geometry alone, the same on every data source
@@ -139,24 +164,16 @@ pub fn geometric_classes(clouds: &[&[Point]], tol: f32, chamfer_tol: f32) -> Vec
     class
 }
 
-/// Whether two canonical clouds are one part by the rule of [`geometric_classes`] (extents
-/// within `tol`, [`canonical_chamfer`] at most `chamfer_tol`, scaled for clouds under 256
-/// points).
-pub fn identical(a: &[Point], b: &[Point], tol: f32, chamfer_tol: f32) -> bool {
-    let (ea, eb) = (crate::canonical::extents(a), crate::canonical::extents(b));
-    identical_with_extents((a, &ea), (b, &eb), tol, chamfer_tol)
-}
-
-/// [`identical`] with the clouds' canonical extents already computed.
+/// Whether two canonical clouds (with their canonical extents) are one part by the rule of
+/// [`geometric_classes`].
 fn identical_with_extents(
     (a, ea): (&[Point], &[f32; 3]),
     (b, eb): (&[Point], &[f32; 3]),
     tol: f32,
     chamfer_tol: f32,
 ) -> bool {
-    let n = a.len().min(b.len()).max(1);
-    let noise = (EQUIVALENCE_REFERENCE_POINTS as f64 / n as f64).max(1.0);
-    same_geometry(ea, eb, tol) && canonical_chamfer(a, b) <= chamfer_tol as f64 * noise
+    same_geometry(ea, eb, tol)
+        && canonical_chamfer(a, b) <= equivalence_bound(a.len(), b.len(), chamfer_tol)
 }
 
 /// Part-aware position indices of a set from its class ids: `(inter, intra)`, where `inter` is
@@ -409,9 +426,9 @@ mod tests {
                 .map(|p| [p[0] * f[0] / 3.0, p[1] * f[1] / 0.7, p[2] * f[2] / 0.3])
                 .collect()
         };
-        let brute = FLIPS
+        let brute = PROPER_FLIPS
             .iter()
-            .map(|f| crate::chamfer::chamfer_dense(&unit(&a, &FLIPS[0]), &unit(&moved, f)))
+            .map(|f| crate::chamfer::chamfer_dense(&unit(&a, &PROPER_FLIPS[0]), &unit(&moved, f)))
             .fold(f64::INFINITY, f64::min);
         assert!((canonical_chamfer(&a, &moved) - brute).abs() < 1e-6);
         // By hand, the identity flip: each point moved by 0.1 / 0.7 = 1/7 in the unit box,

@@ -3,14 +3,17 @@
 //! the network regressed.
 //!
 //! Furniture repeats parts about its mid-planes: four legs at the corners of a table, two side
-//! panels of a bookcase, a top and a bottom board. When the picked part is identical to a given
-//! part (the rule of [`relations::identical`](crate::relations::identical), geometry alone),
-//! the places it can take are that given part's images under the symmetries of the given parts'
-//! bounding box: the mirror images about its three mid-planes and the half turn about its
-//! vertical axis (`+Y`, the prepared frame's up). An image that lands on an identical given
-//! part (or on a part placed before it) is taken; of the free ones, the one whose centre is
-//! nearest the network's predicted centre is the part's slot, and the part's pose is the
-//! given part's pose carried over exactly. With no identical given part, or no free image, the
+//! panels of a bookcase, a top and a bottom board, a left and a right chair frame. The places
+//! a picked part can take are the images of a given part it matches under the symmetries of
+//! the given parts' bounding box: the mirror images about its three mid-planes, where the
+//! picked part must match the given part's mirror image, and the half turn about its vertical
+//! axis (`+Y`, the prepared frame's up), where it must match the given part itself. "Match" is
+//! the rule of [`geometric_classes`](crate::relations::geometric_classes) (geometry alone: canonical
+//! extents within 10 %, scaled canonical Chamfer under 0.02), with the improper sign flips of
+//! the canonical axes for a mirror image. An image that lands on a given part of the same
+//! extents (or on a part placed before it) is taken; of the free ones, the one whose centre is
+//! nearest the network's predicted centre is the part's slot, and the part's pose is the given
+//! part's pose carried over exactly. With no matching given part, or no free image, the
 //! network's pose stays.
 //!
 //! Why: on real furniture the network's translation is its weakest output (a median miss of a
@@ -22,17 +25,20 @@
 //! The pose of a slot, for a given part at `(R_s, t_s)` and the box centre `c`: a mirror `M`
 //! (one axis negated) gives `R = M R_s F`, `t = M (t_s − c) + c`, where `F` is the improper sign
 //! flip of the picked part's canonical axes that maps its cloud closest onto the given part's
-//! (furniture parts are mirror-symmetric in their own frame, so `F` makes `R` a rotation that
-//! draws the mirror image); the half turn `H = diag(−1, 1, −1)` gives `R = H R_s G` with `G`
-//! the best proper flip.
+//! (`M` and `F` both improper, `R` is a rotation, and the picked part drawn at `R` is the
+//! mirror image of the given part); the half turn `H = diag(−1, 1, −1)` gives `R = H R_s G`
+//! with `G` the best proper flip.
 
 use nalgebra::{Matrix3, Vector3};
 
 use crate::canonical::{centroid, extents};
-use crate::chamfer::{chamfer_indexed, chamfer_small};
+use crate::chamfer::chamfer_indexed;
 use crate::geometry::{Point, Pose, bbox, to_vec};
 use crate::nn::NearestIndex;
-use crate::relations::{DEFAULT_EQUIVALENCE_CHAMFER, DEFAULT_EQUIVALENCE_TOLERANCE, identical};
+use crate::relations::{
+    DEFAULT_EQUIVALENCE_CHAMFER, DEFAULT_EQUIVALENCE_TOLERANCE, IMPROPER_FLIPS, PROPER_FLIPS,
+    canonical_chamfer_flipped, equivalence_bound, same_geometry,
+};
 
 /// A slot is taken when an identical part's cloud is within this Chamfer distance of the image,
 /// in units of the given parts' bounding-box diagonal squared: PA's threshold (`τ_p = 0.01`)
@@ -134,25 +140,43 @@ impl<'a> Assembly<'a> {
     }
 
     /// The free slots for a part with canonical cloud `part`: the images of every given part
-    /// identical to it that land neither on an identical given part nor on a cloud of `placed`
-    /// (parts placed before it). Empty when no given part is identical to it.
+    /// it matches (see the module docs) that land neither on a given part of its extents nor
+    /// on a cloud of `placed` (parts placed before it). Empty when it matches no given part.
     pub fn free_slots(&self, part: &[Point], placed: &[Vec<Point>]) -> Vec<Slot> {
-        let twins: Vec<usize> = (0..self.given.len())
+        let size = extents(part);
+        let alike: Vec<usize> = (0..self.given.len())
             .filter(|&i| {
-                identical(
-                    part,
-                    self.given[i].canonical,
+                same_geometry(
+                    &size,
+                    &extents(self.given[i].canonical),
                     DEFAULT_EQUIVALENCE_TOLERANCE,
-                    DEFAULT_EQUIVALENCE_CHAMFER,
                 )
             })
             .collect();
-        let reach = extents(part).into_iter().fold(0.0f32, f32::max) as f64;
+        let reach = size.into_iter().fold(0.0f32, f32::max) as f64;
         let placed_index: Vec<NearestIndex> = placed.iter().map(|p| NearestIndex::new(p)).collect();
         let mut slots = Vec::new();
-        for &s in &twins {
+        for &s in &alike {
             let source = &self.given[s];
+            let bound = equivalence_bound(
+                part.len(),
+                source.canonical.len(),
+                DEFAULT_EQUIVALENCE_CHAMFER,
+            );
+            // The flips of `part` that match the given part (proper) or its mirror image.
+            let fit = |flips: &[[f32; 3]; 4]| -> Option<Matrix3<f64>> {
+                let d = canonical_chamfer_flipped(source.canonical, part, flips);
+                let best = (0..4).min_by(|&a, &b| d[a].total_cmp(&d[b]))?;
+                (d[best] <= bound)
+                    .then(|| Matrix3::from_diagonal(&Vector3::from(flips[best].map(f64::from))))
+            };
+            let (proper, improper) = (fit(&PROPER_FLIPS), fit(&IMPROPER_FLIPS));
             for motion in Motion::ALL {
+                let flip = match motion {
+                    Motion::HalfTurn => proper,
+                    Motion::Mirror(_) => improper,
+                };
+                let Some(flip) = flip else { continue };
                 let m = motion.matrix();
                 let image: Vec<Point> = self.posed[s]
                     .iter()
@@ -165,7 +189,7 @@ impl<'a> Assembly<'a> {
                     (to_vec(&centroid(cloud)) - centre).norm() <= reach
                         && chamfer_indexed(&image, &image_index, cloud, index) <= self.taken_bound
                 };
-                let taken = twins
+                let taken = alike
                     .iter()
                     .any(|&t| lands_on(&self.posed[t], &self.index[t]))
                     || placed
@@ -175,7 +199,6 @@ impl<'a> Assembly<'a> {
                 if taken {
                     continue;
                 }
-                let flip = best_flip(part, source.canonical, motion == Motion::HalfTurn);
                 let r = m * source.pose.rotation() * flip;
                 let t = m * (to_vec(&source.pose.t) - self.centre) + self.centre;
                 slots.push(Slot {
@@ -203,38 +226,6 @@ impl<'a> Assembly<'a> {
         }
         best.map(|(_, s)| s)
     }
-}
-
-/// The sign flip of the canonical axes (proper when `proper`, else improper) that maps `part`
-/// closest onto `onto` (Chamfer distance); ties go to the first in a fixed order.
-fn best_flip(part: &[Point], onto: &[Point], proper: bool) -> Matrix3<f64> {
-    let signs: [[f64; 3]; 4] = if proper {
-        [
-            [1.0, 1.0, 1.0],
-            [1.0, -1.0, -1.0],
-            [-1.0, 1.0, -1.0],
-            [-1.0, -1.0, 1.0],
-        ]
-    } else {
-        [
-            [-1.0, 1.0, 1.0],
-            [1.0, -1.0, 1.0],
-            [1.0, 1.0, -1.0],
-            [-1.0, -1.0, -1.0],
-        ]
-    };
-    let mut best = (f64::INFINITY, signs[0]);
-    for s in signs {
-        let flipped: Vec<Point> = part
-            .iter()
-            .map(|p| [p[0] * s[0] as f32, p[1] * s[1] as f32, p[2] * s[2] as f32])
-            .collect();
-        let d = chamfer_small(&flipped, onto);
-        if d < best.0 {
-            best = (d, s);
-        }
-    }
-    Matrix3::from_diagonal(&Vector3::from(best.1))
 }
 
 fn point(v: Vector3<f64>) -> Point {
@@ -266,21 +257,6 @@ mod tests {
             }
         }
         pts
-    }
-
-    /// An asymmetric part: a long bar with a knob near one end (mirror images differ from the
-    /// part itself, so a wrong flip shows).
-    fn knobbed(n: usize) -> Vec<Point> {
-        let mut pts = slab([0.4, 0.06, 0.04], n);
-        pts.extend(
-            slab([0.05, 0.05, 0.05], 5)
-                .into_iter()
-                .map(|p| [p[0] + 0.15, p[1] + 0.05, p[2]]),
-        );
-        let c = centroid(&pts);
-        pts.iter()
-            .map(|p| [p[0] - c[0], p[1] - c[1], p[2] - c[2]])
-            .collect()
     }
 
     fn pose(t: [f32; 3], axis: [f64; 3], angle: f64) -> Pose {
@@ -374,42 +350,97 @@ mod tests {
         assert!(chamfer_dense(&second.pose.apply(&leg), &poses[3].apply(&leg)) < 1e-9);
     }
 
-    #[test]
-    fn an_asymmetric_part_is_drawn_as_the_mirror_image_of_its_twin() {
-        // Two side members, the right one the mirror image of the left about x = 0; the picked
-        // part is a second copy of the same canonical cloud. Its slot must draw the mirror
-        // image: a proper rotation times the part's own best improper flip.
-        let bar = knobbed(9);
-        let left = pose([-0.3, 0.0, 0.1], [0.2, 1.0, 0.3], 0.9);
-        let anchor = slab([0.02, 0.02, 0.02], 3);
-        let given = [
+    /// A bar with a knob off every mid-plane: no mirror symmetry of its own (chiral).
+    fn chiral(n: usize) -> Vec<Point> {
+        let mut pts = slab([0.4, 0.08, 0.05], n);
+        pts.extend(
+            slab([0.04, 0.04, 0.04], 5)
+                .into_iter()
+                .map(|p| [p[0] + 0.15, p[1] + 0.05, p[2] + 0.03]),
+        );
+        let c = centroid(&pts);
+        pts.iter()
+            .map(|p| [p[0] - c[0], p[1] - c[1], p[2] - c[2]])
+            .collect()
+    }
+
+    /// A chiral part on the left and a small block on the right (so the box is centred near
+    /// x = 0); returns the given parts' posed clouds too.
+    fn left_and_block<'a>(bar: &'a [Point], block: &'a [Point]) -> Vec<GivenPart<'a>> {
+        vec![
             GivenPart {
-                canonical: &bar,
-                pose: left,
+                canonical: bar,
+                pose: pose([-0.3, 0.0, 0.1], [0.2, 1.0, 0.3], 0.9),
             },
-            // A small part on the right, so the box is centred at x = 0.
             GivenPart {
-                canonical: &anchor,
+                canonical: block,
                 pose: pose([0.3, 0.0, 0.1], [0.0, 1.0, 0.0], 0.0),
             },
-        ];
+        ]
+    }
+
+    /// The given parts' box centre.
+    fn centre_of(given: &[GivenPart]) -> Vector3<f64> {
+        let all: Vec<Point> = given
+            .iter()
+            .flat_map(|g| g.pose.apply(g.canonical))
+            .collect();
+        let (lo, hi) = bbox(&all);
+        (to_vec(&lo) + to_vec(&hi)) / 2.0
+    }
+
+    #[test]
+    fn a_mirror_image_twin_takes_the_mirror_slot_and_is_drawn_as_the_mirror_image() {
+        // A left member and, picked, its mirror image (a right member): its canonical cloud is
+        // the left one's with one axis negated.
+        let bar = chiral(9);
+        let right: Vec<Point> = bar.iter().map(|p| [p[0], p[1], -p[2]]).collect();
+        let block = slab([0.02, 0.02, 0.02], 3);
+        let given = left_and_block(&bar, &block);
         let asm = Assembly::new(&given);
+        let slots = asm.free_slots(&right, &[]);
+        // Only mirror images: the half turn would need the part itself, not its mirror image.
+        assert!(!slots.is_empty());
+        assert!(
+            slots.iter().all(|s| s.motion != Motion::HalfTurn),
+            "{slots:?}"
+        );
         let slot = asm
-            .place(&bar, &pose([0.3, 0.0, 0.1], [1.0, 0.0, 0.0], 0.0), &[])
+            .place(&right, &pose([0.3, 0.0, 0.1], [1.0, 0.0, 0.0], 0.0), &[])
             .unwrap();
         assert_eq!(slot.motion, Motion::Mirror(0));
-        let r = slot.pose.rotation();
-        assert!((r.determinant() - 1.0).abs() < 1e-6);
-        let posed_left = left.apply(&bar);
-        let (lo, hi) = bbox(&[posed_left.clone(), given[1].pose.apply(&anchor)].concat());
-        let cx = (lo[0] + hi[0]) / 2.0;
-        let mirrored: Vec<Point> = posed_left
+        assert!((slot.pose.rotation().determinant() - 1.0).abs() < 1e-6);
+        let c = centre_of(&given);
+        let mirrored: Vec<Point> = given[0]
+            .pose
+            .apply(&bar)
             .iter()
-            .map(|p| [2.0 * cx - p[0], p[1], p[2]])
+            .map(|p| [(2.0 * c.x) as f32 - p[0], p[1], p[2]])
             .collect();
-        // The bar is mirror-symmetric across its canonical z = 0 (the knob is centred there),
-        // so the flip diag(1, 1, −1) draws the mirror image exactly.
-        let d = chamfer_dense(&slot.pose.apply(&bar), &mirrored);
-        assert!(d < 1e-4, "mirror image off by {d}");
+        let d = chamfer_dense(&slot.pose.apply(&right), &mirrored);
+        assert!(d < 1e-9, "mirror image off by {d}");
+    }
+
+    #[test]
+    fn a_chiral_copy_takes_only_the_half_turn() {
+        // A second copy of the same chiral member cannot be drawn as a mirror image; the half
+        // turn carries it over exactly.
+        let bar = chiral(9);
+        let block = slab([0.02, 0.02, 0.02], 3);
+        let given = left_and_block(&bar, &block);
+        let slots = Assembly::new(&given).free_slots(&bar, &[]);
+        assert_eq!(
+            slots.iter().map(|s| s.motion).collect::<Vec<_>>(),
+            vec![Motion::HalfTurn]
+        );
+        let c = centre_of(&given);
+        let turned: Vec<Point> = given[0]
+            .pose
+            .apply(&bar)
+            .iter()
+            .map(|p| [(2.0 * c.x) as f32 - p[0], p[1], (2.0 * c.z) as f32 - p[2]])
+            .collect();
+        let d = chamfer_dense(&slots[0].pose.apply(&bar), &turned);
+        assert!(d < 1e-9, "half turn off by {d}");
     }
 }

@@ -19,6 +19,7 @@ use fit_data::prepared::{Manifest, PrepareSettings};
 use fit_render::{Item, Rgb, Scene};
 use fit_train::complete::html::{self, Role, ViewPart};
 use fit_train::complete::{Completion, KChoice, Request, complete, read_assembly, read_toolkit};
+use fit_train::eval::Placement;
 
 /// Complete an assembly with a trained FiT model.
 #[derive(Parser)]
@@ -61,6 +62,12 @@ struct Cli {
     /// frame and the result turned back: completed.obj and the poses are in the user's frame.
     #[arg(long, default_value = "y")]
     up: fit_data::axes::UpAxis,
+    /// Where the chosen parts go: `slots` (a part identical to a given one, such as a fourth
+    /// leg, goes to the free mirror image or half turn of that part nearest the model's
+    /// prediction; any other part where the model puts it) or `model` (every part where the
+    /// model puts it).
+    #[arg(long, default_value = "slots")]
+    place: Placement,
     /// Device (cpu, ndarray, wgpu, …); default: BURN_DEVICE, else cpu.
     #[arg(long)]
     device: Option<String>,
@@ -324,6 +331,7 @@ fn run(cli: Cli) -> Result<()> {
             settings: &loaded.settings,
             toolkit_path: &cli.toolkit,
             up: cli.up,
+            place: cli.place,
         },
     )?;
 
@@ -333,11 +341,12 @@ fn run(cli: Cli) -> Result<()> {
     }
     for c in &done.chosen {
         println!(
-            "added '{}' (toolkit #{}, score {:.3}) at [{}]",
+            "added '{}' (toolkit #{}, score {:.3}) at [{}], placed by {}",
             c.name,
             c.candidate,
             c.score,
-            c.pose.map(|v| format!("{v:.4}")).join(", ")
+            c.pose.map(|v| format!("{v:.4}")).join(", "),
+            c.placed_by
         );
     }
     println!(

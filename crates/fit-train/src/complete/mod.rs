@@ -29,7 +29,7 @@ use fit_data::toolkit::{Candidate, Sample};
 use fit_model::Model;
 
 use crate::eval::metrics::select_top_k;
-use crate::eval::{Predictor, predict};
+use crate::eval::{Placement, Predictor, place_in_slots, predict};
 
 /// Most parts an assembly may have (the paper's filter).
 pub const MAX_PARTS: usize = 20;
@@ -64,6 +64,9 @@ pub struct Chosen {
     /// Rigid motion `[tx, ty, tz, qw, qx, qy, qz]` from where the part was in the toolkit file
     /// to where it goes, in the user's frame and units.
     pub pose: [f32; 7],
+    /// How its pose was found: `model` (the network's prediction) or `slot: MOTION of GIVEN`
+    /// (a free mirror image or half turn of the identical given part GIVEN; `--place slots`).
+    pub placed_by: String,
     /// The mesh at its place.
     #[serde(skip)]
     pub placed: TriMesh,
@@ -229,6 +232,9 @@ pub struct Request<'a> {
     /// The user's up axis: the meshes are turned into the training frame (+Y up) before
     /// preparation and the result turned back.
     pub up: UpAxis,
+    /// Where the chosen parts go: the predicted poses, or free slots of the assembly's
+    /// symmetry for parts identical to a given one ([`fit_data::slots`]).
+    pub place: Placement,
 }
 
 /// Completes the request's assembly with the model on `device`; the placed meshes and the
@@ -313,7 +319,7 @@ fn complete_in_training_frame(
             .collect(),
     };
     let shapes = [assembly, cands];
-    let (scores, poses) = predict(
+    let (scores, mut poses) = predict(
         &Predictor::Model(model, device),
         &shapes,
         std::slice::from_ref(&sample),
@@ -325,15 +331,26 @@ fn complete_in_training_frame(
         KChoice::Fixed(n) => n,
         KChoice::Auto(t) => crate::eval::calibration::auto_count(&scores, t),
     };
-    let chosen = select_top_k(&scores, n)
+    let selected = select_top_k(&scores, n);
+    let slots = match request.place {
+        Placement::Slots => place_in_slots(&shapes, &sample, &selected, &mut poses),
+        Placement::Model => vec![None; selected.len()],
+    };
+    let chosen = selected
         .into_iter()
-        .map(|j| {
+        .zip(slots)
+        .map(|(j, slot)| {
             let motion = user_motion(&norm, &shapes[1].part_poses[j], &poses[j]);
             Chosen {
                 candidate: j,
                 name: toolkit[j].name.clone(),
                 score: scores[j],
                 pose: motion.to_array(),
+                // The sample's given parts are all of the assembly's, in order.
+                placed_by: slot.map_or_else(
+                    || "model".to_string(),
+                    |s| format!("slot: {} of {}", s.motion.name(), given[s.source].name),
+                ),
                 placed: toolkit[j]
                     .mesh
                     .map_vertices(|v| motion.apply(std::slice::from_ref(v))[0]),

@@ -68,16 +68,17 @@ impl std::str::FromStr for Placement {
     }
 }
 
-/// Moves the selected candidates of one sample (the `k` best by `scores`, best first) that are
-/// identical to a given part into free slots ([`fit_data::slots`]), the given parts at their
-/// ground-truth poses; each placed part takes its slot from the next. Returns, per selected
-/// candidate, the motion that placed it (`None`: its predicted pose stays).
+/// Moves the `selected` candidates of one sample (best first) that are identical to a given
+/// part into free slots ([`fit_data::slots`]), the given parts at their poses in
+/// `shapes[sample.shape]`; each placed part takes its slot from the next. Returns, per selected
+/// candidate, the slot it was moved to (its `source` indexes `sample.given`), or `None` where
+/// its predicted pose stays.
 pub fn place_in_slots(
     shapes: &[PreparedShape],
     sample: &Sample,
-    scores: &[f32],
+    selected: &[usize],
     poses: &mut [Pose],
-) -> Vec<Option<fit_data::slots::Motion>> {
+) -> Vec<Option<fit_data::slots::Slot>> {
     use fit_data::slots::{Assembly, GivenPart};
     let shape = &shapes[sample.shape];
     let given: Vec<GivenPart> = sample
@@ -90,9 +91,9 @@ pub fn place_in_slots(
         .collect();
     let assembly = Assembly::new(&given);
     let mut placed: Vec<Vec<fit_data::Point>> = Vec::new();
-    select_top_k(scores, sample.missing.len())
-        .into_iter()
-        .map(|j| {
+    selected
+        .iter()
+        .map(|&j| {
             let c = sample.toolkit[j];
             let cloud = &shapes[c.shape].part_pcs[c.part];
             let slot = assembly.place(cloud, &poses[j], &placed);
@@ -100,7 +101,7 @@ pub fn place_in_slots(
                 poses[j] = s.pose;
             }
             placed.push(poses[j].apply(cloud));
-            slot.map(|s| s.motion)
+            slot
         })
         .collect()
 }
@@ -313,9 +314,10 @@ pub fn predict_and_score(
                 .par_iter()
                 .zip(preds.par_iter_mut())
                 .map(|(s, (scores, poses))| {
-                    place_in_slots(shapes, s, scores, poses)
+                    let selected = select_top_k(scores, s.missing.len());
+                    place_in_slots(shapes, s, &selected, poses)
                         .into_iter()
-                        .map(|m| m.map(|m| m.name()))
+                        .map(|slot| slot.map(|slot| slot.motion.name()))
                         .collect()
                 })
                 .collect()
