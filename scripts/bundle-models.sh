@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The bundled models: for each category, the built-in data (scripts/real-data.sh), a training
 # with configs/model-CATEGORY.toml, its figures (the procedural test split; ../shared/real-dev
-# when that folder exists), and `fit-train export` into models/CATEGORY (weights, card, config).
+# when that folder exists; each with the model's poses and with fit-complete's slot placement),
+# and `fit-train export` into models/CATEGORY (weights, card, config).
 #
 # Usage: scripts/bundle-models.sh [--replace] [CATEGORY …]     (default: chair table storage)
 #   --replace   write over models/CATEGORY (else an existing model folder is refused)
@@ -39,7 +40,10 @@ for c in "${categories[@]}"; do
     test_out="runs/models/$c/eval-test"
     "$bin/fit-eval" --quiet --checkpoint "$run" --split test --k 1,2 \
         --toolkit original,blended,box --out "$test_out" --force
+    "$bin/fit-eval" --quiet --checkpoint "$run" --split test --k 1,2 \
+        --toolkit original,blended,box --place slots --out "$test_out" --force
     figures=(--figures "procedural test split (generator v2, seed 0, $c)|fit-eval --checkpoint $run --split test --k 1,2 --toolkit original,blended,box|$test_out/table1-test.json")
+    figures+=(--figures "procedural test split, slot placement|fit-eval --checkpoint $run --split test --k 1,2 --toolkit original,blended,box --place slots|$test_out/table1-test-slots.json")
     if [ -d "$real" ]; then
         REAL_DEV="$real" REAL_DEV_OUT=runs/models/real-dev REAL_DEV_TOOLKITS=original,blended,box \
             scripts/real-dev.sh "$run"
@@ -49,6 +53,9 @@ for c in "${categories[@]}"; do
         items=$(python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["shapes"]))' \
             "runs/models/real-dev/prep-$category-$points/test/manifest.json")
         figures+=(--figures "real IKEA furniture ($(basename "$real"), $items items of $category)|scripts/real-dev.sh $run|runs/models/real-dev/models-$c-train/table1-test.json")
+        REAL_DEV="$real" REAL_DEV_OUT=runs/models/real-dev-slots REAL_DEV_TOOLKITS=original,blended,box \
+            REAL_DEV_PLACE=slots scripts/real-dev.sh "$run"
+        figures+=(--figures "real IKEA furniture, slot placement|REAL_DEV_PLACE=slots scripts/real-dev.sh $run|runs/models/real-dev-slots/models-$c-train/table1-test-slots.json")
     else
         echo "bundle-models.sh: no $real: the card of $c carries the procedural figures only" >&2
     fi

@@ -134,7 +134,11 @@ pub(crate) fn card_markdown(card: &Card) -> String {
     }
     let _ = writeln!(
         s,
-        "\n## Use\n\n```sh\nfit-complete --model {} --assembly ASSEMBLY --toolkit PARTS --out DIR\n```\n",
+        "\n## Use\n\n```sh\nfit-complete --model {} --assembly ASSEMBLY --toolkit PARTS --out DIR\n```\n\n\
+         fit-complete puts a chosen part that matches a given one (a fourth leg, a second side \
+         panel) at the free mirror image or half turn of that part nearest the model's pose \
+         (`--place slots`, the default; `--place model` keeps the model's pose): the figure \
+         sets named \"slot placement\" are that setting, the others the model's poses.\n",
         card.name
     );
     let _ = writeln!(s, "## Figures\n");
