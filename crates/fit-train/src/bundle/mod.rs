@@ -197,13 +197,48 @@ pub fn search_roots() -> Vec<PathBuf> {
         .collect()
 }
 
-/// Writes `model`'s weights to `path` as safetensors.
+/// Writes `model`'s weights to `path` as safetensors, the header's keys sorted.
 pub fn save_weights(model: &Model, path: &Path) -> Result<()> {
     let mut store = SafetensorsStore::from_file(path)
         .metadata("fit_rs_format_version", FORMAT_VERSION.to_string());
     model
         .save_into(&mut store)
-        .map_err(|e| Error::checkpoint(path, format!("cannot write weights: {e}")))
+        .map_err(|e| Error::checkpoint(path, format!("cannot write weights: {e}")))?;
+    sort_header(path)
+}
+
+/// Rewrites a safetensors file's JSON header with its keys (and its metadata's keys) sorted.
+/// burn-store writes the metadata in a hash map's order, which changes from process to
+/// process: one checkpoint exported twice gave two files that differ in four header bytes,
+/// and a committed model a new 5.4 MB blob for nothing. Tensor offsets count from the end of
+/// the header, so only the header changes; it is padded with spaces to a multiple of 8 bytes,
+/// as the format allows.
+fn sort_header(path: &Path) -> Result<()> {
+    use std::collections::BTreeMap;
+    let bad = |what: String| Error::checkpoint(path, what);
+    let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read weights back: {e}")))?;
+    let n = bytes
+        .get(..8)
+        .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize)
+        .filter(|&n| 8 + n <= bytes.len())
+        .ok_or_else(|| bad("not a safetensors file (no header)".into()))?;
+    let mut header: BTreeMap<String, serde_json::Value> = serde_json::from_slice(&bytes[8..8 + n])
+        .map_err(|e| bad(format!("safetensors header: {e}")))?;
+    if let Some(meta) = header.get_mut("__metadata__") {
+        let sorted: BTreeMap<String, serde_json::Value> = serde_json::from_value(meta.clone())
+            .map_err(|e| bad(format!("safetensors metadata: {e}")))?;
+        *meta = serde_json::to_value(sorted).expect("a map of JSON values serialises");
+    }
+    let mut text = serde_json::to_vec(&header).expect("a map of JSON values serialises");
+    while text.len() % 8 != 0 {
+        text.push(b' ');
+    }
+    fit_data::io::write_atomic(path, |w| {
+        w.write_all(&(text.len() as u64).to_le_bytes())?;
+        w.write_all(&text)?;
+        w.write_all(&bytes[8 + n..])
+    })
+    .map_err(|e| bad(format!("cannot write weights: {e}")))
 }
 
 /// A model of `config` on `device` with the weights of `path`; every tensor of the model
@@ -247,4 +282,32 @@ pub fn load(dir: &Path, device: &Device) -> Result<Bundle> {
         card,
         model,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_same_weights_give_the_same_file() {
+        // Two saves of one model (two stores, each with its own hash map order) must be equal
+        // byte for byte, and load back.
+        let device = Device::flex();
+        let config = FitConfig::default();
+        let model = crate::train::checkpoint::fresh_model(&config, &device).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let files: Vec<Vec<u8>> = (0..3)
+            .map(|i| {
+                let path = dir.path().join(format!("w{i}.safetensors"));
+                save_weights(&model, &path).unwrap();
+                std::fs::read(&path).unwrap()
+            })
+            .collect();
+        assert!(files.windows(2).all(|w| w[0] == w[1]), "exports differ");
+        let n = u64::from_le_bytes(files[0][..8].try_into().unwrap()) as usize;
+        assert_eq!(n % 8, 0);
+        let header = std::str::from_utf8(&files[0][8..8 + n]).unwrap();
+        assert!(header.starts_with("{\"__metadata__\":{\"fit_rs_format_version\":\"1\""));
+        load_weights(&config, &dir.path().join("w0.safetensors"), &device).unwrap();
+    }
 }
