@@ -68,23 +68,41 @@ pub fn chamfer_with_shared_near(
     b: &[Point],
     b_near: &[f32],
 ) -> f64 {
-    let side = |from: &[Point], near: &[f32]| -> f64 {
+    chamfers_with_shared_near(shared_len, shared_near, a, a_near, b, b_near).0
+}
+
+/// [`chamfer_with_shared_near`] and, from the same nearest points, the Chamfer distance of
+/// unsquared distances (`mean ‖x − y‖` per direction, summed): `(squared, unsquared)`.
+pub fn chamfers_with_shared_near(
+    shared_len: usize,
+    shared_near: impl Fn(&Point, f32) -> f32,
+    a: &[Point],
+    a_near: &[f32],
+    b: &[Point],
+    b_near: &[f32],
+) -> (f64, f64) {
+    let side = |from: &[Point], near: &[f32]| -> (f64, f64) {
         let n = shared_len + from.len();
         if n == 0 {
-            return 0.0;
+            return (0.0, 0.0);
         }
-        let total: f64 = from
+        let (sq, l1) = from
             .iter()
             .zip(near)
             .map(|(p, &own)| {
                 let d = shared_near(p, own);
                 // An empty other cloud contributes nothing, as in `one_sided`.
-                if d.is_finite() { d as f64 } else { 0.0 }
+                if d.is_finite() {
+                    (d as f64, (d as f64).sqrt())
+                } else {
+                    (0.0, 0.0)
+                }
             })
-            .sum();
-        total / n as f64
+            .fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
+        (sq / n as f64, l1 / n as f64)
     };
-    side(a, a_near) + side(b, b_near)
+    let ((a2, a1), (b2, b1)) = (side(a, a_near), side(b, b_near));
+    (a2 + b2, a1 + b1)
 }
 
 /// Per point of `a`, the squared distance to its nearest point of `b`, and per point of `b` to

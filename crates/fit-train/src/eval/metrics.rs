@@ -21,7 +21,7 @@
 
 use std::collections::HashMap;
 
-use fit_data::chamfer::{chamfer_with_shared_near, mean_nearest, nearest_both};
+use fit_data::chamfer::{chamfers_with_shared_near, mean_nearest, nearest_both};
 use fit_data::geometry::{Pose, dist2};
 use fit_data::nn::PartsIndex;
 use fit_data::prepared::PreparedShape;
@@ -40,6 +40,9 @@ pub struct SampleMetrics {
     pub ma: f64,
     /// Shape Chamfer distance.
     pub scd: f64,
+    /// Shape Chamfer distance of unsquared distances (the paper's scale; docs/metrics.md).
+    #[serde(default = "nan")]
+    pub scd_l1: f64,
     /// Chamfer between the added parts and the true missing parts alone.
     pub scd_added: f64,
     /// Part accuracy.
@@ -244,7 +247,7 @@ pub fn score_sample_indexed(
     let given_len = given.iter().map(|&g| parts.cloud(g).len()).sum();
     let placed_points: Vec<fit_data::Point> = placed.iter().flatten().copied().collect();
     let truth_points: Vec<fit_data::Point> = truth.iter().flat_map(|t| t.iter()).copied().collect();
-    let scd = chamfer_with_shared_near(
+    let (scd, scd_l1) = chamfers_with_shared_near(
         given_len,
         |p, own| parts.nearest_among(p, &given, own),
         &placed_points,
@@ -259,6 +262,7 @@ pub fn score_sample_indexed(
         metrics: SampleMetrics {
             ma,
             scd,
+            scd_l1,
             scd_added,
             pa,
             ca,
@@ -279,6 +283,9 @@ pub struct Summary {
     /// Mean SCD.
     #[serde(deserialize_with = "nan_if_null")]
     pub scd: f64,
+    /// Mean SCD of unsquared distances (absent from tables written before it: NaN).
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub scd_l1: f64,
     /// Mean SCD of the added parts.
     #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub scd_added: f64,
@@ -302,11 +309,12 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> 
 /// Averages per-sample metrics.
 pub fn summarise<'a>(metrics: impl IntoIterator<Item = &'a SampleMetrics>) -> Summary {
     let (mut n, mut ma, mut scd, mut pa, mut ca, mut nca) = (0usize, 0.0, 0.0, 0.0, 0.0, 0usize);
-    let mut scd_added = 0.0;
+    let (mut scd_added, mut scd_l1) = (0.0, 0.0);
     for m in metrics {
         n += 1;
         ma += m.ma;
         scd += m.scd;
+        scd_l1 += m.scd_l1;
         scd_added += m.scd_added;
         pa += m.pa;
         if let Some(c) = m.ca {
@@ -319,6 +327,7 @@ pub fn summarise<'a>(metrics: impl IntoIterator<Item = &'a SampleMetrics>) -> Su
         samples: n,
         ma: ma / d,
         scd: scd / d,
+        scd_l1: scd_l1 / d,
         scd_added: scd_added / d,
         pa: pa / d,
         ca: if nca > 0 { ca / nca as f64 } else { f64::NAN },
@@ -445,6 +454,7 @@ mod tests {
             SampleMetrics {
                 ma: 1.0,
                 scd: 0.0,
+                scd_l1: 0.0,
                 scd_added: 0.0,
                 pa: 1.0,
                 ca: Some(1.0)
@@ -471,6 +481,12 @@ mod tests {
         assert_eq!(r.metrics.pa, 0.0);
         assert_eq!(r.metrics.ca, Some(0.0));
         assert!((r.metrics.scd - 0.04).abs() < 1e-6, "{}", r.metrics.scd);
+        // Unsquared: (0 + 0.2) / 2 each way → 0.2 (five times the squared SCD here).
+        assert!(
+            (r.metrics.scd_l1 - 0.2).abs() < 1e-6,
+            "{}",
+            r.metrics.scd_l1
+        );
         // The added part alone: {1.2} vs {1}: 0.04 each way → 0.08, undiluted by the given part.
         assert!(
             (r.metrics.scd_added - 0.08).abs() < 1e-6,
@@ -481,6 +497,7 @@ mod tests {
         let r = score_sample(&shapes, &sample, &[1.0], &[at(1.05)]);
         assert_eq!((r.metrics.pa, r.metrics.ca), (1.0, Some(1.0)));
         assert!((r.metrics.scd - 0.0025).abs() < 1e-6);
+        assert!((r.metrics.scd_l1 - 0.05).abs() < 1e-6);
     }
 
     #[test]
@@ -530,6 +547,24 @@ mod tests {
             r.metrics.scd
         );
         assert!((r.metrics.scd_added - added).abs() < 1e-9);
+        // The unsquared SCD by the double loop.
+        let l1 = |x: &[fit_data::Point], y: &[fit_data::Point]| -> f64 {
+            x.iter()
+                .map(|p| {
+                    y.iter()
+                        .map(|q| (dist2(p, q) as f64).sqrt())
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .sum::<f64>()
+                / x.len() as f64
+        };
+        let (c, t) = (with_given(&placed), with_given(&truth));
+        let scd_l1 = l1(&c, &t) + l1(&t, &c);
+        assert!(
+            (r.metrics.scd_l1 - scd_l1).abs() < 1e-6,
+            "{} vs {scd_l1}",
+            r.metrics.scd_l1
+        );
         // Pairing: of the two assignments, the one of lower total Chamfer.
         let c = |i: usize, j: usize| chamfer_dense(&truth[i], &placed[j]);
         let crossed = c(0, 1) + c(1, 0) < c(0, 0) + c(1, 1);
@@ -607,6 +642,7 @@ mod tests {
         let with = SampleMetrics {
             ma: 0.0,
             scd: 1.0,
+            scd_l1: 2.0,
             scd_added: 2.0,
             pa: 0.0,
             ca: Some(0.5),

@@ -132,6 +132,7 @@ mod tests {
             metrics: SampleMetrics {
                 ma: 0.5,
                 scd: 0.0,
+                scd_l1: 0.0,
                 scd_added: 0.0,
                 pa: 0.0,
                 ca: None,

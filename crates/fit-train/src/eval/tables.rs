@@ -429,6 +429,7 @@ mod tests {
             summary: Summary {
                 ma,
                 scd: 0.001,
+                scd_l1: 0.01,
                 scd_added: 0.01,
                 pa: 0.5,
                 ca: f64::NAN,

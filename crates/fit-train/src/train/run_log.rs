@@ -98,6 +98,7 @@ pub fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
                 val: Summary {
                     ma: f[7],
                     scd: f[8],
+                    scd_l1: f64::NAN,
                     scd_added: f64::NAN,
                     pa: f[9],
                     ca: f[10],
@@ -167,6 +168,7 @@ impl RunLog {
                 ma: v("val_ma"),
                 scd: v("val_scd"),
                 // Not tracked per epoch (fit-eval reports it).
+                scd_l1: f64::NAN,
                 scd_added: f64::NAN,
                 pa: v("val_pa"),
                 ca: v("val_ca"),

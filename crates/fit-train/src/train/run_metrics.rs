@@ -219,6 +219,7 @@ mod tests {
         let m = |ma: f64, ca: Option<f64>| SampleMetrics {
             ma,
             scd: 0.0,
+            scd_l1: 0.0,
             scd_added: 0.0,
             pa: 0.0,
             ca,
