@@ -230,7 +230,7 @@ fn sort_header(path: &Path) -> Result<()> {
         *meta = serde_json::to_value(sorted).expect("a map of JSON values serialises");
     }
     let mut text = serde_json::to_vec(&header).expect("a map of JSON values serialises");
-    while text.len() % 8 != 0 {
+    while !text.len().is_multiple_of(8) {
         text.push(b' ');
     }
     fit_data::io::write_atomic(path, |w| {
@@ -305,7 +305,7 @@ mod tests {
             .collect();
         assert!(files.windows(2).all(|w| w[0] == w[1]), "exports differ");
         let n = u64::from_le_bytes(files[0][..8].try_into().unwrap()) as usize;
-        assert_eq!(n % 8, 0);
+        assert!(n.is_multiple_of(8));
         let header = std::str::from_utf8(&files[0][8..8 + n]).unwrap();
         assert!(header.starts_with("{\"__metadata__\":{\"fit_rs_format_version\":\"1\""));
         load_weights(&config, &dir.path().join("w0.safetensors"), &device).unwrap();
