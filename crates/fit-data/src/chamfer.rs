@@ -35,7 +35,7 @@ pub fn chamfer_indexed(a: &[Point], ia: &NearestIndex, b: &[Point], ib: &Nearest
 /// finds itself in the other cloud at distance 0, so only `a` and `b` are searched, against the
 /// shared points' index (built once by the caller) and the other side's own points. The
 /// metrics' SCD (the given parts common to the completed and the true assembly) takes the
-/// [`chamfer_with_shared_near`] form, the own sides' distances coming from [`nearest_both`].
+/// [`chamfers_with_shared_near`] form, the own sides' distances coming from [`nearest_both`].
 pub fn chamfer_with_shared(shared: &NearestIndex, a: &[Point], b: &[Point]) -> f64 {
     let (ia, ib) = (NearestIndex::new(a), NearestIndex::new(b));
     let near = |from: &[Point], index: &NearestIndex| -> Vec<f32> {
@@ -44,7 +44,7 @@ pub fn chamfer_with_shared(shared: &NearestIndex, a: &[Point], b: &[Point]) -> f
             .collect()
     };
     let shared_near = |p: &Point, own: f32| shared.nearest_dist2(p, own);
-    chamfer_with_shared_near(
+    chamfers_with_shared_near(
         shared.len(),
         shared_near,
         a,
@@ -52,6 +52,7 @@ pub fn chamfer_with_shared(shared: &NearestIndex, a: &[Point], b: &[Point]) -> f
         b,
         &near(b, &ia),
     )
+    .0
 }
 
 /// [`chamfer_with_shared`] when each point's squared distance to the nearest of the other
@@ -60,19 +61,8 @@ pub fn chamfer_with_shared(shared: &NearestIndex, a: &[Point], b: &[Point]) -> f
 /// shared points (`shared_len` of them) are searched by `shared_near(p, own)`, which returns
 /// `min(own, squared distance from p to the nearest shared point)` — a [`NearestIndex`] over
 /// them, or [`crate::nn::PartsIndex::nearest_among`] when they are some parts of a shape.
-pub fn chamfer_with_shared_near(
-    shared_len: usize,
-    shared_near: impl Fn(&Point, f32) -> f32,
-    a: &[Point],
-    a_near: &[f32],
-    b: &[Point],
-    b_near: &[f32],
-) -> f64 {
-    chamfers_with_shared_near(shared_len, shared_near, a, a_near, b, b_near).0
-}
-
-/// [`chamfer_with_shared_near`] and, from the same nearest points, the Chamfer distance of
-/// unsquared distances (`mean ‖x − y‖` per direction, summed): `(squared, unsquared)`.
+/// Returns `(squared, unsquared)`: the Chamfer distance, and from the same nearest points the
+/// Chamfer distance of unsquared distances (`mean ‖x − y‖` per direction, summed).
 pub fn chamfers_with_shared_near(
     shared_len: usize,
     shared_near: impl Fn(&Point, f32) -> f32,
@@ -292,7 +282,7 @@ mod tests {
         let (an, bn) = nearest_both(&a, &b);
         let index = NearestIndex::new(&shared);
         let near = |p: &Point, own: f32| index.nearest_dist2(p, own);
-        let got = chamfer_with_shared_near(shared.len(), near, &a, &an, &b, &bn);
+        let got = chamfers_with_shared_near(shared.len(), near, &a, &an, &b, &bn).0;
         assert_eq!(got.to_bits(), chamfer_with_shared(&index, &a, &b).to_bits());
         let union = |x: &[Point]| shared.iter().chain(x).copied().collect::<Vec<_>>();
         assert!((got - chamfer_dense(&union(&a), &union(&b))).abs() < 1e-9);
