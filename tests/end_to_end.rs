@@ -321,18 +321,16 @@ fn resumed_run_equals_uninterrupted_run() {
     assert_eq!(a.epochs.len(), 2);
     assert_eq!(b.epochs.len(), 2);
     for (x, y) in a.epochs.iter().zip(&b.epochs) {
-        // scd_added is not tracked per epoch (NaN on both sides, and NaN ≠ NaN).
-        assert!(x.val.scd_added.is_nan() && y.val.scd_added.is_nan());
-        let (xv, yv) = (
-            fit_train::eval::metrics::Summary {
-                scd_added: 0.0,
-                ..x.val
-            },
-            fit_train::eval::metrics::Summary {
-                scd_added: 0.0,
-                ..y.val
-            },
-        );
+        // scd_added and scd_l1 are not tracked per epoch (NaN on both sides, and NaN ≠ NaN).
+        for v in [&x.val, &y.val] {
+            assert!(v.scd_added.is_nan() && v.scd_l1.is_nan());
+        }
+        let untracked = |v: &fit_train::eval::metrics::Summary| fit_train::eval::metrics::Summary {
+            scd_added: 0.0,
+            scd_l1: 0.0,
+            ..*v
+        };
+        let (xv, yv) = (untracked(&x.val), untracked(&y.val));
         assert_eq!((x.epoch, x.loss, xv), (y.epoch, y.loss, yv));
     }
     let last = |run: &Path| {

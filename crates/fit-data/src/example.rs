@@ -4,17 +4,22 @@
 //! The assembly is one procedural item with one part taken away: a part of the largest group
 //! of parts sharing a name (a chair's or table's legs, a bookcase's shelves), the last of that
 //! group. The box holds that part and `foreign` parts of another item of the same category,
-//! shuffled, named `part-1`, `part-2`, … so the names do not give the answer away.
+//! shuffled, named `part-1`, `part-2`, … so the names do not give the answer away. The box's
+//! parts lie loose on the floor in a row beside the assembly, each turned about the vertical
+//! by a seeded angle, as parts out of a box do; `answer.json` gives the rigid motion that puts
+//! the right part back (`box_to_place`, comparable with `fit-complete`'s pose).
 
 use std::path::Path;
 
-use rand::SeedableRng;
+use nalgebra::{Rotation3, Vector3};
 use rand::seq::SliceRandom;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::Result;
 use crate::error::DataError;
+use crate::geometry::{Point, Pose, bbox, to_point, to_vec};
 use crate::mesh::{TriMesh, write_obj_objects};
 use crate::synth::{Generator, build_with};
 
@@ -48,6 +53,9 @@ pub struct Answer {
     pub item: usize,
     /// The item the foreign parts come from.
     pub foreign_item: usize,
+    /// The rigid motion `[tx, ty, tz, qw, qx, qy, qz]` from the right part's place in the box
+    /// to its place in the assembly.
+    pub box_to_place: [f32; 7],
 }
 
 /// Names with a running number per name: `leg, leg, seat` → `leg-1, leg-2, seat-1`.
@@ -110,11 +118,14 @@ pub fn example(
     boxed.extend(others.into_iter().take(foreign).map(|(_, m)| (false, m)));
     boxed.shuffle(&mut rng);
     let toolkit_index = boxed.iter().position(|(right, _)| *right).unwrap_or(0);
-    let toolkit: Vec<(String, TriMesh)> = boxed
+    let given_meshes: Vec<TriMesh> = given.iter().map(|(_, m)| m.clone()).collect();
+    let (laid, motions) = lay_out(&given_meshes, boxed.into_iter().map(|(_, m)| m), &mut rng);
+    let toolkit: Vec<(String, TriMesh)> = laid
         .into_iter()
         .enumerate()
-        .map(|(i, (_, m))| (format!("part-{}", i + 1), m))
+        .map(|(i, m)| (format!("part-{}", i + 1), m))
         .collect();
+    let box_to_place = motions[toolkit_index].to_array();
     let answer = Answer {
         missing,
         toolkit_name: toolkit[toolkit_index].0.clone(),
@@ -124,12 +135,71 @@ pub fn example(
         seed,
         item,
         foreign_item,
+        box_to_place,
     };
     Ok(Example {
         given,
         toolkit,
         answer,
     })
+}
+
+/// Lays `parts` on the floor of the assembly (its lowest point) in a row along +x beyond its
+/// bounding box, each turned about the vertical through its own centre by a seeded angle.
+/// Returns the laid parts and, for each, the rigid motion back to where it was.
+fn lay_out(
+    assembly: &[TriMesh],
+    parts: impl Iterator<Item = TriMesh>,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<TriMesh>, Vec<Pose>) {
+    let all: Vec<Point> = assembly.iter().flat_map(|m| m.vertices.clone()).collect();
+    let (lo, hi) = if all.is_empty() {
+        ([0.0; 3], [0.0; 3])
+    } else {
+        bbox(&all)
+    };
+    let diagonal = (to_vec(&hi) - to_vec(&lo)).norm();
+    let gap = 0.1 * diagonal;
+    let mut x = hi[0] as f64 + 2.0 * gap;
+    let (mut laid, mut back) = (Vec::new(), Vec::new());
+    for part in parts {
+        if part.vertices.is_empty() {
+            laid.push(part);
+            back.push(Pose::IDENTITY);
+            continue;
+        }
+        let angle = rng.random_range(0.0..std::f64::consts::TAU);
+        let turn = *Rotation3::from_axis_angle(&Vector3::y_axis(), angle).matrix();
+        let (plo, phi) = bbox(&part.vertices);
+        let centre = (to_vec(&plo) + to_vec(&phi)) / 2.0;
+        let turned: Vec<Vector3<f64>> = part
+            .vertices
+            .iter()
+            .map(|v| turn * (to_vec(v) - centre))
+            .collect();
+        let min = turned
+            .iter()
+            .fold(Vector3::repeat(f64::INFINITY), |m, v| m.inf(v));
+        let max = turned
+            .iter()
+            .fold(Vector3::repeat(f64::NEG_INFINITY), |m, v| m.sup(v));
+        // Its new centre: the next place in the row, resting on the floor, level with the
+        // assembly's middle in z.
+        let at = Vector3::new(
+            x - min.x,
+            lo[1] as f64 - min.y,
+            (lo[2] as f64 + hi[2] as f64) / 2.0,
+        );
+        x += max.x - min.x + gap;
+        laid.push(TriMesh {
+            vertices: turned.iter().map(|v| to_point(v + at)).collect(),
+            ..part
+        });
+        // Box → place: p = Rᵀ (q − at) + centre.
+        let rt = turn.transpose();
+        back.push(Pose::from_rotation(&rt, centre - rt * at));
+    }
+    (laid, back)
 }
 
 impl Example {
@@ -156,10 +226,28 @@ mod tests {
             .iter()
             .find(|(_, m)| !ex.given.iter().any(|(_, g)| g.vertices == m.vertices))
             .unwrap();
-        assert_eq!(
-            ex.toolkit[ex.answer.toolkit_index].1.vertices,
-            removed.1.vertices
-        );
+        // The box's part, moved back by the answer's motion, is the removed mesh.
+        let back = Pose::from_array(&ex.answer.box_to_place);
+        let boxed = &ex.toolkit[ex.answer.toolkit_index].1;
+        assert_eq!(boxed.faces, removed.1.faces);
+        for (b, r) in back.apply(&boxed.vertices).iter().zip(&removed.1.vertices) {
+            assert!(
+                (0..3).all(|a| (b[a] - r[a]).abs() < 1e-4),
+                "{b:?} against {r:?}"
+            );
+        }
+        // Every part of the box lies beside the assembly, none inside its box.
+        let all: Vec<Point> = ex
+            .given
+            .iter()
+            .flat_map(|(_, m)| m.vertices.clone())
+            .collect();
+        let (lo, hi) = bbox(&all);
+        for (name, m) in &ex.toolkit {
+            let (plo, _) = bbox(&m.vertices);
+            assert!(plo[0] > hi[0], "{name} overlaps the assembly");
+            assert!((plo[1] - lo[1]).abs() < 1e-4, "{name} is not on the floor");
+        }
         assert!(ex.answer.missing.starts_with(&removed.0));
         // Deterministic.
         let again = example(Generator::V2, "chair", 0, 3, 5).unwrap();
