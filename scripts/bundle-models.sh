@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The bundled models: for each category, the built-in data (scripts/real-data.sh), a training
 # with configs/model-CATEGORY.toml, its figures (the procedural test split; ../shared/real-dev
-# when that folder exists; each with the model's poses and with fit-complete's slot placement),
+# when that folder exists; each with the model's scores and poses, and with fit-complete's slot
+# selection and placement),
 # and `fit-train export` into models/CATEGORY (weights, card, config).
 #
 # Usage: scripts/bundle-models.sh [--replace] [CATEGORY …]     (default: chair table storage)
@@ -41,9 +42,9 @@ for c in "${categories[@]}"; do
     "$bin/fit-eval" --quiet --checkpoint "$run" --split test --k 1,2 \
         --toolkit original,blended,box --out "$test_out" --force
     "$bin/fit-eval" --quiet --checkpoint "$run" --split test --k 1,2 \
-        --toolkit original,blended,box --place slots --out "$test_out" --force
+        --toolkit original,blended,box --place slots --select slots --out "$test_out" --force
     figures=(--figures "procedural test split (generator v2, seed 0, $c)|fit-eval --checkpoint $run --split test --k 1,2 --toolkit original,blended,box|$test_out/table1-test.json")
-    figures+=(--figures "procedural test split, slot placement|fit-eval --checkpoint $run --split test --k 1,2 --toolkit original,blended,box --place slots|$test_out/table1-test-slots.json")
+    figures+=(--figures "procedural test split, slot selection and placement|fit-eval --checkpoint $run --split test --k 1,2 --toolkit original,blended,box --place slots --select slots|$test_out/table1-test-slots-select.json")
     if [ -d "$real" ]; then
         REAL_DEV="$real" REAL_DEV_OUT=runs/models/real-dev REAL_DEV_TOOLKITS=original,blended,box \
             scripts/real-dev.sh "$run"
@@ -53,9 +54,9 @@ for c in "${categories[@]}"; do
         items=$(python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1]))["shapes"]))' \
             "runs/models/real-dev/prep-$category-$points/test/manifest.json")
         figures+=(--figures "real IKEA furniture ($(basename "$real"), $items items of $category)|scripts/real-dev.sh $run|runs/models/real-dev/models-$c-train/table1-test.json")
-        REAL_DEV="$real" REAL_DEV_OUT=runs/models/real-dev-slots REAL_DEV_TOOLKITS=original,blended,box \
-            REAL_DEV_PLACE=slots scripts/real-dev.sh "$run"
-        figures+=(--figures "real IKEA furniture, slot placement|REAL_DEV_PLACE=slots scripts/real-dev.sh $run|runs/models/real-dev-slots/models-$c-train/table1-test-slots.json")
+        REAL_DEV="$real" REAL_DEV_OUT=runs/models/real-dev-select REAL_DEV_TOOLKITS=original,blended,box \
+            REAL_DEV_PLACE=slots REAL_DEV_SELECT=slots scripts/real-dev.sh "$run"
+        figures+=(--figures "real IKEA furniture, slot selection and placement|REAL_DEV_PLACE=slots REAL_DEV_SELECT=slots scripts/real-dev.sh $run|runs/models/real-dev-select/models-$c-train/table1-test-slots-select.json")
     else
         echo "bundle-models.sh: no $real: the card of $c carries the procedural figures only" >&2
     fi

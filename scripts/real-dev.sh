@@ -13,6 +13,8 @@
 #   REAL_DEV_PLACE=P    where the picked parts go: model (the predicted poses, default) or slots
 #                       (`fit-eval --place slots`; use its own REAL_DEV_OUT, whose random
 #                       reference is then placed the same way).
+#   REAL_DEV_SELECT=S   how the candidates are ranked: model (default) or slots
+#                       (`fit-eval --select slots`; its own REAL_DEV_OUT too).
 # Each run is evaluated on the category it was trained on (its prepared data's manifest),
 # the real furniture prepared with the run's own point count. Tables: OUT/NAME/ (NAME the run's
 # path without runs/, slashes as dashes: runs/v2/chair/s0 → v2-chair-s0) and
@@ -25,6 +27,7 @@ out="${REAL_DEV_OUT:-runs/$(basename "$real")}"
 bin=target/release
 toolkits="${REAL_DEV_TOOLKITS:-original,blended}"
 place="${REAL_DEV_PLACE:-model}"
+select="${REAL_DEV_SELECT:-model}"
 [ $# -ge 1 ] || { echo "usage: scripts/real-dev.sh RUN [RUN …]" >&2; exit 2; }
 [ -d "$real" ] || { echo "real-dev.sh: no folder $real (set REAL_DEV=DIR)" >&2; exit 1; }
 for b in fit-data fit-eval; do
@@ -44,11 +47,11 @@ for run in "$@"; do
     # runs/v2/chair/given-s0 → v2-chair-given-s0
     name=$(echo "${run%/}" | sed 's#^runs/##; s#/#-#g')
     "$bin/fit-eval" --quiet --checkpoint "$run" --prep "$dev" --split test --k 1,2 \
-        --toolkit "$toolkits" --place "$place" --out "$out/$name" --force \
+        --toolkit "$toolkits" --place "$place" --select "$select" --out "$out/$name" --force \
         --dump-predictions "$out/$name/samples.jsonl"
     if [ ! -f "$out/random-$category-$points/samples.jsonl" ]; then
         "$bin/fit-eval" --quiet --config "$run/config.toml" --baseline random --prep "$dev" \
-            --split test --k 1,2 --toolkit "$toolkits" --place "$place" \
+            --split test --k 1,2 --toolkit "$toolkits" --place "$place" --select "$select" \
             --out "$out/random-$category-$points" \
             --force --dump-predictions "$out/random-$category-$points/samples.jsonl"
     fi

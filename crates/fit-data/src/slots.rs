@@ -88,6 +88,18 @@ impl Motion {
     }
 }
 
+/// What the given parts say of a loose part ([`Assembly::status`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SlotStatus {
+    /// It matches no given part.
+    Unmatched,
+    /// It matches a given part and one of that part's images is free: the assembly has room
+    /// for it.
+    Free,
+    /// It matches a given part and every image is taken: a spare.
+    Full,
+}
+
 /// A part already in the assembly: its canonical cloud and its pose.
 #[derive(Debug, Clone, Copy)]
 pub struct GivenPart<'a> {
@@ -143,6 +155,22 @@ impl<'a> Assembly<'a> {
     /// it matches (see the module docs) that land neither on a given part of its extents nor
     /// on a cloud of `placed` (parts placed before it). Empty when it matches no given part.
     pub fn free_slots(&self, part: &[Point], placed: &[Vec<Point>]) -> Vec<Slot> {
+        self.slots(part, placed).1
+    }
+
+    /// Whether a part with canonical cloud `part` matches a given part, and if so whether one
+    /// of the images is free ([`SlotStatus`]).
+    pub fn status(&self, part: &[Point]) -> SlotStatus {
+        match self.slots(part, &[]) {
+            (false, _) => SlotStatus::Unmatched,
+            (true, free) if free.is_empty() => SlotStatus::Full,
+            (true, _) => SlotStatus::Free,
+        }
+    }
+
+    /// Whether `part` matches a given part (under a motion that has an image), and the free
+    /// slots.
+    fn slots(&self, part: &[Point], placed: &[Vec<Point>]) -> (bool, Vec<Slot>) {
         let size = extents(part);
         let alike: Vec<usize> = (0..self.given.len())
             .filter(|&i| {
@@ -155,7 +183,7 @@ impl<'a> Assembly<'a> {
             .collect();
         let reach = size.into_iter().fold(0.0f32, f32::max) as f64;
         let placed_index: Vec<NearestIndex> = placed.iter().map(|p| NearestIndex::new(p)).collect();
-        let mut slots = Vec::new();
+        let (mut matched, mut slots) = (false, Vec::new());
         for &s in &alike {
             let source = &self.given[s];
             let bound = equivalence_bound(
@@ -177,6 +205,7 @@ impl<'a> Assembly<'a> {
                     Motion::Mirror(_) => improper,
                 };
                 let Some(flip) = flip else { continue };
+                matched = true;
                 let m = motion.matrix();
                 let image: Vec<Point> = self.posed[s]
                     .iter()
@@ -208,7 +237,7 @@ impl<'a> Assembly<'a> {
                 });
             }
         }
-        slots
+        (matched, slots)
     }
 
     /// The free slot (of [`free_slots`](Self::free_slots)) whose centre is nearest the centre
@@ -327,8 +356,12 @@ mod tests {
         let asm = Assembly::new(&given);
         assert!(asm.free_slots(&top, &[]).is_empty());
         assert_eq!(asm.place(&top, &poses[4], &[]), None);
-        // All four legs given: every image of a leg is taken.
+        // All four legs given: every image of a leg is taken, so a fifth leg is a spare.
         assert!(asm.free_slots(&leg, &[]).is_empty());
+        assert_eq!(asm.status(&leg), SlotStatus::Full);
+        assert_eq!(asm.status(&top), SlotStatus::Unmatched);
+        let three = Assembly::new(&given[..3]);
+        assert_eq!(three.status(&leg), SlotStatus::Free);
     }
 
     #[test]

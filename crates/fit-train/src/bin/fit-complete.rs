@@ -19,7 +19,7 @@ use fit_data::prepared::{Manifest, PrepareSettings};
 use fit_render::{Item, Rgb, Scene};
 use fit_train::complete::html::{self, Role, ViewPart};
 use fit_train::complete::{Completion, KChoice, Request, complete, read_assembly, read_toolkit};
-use fit_train::eval::Placement;
+use fit_train::eval::{Placement, Selection};
 
 /// Complete an assembly with a trained FiT model.
 #[derive(Parser)]
@@ -68,6 +68,11 @@ struct Cli {
     /// model puts it).
     #[arg(long, default_value = "slots")]
     place: Placement,
+    /// How the candidates are ranked: `model` (the model's scores) or `slots` (a part that
+    /// matches a given one and has a free place in the assembly, such as a fourth leg, is put
+    /// ahead of parts that do not).
+    #[arg(long, default_value = "slots")]
+    select: Selection,
     /// Device (cpu, ndarray, wgpu, …); default: BURN_DEVICE, else cpu.
     #[arg(long)]
     device: Option<String>,
@@ -332,6 +337,7 @@ fn run(cli: Cli) -> Result<()> {
             toolkit_path: &cli.toolkit,
             up: cli.up,
             place: cli.place,
+            select: cli.select,
         },
     )?;
 

@@ -18,7 +18,7 @@ use fit_data::prepared::Dataset;
 use fit_data::toolkit::ToolkitKind;
 use fit_train::config::Config;
 use fit_train::eval::tables;
-use fit_train::eval::{EvalRun, Placement, Predictor, SampleRecord, evaluate};
+use fit_train::eval::{EvalRun, Placement, Predictor, SampleRecord, Selection, evaluate};
 
 /// Evaluate FiT (or a reference) on every missing-part combination and toolkit.
 #[derive(Parser)]
@@ -93,6 +93,12 @@ struct Cli {
     /// written as tableN-SPLIT[-FRAME]-slots.{json,csv}.
     #[arg(long, default_value = "model")]
     place: Placement,
+    /// How the candidates are ranked: `model` (the scores; the paper's) or `slots` (a
+    /// candidate that matches a given part with a free mirror image or half turn gets 0.5 on
+    /// its score; docs/metrics.md). With `slots` the tables are written as
+    /// tableN-SPLIT[-FRAME][-slots]-select.{json,csv}.
+    #[arg(long, default_value = "model")]
+    select: Selection,
     /// Evaluate at most this many samples per setting (spread evenly); 0 = all.
     #[arg(long, default_value_t = 0)]
     max_samples: usize,
@@ -282,7 +288,11 @@ fn plan(cli: &Cli) -> Result<Plan> {
         Placement::Model => "",
         Placement::Slots => "-slots",
     };
-    let stem = format!("table{}-{}{suffix}{place}", cli.table, split.name());
+    let select = match cli.select {
+        Selection::Model => "",
+        Selection::Slots => "-select",
+    };
+    let stem = format!("table{}-{}{suffix}{place}{select}", cli.table, split.name());
     let title = match (&cli.baseline, cli.table) {
         (Some(b), t) => format!("Table {t} — baseline {b}, {} split", split.name()),
         (None, t) => format!(
@@ -297,6 +307,10 @@ fn plan(cli: &Cli) -> Result<Plan> {
     let title = match cli.place {
         Placement::Model => title,
         Placement::Slots => format!("{title}, slot placement"),
+    };
+    let title = match cli.select {
+        Selection::Model => title,
+        Selection::Slots => format!("{title}, slot selection"),
     };
     Ok(Plan {
         cfg,
@@ -503,6 +517,7 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
                 known_parts,
                 frame,
                 placement: cli.place,
+                selection: cli.select,
             };
             records.extend(evaluate(&predictor, &data.shapes, k, kind, run, &progress));
         }

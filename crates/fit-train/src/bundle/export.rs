@@ -135,10 +135,12 @@ pub(crate) fn card_markdown(card: &Card) -> String {
     let _ = writeln!(
         s,
         "\n## Use\n\n```sh\nfit-complete --model {} --assembly ASSEMBLY --toolkit PARTS --out DIR\n```\n\n\
-         fit-complete puts a chosen part that matches a given one (a fourth leg, a second side \
-         panel) at the free mirror image or half turn of that part nearest the model's pose \
-         (`--place slots`, the default; `--place model` keeps the model's pose): the figure \
-         sets named \"slot placement\" are that setting, the others the model's poses.\n",
+         fit-complete ranks first a part that matches a given one and has a free place in the \
+         assembly (a fourth leg, a second side panel; `--select slots`) and puts such a part at \
+         the free mirror image or half turn of the given one nearest the model's pose \
+         (`--place slots`); both are its defaults (`--select model --place model` use the \
+         model alone). The figure sets named \"slot selection and placement\" are that \
+         setting, the others the model alone.\n",
         card.name
     );
     let _ = writeln!(s, "## Figures\n");

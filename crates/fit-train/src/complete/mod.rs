@@ -29,7 +29,7 @@ use fit_data::toolkit::{Candidate, Sample};
 use fit_model::Model;
 
 use crate::eval::metrics::select_top_k;
-use crate::eval::{Placement, Predictor, place_in_slots, predict};
+use crate::eval::{Placement, Predictor, Selection, place_in_slots, predict, select_by_slots};
 
 /// Most parts an assembly may have (the paper's filter).
 pub const MAX_PARTS: usize = 20;
@@ -235,6 +235,9 @@ pub struct Request<'a> {
     /// Where the chosen parts go: the predicted poses, or free slots of the assembly's
     /// symmetry for parts identical to a given one ([`fit_data::slots`]).
     pub place: Placement,
+    /// How the candidates are ranked: by the model's scores, or with a bonus for a part the
+    /// assembly has a free slot for ([`crate::eval::select_by_slots`]).
+    pub select: Selection,
 }
 
 /// Completes the request's assembly with the model on `device`; the placed meshes and the
@@ -331,7 +334,13 @@ fn complete_in_training_frame(
         KChoice::Fixed(n) => n,
         KChoice::Auto(t) => crate::eval::calibration::auto_count(&scores, t),
     };
-    let selected = select_top_k(&scores, n);
+    // The count comes from the model's own scores (the `--k auto` threshold was calibrated on
+    // them); the ranking may add the slot bonus.
+    let mut ranking = scores.clone();
+    if request.select == Selection::Slots {
+        select_by_slots(&shapes, &sample, &mut ranking);
+    }
+    let selected = select_top_k(&ranking, n);
     let slots = match request.place {
         Placement::Slots => place_in_slots(&shapes, &sample, &selected, &mut poses),
         Placement::Model => vec![None; selected.len()],

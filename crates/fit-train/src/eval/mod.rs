@@ -68,6 +68,63 @@ impl std::str::FromStr for Placement {
     }
 }
 
+/// How the candidates are ranked.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Selection {
+    /// By the predictor's scores (the paper's).
+    #[default]
+    Model,
+    /// By the scores plus [`SLOT_BONUS`] for a candidate the given parts have a free slot for
+    /// ([`fit_data::slots::SlotStatus::Free`]).
+    Slots,
+}
+
+impl std::str::FromStr for Selection {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Selection, String> {
+        match s {
+            "model" => Ok(Selection::Model),
+            "slots" => Ok(Selection::Slots),
+            other => Err(format!("no selection '{other}' (model or slots)")),
+        }
+    }
+}
+
+/// What `--select slots` adds to the score (a probability) of a candidate that matches a
+/// given part with a free image: enough to rank it above every candidate without one unless
+/// the model scores that one half a unit higher.
+pub const SLOT_BONUS: f32 = 0.5;
+
+/// The given parts of a sample at their poses in `shapes[sample.shape]`, as slots see them.
+fn given_parts<'a>(
+    shapes: &'a [PreparedShape],
+    sample: &Sample,
+) -> Vec<fit_data::slots::GivenPart<'a>> {
+    let shape = &shapes[sample.shape];
+    sample
+        .given(shape.num_parts())
+        .into_iter()
+        .map(|i| fit_data::slots::GivenPart {
+            canonical: &shape.part_pcs[i],
+            pose: shape.part_poses[i],
+        })
+        .collect()
+}
+
+/// Adds [`SLOT_BONUS`] to the score of every candidate of `sample` that the given parts have
+/// a free slot for.
+pub fn select_by_slots(shapes: &[PreparedShape], sample: &Sample, scores: &mut [f32]) {
+    use fit_data::slots::{Assembly, SlotStatus};
+    let given = given_parts(shapes, sample);
+    let assembly = Assembly::new(&given);
+    for (score, c) in scores.iter_mut().zip(&sample.toolkit) {
+        if assembly.status(&shapes[c.shape].part_pcs[c.part]) == SlotStatus::Free {
+            *score += SLOT_BONUS;
+        }
+    }
+}
+
 /// Moves the `selected` candidates of one sample (best first) that are identical to a given
 /// part into free slots ([`fit_data::slots`]), the given parts at their poses in
 /// `shapes[sample.shape]`; each placed part takes its slot from the next. Returns, per selected
@@ -79,17 +136,8 @@ pub fn place_in_slots(
     selected: &[usize],
     poses: &mut [Pose],
 ) -> Vec<Option<fit_data::slots::Slot>> {
-    use fit_data::slots::{Assembly, GivenPart};
-    let shape = &shapes[sample.shape];
-    let given: Vec<GivenPart> = sample
-        .given(shape.num_parts())
-        .into_iter()
-        .map(|i| GivenPart {
-            canonical: &shape.part_pcs[i],
-            pose: shape.part_poses[i],
-        })
-        .collect();
-    let assembly = Assembly::new(&given);
+    let given = given_parts(shapes, sample);
+    let assembly = fit_data::slots::Assembly::new(&given);
     let mut placed: Vec<Vec<fit_data::Point>> = Vec::new();
     selected
         .iter()
@@ -253,6 +301,8 @@ pub struct EvalRun {
     pub frame: Frame,
     /// Where the selected candidates are put.
     pub placement: Placement,
+    /// How the candidates are ranked.
+    pub selection: Selection,
 }
 
 /// Table 6's "pose pred" setting, where the ground-truth missing parts are known: the
@@ -305,6 +355,12 @@ pub fn predict_and_score(
     run: &EvalRun,
 ) -> Vec<SampleRecord> {
     let mut preds = predict_in(run.frame, predictor, shapes, samples, run.batch_size);
+    if run.selection == Selection::Slots {
+        samples
+            .par_iter()
+            .zip(preds.par_iter_mut())
+            .for_each(|(s, (scores, _))| select_by_slots(shapes, s, scores));
+    }
     if run.known_parts {
         preds = with_known_parts(shapes, samples, preds);
     }

@@ -16,7 +16,7 @@ use fit_model::matcher::match_output;
 use fit_model::{FitInput, LossConfig, Model, seed_dropout};
 
 use crate::eval::metrics::SampleMetrics;
-use crate::eval::{EvalRun, Placement, Predictor, predict_and_score};
+use crate::eval::{EvalRun, Placement, Predictor, Selection, predict_and_score};
 use crate::train::loader::{TrainItem, ValItem};
 
 /// The model being trained and how its loss is computed. Checkpoints store this module, so
@@ -144,6 +144,7 @@ impl InferenceStep for Trainee {
             known_parts: self.validation.known_parts,
             frame: self.validation.frame,
             placement: Placement::Model,
+            selection: Selection::Model,
         };
         let records = predict_and_score(
             &Predictor::Model(&self.fit, &device),
