@@ -478,6 +478,129 @@ pub fn score_chunk(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fit_data::toolkit::Candidate;
+
+    /// A box-shaped cloud of extents `e`, centred: a grid on each face.
+    fn slab(e: [f32; 3]) -> Vec<fit_data::Point> {
+        let n = 6;
+        let g = |i: usize| i as f32 / (n - 1) as f32 - 0.5;
+        let mut pts = Vec::new();
+        for axis in 0..3 {
+            let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+            for side in [-0.5f32, 0.5] {
+                for i in 0..n {
+                    for j in 0..n {
+                        let mut p = [0.0f32; 3];
+                        p[axis] = side * e[axis];
+                        p[a] = g(i) * e[a];
+                        p[b] = g(j) * e[b];
+                        pts.push(p);
+                    }
+                }
+            }
+        }
+        pts
+    }
+
+    /// A table: four upright legs at the corners (parts 0–3) and a top (part 4).
+    fn table() -> PreparedShape {
+        let upright = |x: f32, z: f32| {
+            let r = nalgebra::Rotation3::from_axis_angle(
+                &nalgebra::Vector3::z_axis(),
+                std::f64::consts::FRAC_PI_2,
+            );
+            Pose::from_rotation(
+                r.matrix(),
+                nalgebra::Vector3::new(x as f64, -0.25, z as f64),
+            )
+        };
+        let flat = Pose::from_rotation(
+            nalgebra::Rotation3::from_axis_angle(
+                &nalgebra::Vector3::x_axis(),
+                std::f64::consts::FRAC_PI_2,
+            )
+            .matrix(),
+            nalgebra::Vector3::new(0.0, 0.02, 0.0),
+        );
+        let (leg, top) = (slab([0.5, 0.05, 0.05]), slab([0.9, 0.7, 0.04]));
+        PreparedShape {
+            id: "table".into(),
+            part_pcs: vec![leg.clone(), leg.clone(), leg.clone(), leg, top],
+            part_poses: vec![
+                upright(-0.4, -0.3),
+                upright(0.4, -0.3),
+                upright(0.4, 0.3),
+                upright(-0.4, 0.3),
+                flat,
+            ],
+            part_ids: vec![0, 0, 0, 0, 1],
+            geo_part_ids: vec![0, 0, 0, 0, 1],
+            contact_points: vec![0.0; 5 * 5 * 4],
+            sym_plane: [1.0, 0.0, 0.0, 0.0],
+            normalisation: [0.0, 0.0, 0.0, 1.0],
+        }
+    }
+
+    fn candidate(part: usize, correct: bool) -> Candidate {
+        Candidate {
+            shape: if part < 5 { 0 } else { 1 },
+            part: part % 5,
+            correct,
+        }
+    }
+
+    #[test]
+    fn slots_rank_the_leg_first_and_put_it_in_the_free_corner() {
+        // Shape 1's part 0 is a block unlike any part of the table.
+        let mut other = table();
+        other.part_pcs[0] = slab([0.2, 0.15, 0.1]);
+        let shapes = vec![table(), other];
+        // Leg 2 is missing; the box holds the block and the leg.
+        let sample = Sample {
+            shape: 0,
+            missing: vec![2],
+            toolkit: vec![candidate(5, false), candidate(2, true)],
+        };
+        // The model prefers the block and puts the leg far from its corner.
+        let mut scores = vec![0.6, 0.3];
+        select_by_slots(&shapes, &sample, &mut scores);
+        assert_eq!(scores, vec![0.6, 0.3 + SLOT_BONUS]);
+        let selected = select_top_k(&scores, 1);
+        assert_eq!(selected, vec![1]);
+        let mut poses = vec![Pose::IDENTITY; 2];
+        let slots = place_in_slots(&shapes, &sample, &selected, &mut poses);
+        assert!(slots[0].is_some());
+        let placed = poses[1].apply(&shapes[0].part_pcs[2]);
+        let truth = shapes[0].posed_part(2);
+        assert!(fit_data::chamfer::chamfer_dense(&placed, &truth) < 1e-9);
+        // Scored through the metrics: right pick, right place.
+        let r = metrics::score_sample(&shapes, &sample, &scores, &poses);
+        assert_eq!((r.metrics.ma, r.metrics.pa), (1.0, 1.0));
+    }
+
+    #[test]
+    fn a_spare_leg_gets_no_bonus_and_keeps_its_pose_when_every_corner_is_taken() {
+        let shapes = vec![table(), table()];
+        // The top is missing; the box holds another table's leg (a spare: all four corners
+        // are taken) and the top.
+        let sample = Sample {
+            shape: 0,
+            missing: vec![4],
+            toolkit: vec![candidate(5, false), candidate(4, true)],
+        };
+        let mut scores = vec![0.6, 0.3];
+        select_by_slots(&shapes, &sample, &mut scores);
+        // The spare leg gets nothing, nor does the top: it matches no given part. (Had a top
+        // been given, a second top would get the bonus: its mirror image about the box's
+        // horizontal mid-plane lies on the floor, where nothing is, and the rule counts that
+        // as room, as a bookcase's bottom board is such an image of its top.)
+        assert_eq!(scores, vec![0.6, 0.3]);
+        // Chosen anyway, the spare leg keeps the pose the model gave it.
+        let mut poses = vec![Pose::IDENTITY; 2];
+        let slots = place_in_slots(&shapes, &sample, &[0], &mut poses);
+        assert_eq!(slots, vec![None]);
+        assert_eq!(poses[0], Pose::IDENTITY);
+    }
 
     fn samples(runs: &[usize]) -> Vec<Sample> {
         runs.iter()
