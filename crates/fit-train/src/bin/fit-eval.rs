@@ -106,6 +106,11 @@ struct Cli {
     /// correct green, wrong red) beside the ground truth.
     #[arg(long, default_value_t = 0)]
     render: usize,
+    /// Draw the paper's Fig. 2, panels (a) and (b), into this PNG from the evaluated k = 1
+    /// samples: per toolkit, the completion of median "SCD added" among the samples picked and
+    /// placed right, beside the wrong pick of lowest "SCD added" (a plausible wrong one).
+    #[arg(long, value_name = "PNG")]
+    figure2: Option<PathBuf>,
     /// Folder for the --render pictures [default: OUT/render].
     #[arg(long)]
     render_dir: Option<PathBuf>,
@@ -537,7 +542,32 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
         let dir = cli.render_dir.clone().unwrap_or_else(|| out.join("render"));
         draw(&data.shapes, &records, cli.render, &dir)?;
     }
+    if let Some(png) = &cli.figure2 {
+        figure2(&data.shapes, &records, png)?;
+    }
     eprintln!("wrote {}/{stem}.{{json,csv}}", out.display());
+    Ok(())
+}
+
+/// `--figure2 PNG`: Fig. 2 (a) and (b) by the rule of `pictures::figure2_picks`.
+fn figure2(
+    shapes: &[fit_data::PreparedShape],
+    records: &[SampleRecord],
+    png: &std::path::Path,
+) -> Result<()> {
+    let by_id: std::collections::HashMap<&str, &fit_data::PreparedShape> =
+        shapes.iter().map(|s| (s.id.as_str(), s)).collect();
+    if !records.iter().any(|r| r.k == 1) {
+        bail!("--figure2 draws k = 1 samples: evaluate with --k 1");
+    }
+    let (img, picked) = fit_train::eval::pictures::figure2(&by_id, records, 360);
+    fit_data::io::write_atomic(png, |w| {
+        w.write_all(&fit_render::png_bytes(&img).map_err(std::io::Error::other)?)
+    })?;
+    for p in picked {
+        eprintln!("figure 2: {p}");
+    }
+    eprintln!("drew {}", png.display());
     Ok(())
 }
 

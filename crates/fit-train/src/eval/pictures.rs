@@ -84,6 +84,76 @@ pub fn render_sample(
     ))
 }
 
+/// The paper's Fig. 2, panels (a) and (b), picked by a fixed rule from evaluated k = 1
+/// samples, per toolkit kind (in the order first met): (a) a completion, the sample of median
+/// "SCD added" among those picked and placed right (MA = 1, PA = 1; the lower of the two
+/// middle ones); (b) a plausible wrong one, the sample of lowest "SCD added" among those picked
+/// wrong (MA = 0). Returns the indices into `records`, `(kind, a, b)`, `None` where a group is
+/// empty. Panel (c), pose concatenation and L_sym against their ablations, needs two more
+/// trained models and is not drawn.
+pub fn figure2_picks(
+    records: &[SampleRecord],
+) -> Vec<(&'static str, Option<usize>, Option<usize>)> {
+    let mut kinds: Vec<&'static str> = Vec::new();
+    for r in records.iter().filter(|r| r.k == 1) {
+        if !kinds.contains(&r.toolkit_kind) {
+            kinds.push(r.toolkit_kind);
+        }
+    }
+    let added = |i: &usize| records[*i].metrics.scd_added;
+    kinds
+        .into_iter()
+        .map(|kind| {
+            let of_kind = || {
+                (0..records.len())
+                    .filter(move |&i| records[i].k == 1 && records[i].toolkit_kind == kind)
+            };
+            let mut right: Vec<usize> = of_kind()
+                .filter(|&i| records[i].metrics.ma == 1.0 && records[i].metrics.pa == 1.0)
+                .collect();
+            right.sort_by(|a, b| added(a).total_cmp(&added(b)).then(a.cmp(b)));
+            let a = (!right.is_empty()).then(|| right[(right.len() - 1) / 2]);
+            let b = of_kind()
+                .filter(|&i| records[i].metrics.ma == 0.0)
+                .min_by(|a, b| added(a).total_cmp(&added(b)).then(a.cmp(b)));
+            (kind, a, b)
+        })
+        .collect()
+}
+
+/// Fig. 2 (a) and (b) as one picture: a row per toolkit kind, the completion beside the
+/// plausible wrong one (each as [`render_sample`] draws it), with the picks' descriptions.
+pub fn figure2(
+    shapes: &HashMap<&str, &PreparedShape>,
+    records: &[SampleRecord],
+    size: u32,
+) -> (RgbImage, Vec<String>) {
+    let mut tiles = Vec::new();
+    let mut picked = Vec::new();
+    let blank = || {
+        RgbImage::from_pixel(
+            2 * size,
+            size + fit_render::sheet::CAPTION,
+            Rgb([255, 255, 255]),
+        )
+    };
+    for (kind, a, b) in figure2_picks(records) {
+        for (panel, pick) in [("(a) completion", a), ("(b) plausible, wrong", b)] {
+            let img = pick.and_then(|i| render_sample(shapes, &records[i], size));
+            let label = match pick {
+                Some(i) => format!(
+                    "{panel}, {kind}: {} (SCD added {:.4})",
+                    records[i].shape, records[i].metrics.scd_added
+                ),
+                None => format!("{panel}, {kind}: no such sample"),
+            };
+            tiles.push((img.unwrap_or_else(blank), label.clone()));
+            picked.push(label);
+        }
+    }
+    (fit_render::sheet::sheet(&tiles, 2), picked)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -104,6 +174,44 @@ mod tests {
             sym_plane: [1.0, 0.0, 0.0, 0.0],
             normalisation: [0.0, 0.0, 0.0, 1.0],
         }
+    }
+
+    #[test]
+    fn figure2_picks_the_median_right_sample_and_the_nearest_wrong_one() {
+        let rec = |kind: &'static str, ma: f64, pa: f64, added: f64| SampleRecord {
+            shape: "a".into(),
+            k: 1,
+            toolkit_kind: kind,
+            missing: vec![0],
+            toolkit: Vec::new(),
+            scores: Vec::new(),
+            selected: Vec::new(),
+            poses: Vec::new(),
+            slots: None,
+            identical: false,
+            metrics: SampleMetrics {
+                ma,
+                scd: 0.0,
+                scd_l1: 0.0,
+                scd_added: added,
+                pa,
+                ca: None,
+            },
+        };
+        let records = vec![
+            rec("original", 1.0, 1.0, 0.004), // 0
+            rec("original", 1.0, 0.0, 0.001), // 1: right part, wrong place: neither panel
+            rec("original", 1.0, 1.0, 0.002), // 2
+            rec("original", 0.0, 0.0, 0.09),  // 3
+            rec("original", 1.0, 1.0, 0.003), // 4: the median of 0.002, 0.003, 0.004
+            rec("original", 0.0, 0.0, 0.05),  // 5: the nearest wrong one
+            rec("blended", 1.0, 1.0, 0.01),   // 6
+            rec("blended", 1.0, 1.0, 0.02),   // 7: (a) the lower of the two middle ones is 6
+        ];
+        assert_eq!(
+            figure2_picks(&records),
+            vec![("original", Some(4), Some(5)), ("blended", Some(6), None)]
+        );
     }
 
     #[test]
