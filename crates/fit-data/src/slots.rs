@@ -155,13 +155,13 @@ impl<'a> Assembly<'a> {
     /// it matches (see the module docs) that land neither on a given part of its extents nor
     /// on a cloud of `placed` (parts placed before it). Empty when it matches no given part.
     pub fn free_slots(&self, part: &[Point], placed: &[Vec<Point>]) -> Vec<Slot> {
-        self.slots(part, placed).1
+        self.slots(part, placed, false).1
     }
 
     /// Whether a part with canonical cloud `part` matches a given part, and if so whether one
     /// of the images is free ([`SlotStatus`]).
     pub fn status(&self, part: &[Point]) -> SlotStatus {
-        match self.slots(part, &[]) {
+        match self.slots(part, &[], true) {
             (false, _) => SlotStatus::Unmatched,
             (true, free) if free.is_empty() => SlotStatus::Full,
             (true, _) => SlotStatus::Free,
@@ -169,8 +169,11 @@ impl<'a> Assembly<'a> {
     }
 
     /// Whether `part` matches a given part (under a motion that has an image), and the free
-    /// slots.
-    fn slots(&self, part: &[Point], placed: &[Vec<Point>]) -> (bool, Vec<Slot>) {
+    /// slots (only the first one found with `first_only`, which is all [`status`] needs; each
+    /// flip parity is fitted only when a motion asks for it).
+    ///
+    /// [`status`]: Self::status
+    fn slots(&self, part: &[Point], placed: &[Vec<Point>], first_only: bool) -> (bool, Vec<Slot>) {
         let size = extents(part);
         let alike: Vec<usize> = (0..self.given.len())
             .filter(|&i| {
@@ -198,11 +201,12 @@ impl<'a> Assembly<'a> {
                 (d[best] <= bound)
                     .then(|| Matrix3::from_diagonal(&Vector3::from(flips[best].map(f64::from))))
             };
-            let (proper, improper) = (fit(&PROPER_FLIPS), fit(&IMPROPER_FLIPS));
+            // Each parity's fit is computed when a motion first needs it.
+            let (mut proper, mut improper) = (None, None);
             for motion in Motion::ALL {
                 let flip = match motion {
-                    Motion::HalfTurn => proper,
-                    Motion::Mirror(_) => improper,
+                    Motion::HalfTurn => *proper.get_or_insert_with(|| fit(&PROPER_FLIPS)),
+                    Motion::Mirror(_) => *improper.get_or_insert_with(|| fit(&IMPROPER_FLIPS)),
                 };
                 let Some(flip) = flip else { continue };
                 matched = true;
@@ -235,6 +239,9 @@ impl<'a> Assembly<'a> {
                     source: s,
                     motion,
                 });
+                if first_only {
+                    return (true, slots);
+                }
             }
         }
         (matched, slots)
