@@ -102,7 +102,8 @@ struct Loaded {
     epoch: usize,
     settings: PrepareSettings,
     frame: Frame,
-    threshold: Option<f64>,
+    /// The `--k auto` threshold and the scores it was calibrated on.
+    threshold: Option<(f64, Selection)>,
 }
 
 /// `--model` or `--checkpoint`, loaded on `device`.
@@ -115,7 +116,11 @@ fn load(cli: &Cli, device: &burn::prelude::Device) -> Result<Loaded> {
             epoch: b.card.epoch,
             settings: b.card.prepare.clone(),
             frame: b.card.frame,
-            threshold: b.card.calibration.as_ref().map(|c| c.threshold),
+            threshold: b
+                .card
+                .calibration
+                .as_ref()
+                .map(|c| (c.threshold, c.selection)),
             model: b.model,
         }
     } else {
@@ -148,7 +153,7 @@ fn load(cli: &Cli, device: &burn::prelude::Device) -> Result<Loaded> {
             frame: resolved.frame,
             threshold: fit_train::eval::calibration::read(&resolved.run)
                 .ok()
-                .map(|c| c.threshold),
+                .map(|c| (c.threshold, c.selection)),
             model,
         }
     };
@@ -311,7 +316,7 @@ fn run(cli: Cli) -> Result<()> {
     let toolkit = read_toolkit(&cli.toolkit)?;
     let k = match (fixed, loaded.threshold) {
         (Some(n), _) => KChoice::Fixed(n),
-        (None, Some(t)) => KChoice::Auto(t),
+        (None, Some((threshold, on))) => KChoice::Auto { threshold, on },
         (None, None) => bail!(
             "{}: no `--k auto` calibration with this model; give --k N",
             loaded.label

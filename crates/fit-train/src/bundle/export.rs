@@ -105,8 +105,15 @@ pub(crate) fn card_markdown(card: &Card) -> String {
                 .as_ref()
                 .map_or("not calibrated".into(), |c| {
                     format!(
-                        "{:.3}, calibrated on {} validation samples ({} toolkit, k = {:?})",
-                        c.threshold, c.samples, c.toolkit, c.ks
+                        "{:.3}, calibrated on {} validation samples ({} toolkit, k = {:?}{})",
+                        c.threshold,
+                        c.samples,
+                        c.toolkit,
+                        c.ks,
+                        match c.selection {
+                            crate::eval::Selection::Slots => ", scores with the slot bonus",
+                            crate::eval::Selection::Model => "",
+                        }
                     )
                 }),
         ),
@@ -191,6 +198,8 @@ pub fn export(plan: &ExportPlan, device: &Device) -> Result<Card> {
         batch_size: cfg.eval.batch_size,
         epoch: resolved.epoch,
         toolkit: ToolkitKind::Box,
+        // fit-complete ranks and counts with the slot bonus by default.
+        selection: crate::eval::Selection::Slots,
     };
     let split = |sp: Split| {
         Dataset::load(&cfg.data.prep, sp).with_context(|| {

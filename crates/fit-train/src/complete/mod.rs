@@ -48,8 +48,14 @@ pub struct Part {
 pub enum KChoice {
     /// Exactly this many.
     Fixed(usize),
-    /// Every candidate scoring above this threshold (at least one).
-    Auto(f64),
+    /// Every candidate scoring above `threshold` (at least one), on the scores it was
+    /// calibrated on: the model's, or with the slot bonus (`on` = [`Selection::Slots`]).
+    Auto {
+        /// The calibrated threshold.
+        threshold: f64,
+        /// The scores it applies to.
+        on: Selection,
+    },
 }
 
 /// A chosen candidate.
@@ -330,17 +336,26 @@ fn complete_in_training_frame(
     )
     .pop()
     .expect("one sample in, one out");
+    // The ranking may add the slot bonus; `--k auto` counts on the scores its threshold was
+    // calibrated on, whatever the ranking.
+    let mut bonus = scores.clone();
+    select_by_slots(&shapes, &sample, &mut bonus);
     let n = match k {
         KChoice::Fixed(n) => n,
-        KChoice::Auto(t) => crate::eval::calibration::auto_count(&scores, t),
+        KChoice::Auto { threshold, on } => crate::eval::calibration::auto_count(
+            if on == Selection::Slots {
+                &bonus
+            } else {
+                &scores
+            },
+            threshold,
+        ),
     };
-    // The count comes from the model's own scores (the `--k auto` threshold was calibrated on
-    // them); the ranking may add the slot bonus.
-    let mut ranking = scores.clone();
-    if request.select == Selection::Slots {
-        select_by_slots(&shapes, &sample, &mut ranking);
-    }
-    let selected = select_top_k(&ranking, n);
+    let ranking = match request.select {
+        Selection::Slots => &bonus,
+        Selection::Model => &scores,
+    };
+    let selected = select_top_k(ranking, n);
     let slots = match request.place {
         Placement::Slots => place_in_slots(&shapes, &sample, &selected, &mut poses),
         Placement::Model => vec![None; selected.len()],
@@ -369,7 +384,7 @@ fn complete_in_training_frame(
     Ok(Completion {
         k: n,
         threshold: match k {
-            KChoice::Auto(t) => Some(t),
+            KChoice::Auto { threshold, .. } => Some(threshold),
             KChoice::Fixed(_) => None,
         },
         scores,

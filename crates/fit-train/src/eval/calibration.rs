@@ -16,7 +16,7 @@ use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::ToolkitKind;
 use fit_model::Model;
 
-use crate::eval::{Predictor, limited_samples, predict_in};
+use crate::eval::{Predictor, Selection, limited_samples, predict_in, select_by_slots};
 
 /// A calibrated threshold.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -35,6 +35,11 @@ pub struct Calibration {
     /// recorded).
     #[serde(default = "original")]
     pub toolkit: String,
+    /// The scores it was calibrated on: the model's, or with the slot bonus of
+    /// `--select slots` (`model` for files written before it was recorded). `fit-complete`
+    /// counts on the same scores.
+    #[serde(default)]
+    pub selection: Selection,
 }
 
 fn original() -> String {
@@ -91,6 +96,8 @@ pub struct CalibrationRun {
     pub epoch: usize,
     /// The toolkit the samples are drawn with.
     pub toolkit: ToolkitKind,
+    /// The scores counted on: the model's, or with the slot bonus ([`select_by_slots`]).
+    pub selection: Selection,
 }
 
 /// Each sample's scores and its count k, for counts 1..=k_max (at most 3), shown in the given
@@ -123,7 +130,17 @@ fn scored(
             &samples,
             run.batch_size,
         );
-        scored.extend(preds.into_iter().map(|(scores, _)| (scores, k)));
+        scored.extend(
+            preds
+                .into_iter()
+                .zip(&samples)
+                .map(|((mut scores, _), sample)| {
+                    if run.selection == Selection::Slots {
+                        select_by_slots(&eligible, sample, &mut scores);
+                    }
+                    (scores, k)
+                }),
+        );
     }
     (ks, scored)
 }
@@ -144,6 +161,7 @@ pub fn calibrate(
         ks,
         epoch: run.epoch,
         toolkit: run.toolkit.name().into(),
+        selection: run.selection,
     }
 }
 

@@ -419,6 +419,7 @@ fn calibrate_best(
                 batch_size: cfg.eval.batch_size,
                 epoch: best,
                 toolkit: fit_data::toolkit::ToolkitKind::Box,
+                selection: crate::eval::Selection::Model,
             },
         );
         fit_data::io::write_json(&calibration::path(out), &cal)?;
