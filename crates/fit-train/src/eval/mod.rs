@@ -480,26 +480,10 @@ mod tests {
     use super::*;
     use fit_data::toolkit::Candidate;
 
-    /// A box-shaped cloud of extents `e`, centred: a grid on each face.
+    /// A box-shaped cloud of extents `e`, centred: its eight corners (symmetric under every
+    /// sign flip of the axes, so slots reproduce it exactly).
     fn slab(e: [f32; 3]) -> Vec<fit_data::Point> {
-        let n = 6;
-        let g = |i: usize| i as f32 / (n - 1) as f32 - 0.5;
-        let mut pts = Vec::new();
-        for axis in 0..3 {
-            let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
-            for side in [-0.5f32, 0.5] {
-                for i in 0..n {
-                    for j in 0..n {
-                        let mut p = [0.0f32; 3];
-                        p[axis] = side * e[axis];
-                        p[a] = g(i) * e[a];
-                        p[b] = g(j) * e[b];
-                        pts.push(p);
-                    }
-                }
-            }
-        }
-        pts
+        fit_data::synth::primitives::cuboid(e.map(|x| f64::from(x) / 2.0)).vertices
     }
 
     /// A table: four upright legs at the corners (parts 0–3) and a top (part 4).
