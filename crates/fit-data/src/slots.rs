@@ -1,6 +1,7 @@
-//! Slot placement: a picked part that is identical to a part already in the assembly is put
-//! where the assembly's symmetry leaves a free place for such a part, instead of at the pose
-//! the network regressed.
+//! Slots: a loose part that matches a part already in the assembly, and where the assembly's
+//! symmetry leaves a free place for it. [`Assembly::place`] puts a picked part there instead
+//! of at the pose the network regressed (`--place slots`); [`Assembly::status`] tells whether
+//! the assembly has room for a candidate at all, which `--select slots` ranks by.
 //!
 //! Furniture repeats parts about its mid-planes: four legs at the corners of a table, two side
 //! panels of a bookcase, a top and a bottom board, a left and a right chair frame. The places
@@ -18,9 +19,9 @@
 //!
 //! Why: on real furniture the network's translation is its weakest output (a median miss of a
 //! fifth of the item's diagonal on real tables) while the assembly itself says where a fourth
-//! leg goes. Measured (docs/log/2026-12-21-real-furniture.md, section 13): on real-dev's storage
-//! pieces with a user's box of parts, PA 14.6 → 59.8 % (219 samples, seed 0); on the
-//! procedural validation tables 76.5 → 84.8 %.
+//! leg goes. Measured (docs/log/2026-12-21-real-furniture.md, sections 13–14), real IKEA
+//! furniture from a box of parts, three seeds, 345 samples: placement alone PA 11.1 → 46.8 %;
+//! with the selection too, MA 70.4 → 83.9 % and PA 56.7 %.
 //!
 //! The pose of a slot, for a given part at `(R_s, t_s)` and the box centre `c`: a mirror `M`
 //! (one axis negated) gives `R = M R_s F`, `t = M (t_s − c) + c`, where `F` is the improper sign
