@@ -34,7 +34,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::canonical::{centroid, extents};
 use crate::chamfer::chamfer_indexed;
-use crate::geometry::{Point, Pose, bbox, to_vec};
+use crate::geometry::{Point, Pose, bbox, to_point, to_vec};
 use crate::nn::NearestIndex;
 use crate::relations::{
     DEFAULT_EQUIVALENCE_CHAMFER, DEFAULT_EQUIVALENCE_TOLERANCE, IMPROPER_FLIPS, PROPER_FLIPS,
@@ -121,12 +121,14 @@ pub struct Slot {
     pub motion: Motion,
 }
 
-/// The given parts with their posed clouds and indexes, built once per assembly and reused
-/// for every part placed in it.
+/// The given parts with their posed clouds (indexed), canonical extents and centroids, built
+/// once per assembly and reused for every part placed in it.
 pub struct Assembly<'a> {
     given: Vec<GivenPart<'a>>,
-    posed: Vec<Vec<Point>>,
-    index: Vec<NearestIndex>,
+    /// Each given part's posed cloud, indexed (`points()` is the cloud).
+    posed: Vec<NearestIndex>,
+    extents: Vec<[f32; 3]>,
+    centroids: Vec<Vector3<f64>>,
     centre: Vector3<f64>,
     taken_bound: f64,
 }
@@ -144,9 +146,10 @@ impl<'a> Assembly<'a> {
         let centre = (to_vec(&lo) + to_vec(&hi)) / 2.0;
         let diagonal2 = (to_vec(&hi) - to_vec(&lo)).norm_squared();
         Assembly {
-            index: posed.iter().map(|p| NearestIndex::new(p)).collect(),
+            extents: given.iter().map(|g| extents(g.canonical)).collect(),
+            centroids: posed.iter().map(|p| to_vec(&centroid(p))).collect(),
+            posed: posed.iter().map(|p| NearestIndex::new(p)).collect(),
             given: given.to_vec(),
-            posed,
             centre,
             taken_bound: TAKEN_CHAMFER * diagonal2,
         }
@@ -177,13 +180,7 @@ impl<'a> Assembly<'a> {
     fn slots(&self, part: &[Point], placed: &[Vec<Point>], first_only: bool) -> (bool, Vec<Slot>) {
         let size = extents(part);
         let alike: Vec<usize> = (0..self.given.len())
-            .filter(|&i| {
-                same_geometry(
-                    &size,
-                    &extents(self.given[i].canonical),
-                    DEFAULT_EQUIVALENCE_TOLERANCE,
-                )
-            })
+            .filter(|&i| same_geometry(&size, &self.extents[i], DEFAULT_EQUIVALENCE_TOLERANCE))
             .collect();
         let reach = size.into_iter().fold(0.0f32, f32::max) as f64;
         let placed_index: Vec<NearestIndex> = placed.iter().map(|p| NearestIndex::new(p)).collect();
@@ -213,23 +210,24 @@ impl<'a> Assembly<'a> {
                 matched = true;
                 let m = motion.matrix();
                 let image: Vec<Point> = self.posed[s]
+                    .points()
                     .iter()
-                    .map(|p| point(m * (to_vec(p) - self.centre) + self.centre))
+                    .map(|p| to_point(m * (to_vec(p) - self.centre) + self.centre))
                     .collect();
                 let image_index = NearestIndex::new(&image);
                 let centre = to_vec(&centroid(&image));
-                let lands_on = |cloud: &[Point], index: &NearestIndex| {
+                let lands_on = |cloud_centroid: Vector3<f64>, index: &NearestIndex| {
                     // Clouds farther apart than the part is long cannot overlap.
-                    (to_vec(&centroid(cloud)) - centre).norm() <= reach
-                        && chamfer_indexed(&image, &image_index, cloud, index) <= self.taken_bound
+                    (cloud_centroid - centre).norm() <= reach
+                        && chamfer_indexed(&image, &image_index, index.points(), index)
+                            <= self.taken_bound
                 };
                 let taken = alike
                     .iter()
-                    .any(|&t| lands_on(&self.posed[t], &self.index[t]))
-                    || placed
+                    .any(|&t| lands_on(self.centroids[t], &self.posed[t]))
+                    || placed_index
                         .iter()
-                        .zip(&placed_index)
-                        .any(|(c, i)| lands_on(c, i));
+                        .any(|i| lands_on(to_vec(&centroid(i.points())), i));
                 if taken {
                     continue;
                 }
@@ -253,20 +251,13 @@ impl<'a> Assembly<'a> {
     pub fn place(&self, part: &[Point], predicted: &Pose, placed: &[Vec<Point>]) -> Option<Slot> {
         let want = to_vec(&centroid(&predicted.apply(part)));
         let distance = |s: &Slot| (to_vec(&centroid(&s.pose.apply(part))) - want).norm();
-        let slots = self.free_slots(part, placed);
-        let mut best: Option<(f64, Slot)> = None;
-        for s in slots {
-            let d = distance(&s);
-            if best.as_ref().is_none_or(|(b, _)| d < *b) {
-                best = Some((d, s));
-            }
-        }
-        best.map(|(_, s)| s)
+        // The first of equally near slots (`min_by` keeps the first minimum).
+        self.free_slots(part, placed)
+            .into_iter()
+            .map(|s| (distance(&s), s))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, s)| s)
     }
-}
-
-fn point(v: Vector3<f64>) -> Point {
-    crate::geometry::to_point(v)
 }
 
 #[cfg(test)]

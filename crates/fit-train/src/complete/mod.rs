@@ -29,7 +29,9 @@ use fit_data::toolkit::{Candidate, Sample};
 use fit_model::Model;
 
 use crate::eval::metrics::select_top_k;
-use crate::eval::{Placement, Predictor, Selection, place_in_slots, predict, select_by_slots};
+use crate::eval::{
+    Placement, Predictor, Selection, place_in_slots, predict, select_by_slots, slot_assembly,
+};
 
 /// Most parts an assembly may have (the paper's filter).
 pub const MAX_PARTS: usize = 20;
@@ -337,28 +339,35 @@ fn complete_in_training_frame(
     .pop()
     .expect("one sample in, one out");
     // The ranking may add the slot bonus; `--k auto` counts on the scores its threshold was
-    // calibrated on, whatever the ranking.
+    // calibrated on, whatever the ranking. The slots are worked out only when a rule asks.
+    let count_on = match k {
+        KChoice::Auto { on, .. } => on,
+        KChoice::Fixed(_) => Selection::Model,
+    };
+    let bonus_needed = request.select == Selection::Slots || count_on == Selection::Slots;
+    let assembly = (bonus_needed || request.place == Placement::Slots)
+        .then(|| slot_assembly(&shapes, &sample));
     let mut bonus = scores.clone();
-    select_by_slots(&shapes, &sample, &mut bonus);
+    if let Some(a) = assembly.as_ref().filter(|_| bonus_needed) {
+        select_by_slots(a, &shapes, &sample, &mut bonus);
+    }
+    let scores_for = |s: Selection| {
+        if s == Selection::Slots {
+            &bonus
+        } else {
+            &scores
+        }
+    };
     let n = match k {
         KChoice::Fixed(n) => n,
-        KChoice::Auto { threshold, on } => crate::eval::calibration::auto_count(
-            if on == Selection::Slots {
-                &bonus
-            } else {
-                &scores
-            },
-            threshold,
-        ),
+        KChoice::Auto { threshold, on } => {
+            crate::eval::calibration::auto_count(scores_for(on), threshold)
+        }
     };
-    let ranking = match request.select {
-        Selection::Slots => &bonus,
-        Selection::Model => &scores,
-    };
-    let selected = select_top_k(ranking, n);
-    let slots = match request.place {
-        Placement::Slots => place_in_slots(&shapes, &sample, &selected, &mut poses),
-        Placement::Model => vec![None; selected.len()],
+    let selected = select_top_k(scores_for(request.select), n);
+    let slots = match (&assembly, request.place) {
+        (Some(a), Placement::Slots) => place_in_slots(a, &shapes, &sample, &selected, &mut poses),
+        _ => vec![None; selected.len()],
     };
     let chosen = selected
         .into_iter()

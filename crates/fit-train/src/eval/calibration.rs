@@ -16,7 +16,9 @@ use fit_data::prepared::PreparedShape;
 use fit_data::toolkit::ToolkitKind;
 use fit_model::Model;
 
-use crate::eval::{Predictor, Selection, limited_samples, predict_in, select_by_slots};
+use crate::eval::{
+    Predictor, Selection, limited_samples, predict_in, select_by_slots, slot_assembly,
+};
 
 /// A calibrated threshold.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -136,7 +138,8 @@ fn scored(
                 .zip(&samples)
                 .map(|((mut scores, _), sample)| {
                     if run.selection == Selection::Slots {
-                        select_by_slots(&eligible, sample, &mut scores);
+                        let assembly = slot_assembly(&eligible, sample);
+                        select_by_slots(&assembly, &eligible, sample, &mut scores);
                     }
                     (scores, k)
                 }),

@@ -19,6 +19,7 @@ use fit_data::frame::{Frame, in_frame, pose_to_shape_frame};
 use fit_data::geometry::Pose;
 use fit_data::nn::PartsIndex;
 use fit_data::prepared::PreparedShape;
+use fit_data::slots::{Assembly, GivenPart, Slot, SlotStatus};
 use fit_data::toolkit::{Sample, ToolkitKind, eval_samples};
 use fit_model::{FitInput, Model};
 
@@ -45,16 +46,6 @@ pub enum Placement {
     /// parts' symmetry nearest its predicted pose ([`fit_data::slots`]); the others stay at
     /// their predicted poses.
     Slots,
-}
-
-impl Placement {
-    /// `model` or `slots`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Placement::Model => "model",
-            Placement::Slots => "slots",
-        }
-    }
 }
 
 impl std::str::FromStr for Placement {
@@ -96,28 +87,29 @@ impl std::str::FromStr for Selection {
 /// the model scores that one half a unit higher.
 pub const SLOT_BONUS: f32 = 0.5;
 
-/// The given parts of a sample at their poses in `shapes[sample.shape]`, as slots see them.
-fn given_parts<'a>(
-    shapes: &'a [PreparedShape],
-    sample: &Sample,
-) -> Vec<fit_data::slots::GivenPart<'a>> {
+/// The given parts of a sample at their poses in `shapes[sample.shape]`, as slots see them
+/// (built once a sample for both [`select_by_slots`] and [`place_in_slots`]).
+pub fn slot_assembly<'a>(shapes: &'a [PreparedShape], sample: &Sample) -> Assembly<'a> {
     let shape = &shapes[sample.shape];
-    sample
+    let given: Vec<GivenPart> = sample
         .given(shape.num_parts())
         .into_iter()
-        .map(|i| fit_data::slots::GivenPart {
+        .map(|i| GivenPart {
             canonical: &shape.part_pcs[i],
             pose: shape.part_poses[i],
         })
-        .collect()
+        .collect();
+    Assembly::new(&given)
 }
 
-/// Adds [`SLOT_BONUS`] to the score of every candidate of `sample` that the given parts have
-/// a free slot for.
-pub fn select_by_slots(shapes: &[PreparedShape], sample: &Sample, scores: &mut [f32]) {
-    use fit_data::slots::{Assembly, SlotStatus};
-    let given = given_parts(shapes, sample);
-    let assembly = Assembly::new(&given);
+/// Adds [`SLOT_BONUS`] to the score of every candidate of `sample` that the given parts
+/// (`assembly`, from [`slot_assembly`]) have a free slot for.
+pub fn select_by_slots(
+    assembly: &Assembly,
+    shapes: &[PreparedShape],
+    sample: &Sample,
+    scores: &mut [f32],
+) {
     for (score, c) in scores.iter_mut().zip(&sample.toolkit) {
         if assembly.status(&shapes[c.shape].part_pcs[c.part]) == SlotStatus::Free {
             *score += SLOT_BONUS;
@@ -126,18 +118,17 @@ pub fn select_by_slots(shapes: &[PreparedShape], sample: &Sample, scores: &mut [
 }
 
 /// Moves the `selected` candidates of one sample (best first) that are identical to a given
-/// part into free slots ([`fit_data::slots`]), the given parts at their poses in
-/// `shapes[sample.shape]`; each placed part takes its slot from the next. Returns, per selected
+/// part into free slots ([`fit_data::slots`]) of the given parts (`assembly`, from
+/// [`slot_assembly`]); each placed part takes its slot from the next. Returns, per selected
 /// candidate, the slot it was moved to (its `source` indexes `sample.given`), or `None` where
 /// its predicted pose stays.
 pub fn place_in_slots(
+    assembly: &Assembly,
     shapes: &[PreparedShape],
     sample: &Sample,
     selected: &[usize],
     poses: &mut [Pose],
-) -> Vec<Option<fit_data::slots::Slot>> {
-    let given = given_parts(shapes, sample);
-    let assembly = fit_data::slots::Assembly::new(&given);
+) -> Vec<Option<Slot>> {
     let mut placed: Vec<Vec<fit_data::Point>> = Vec::new();
     selected
         .iter()
@@ -355,35 +346,35 @@ pub fn predict_and_score(
     run: &EvalRun,
 ) -> Vec<SampleRecord> {
     let mut preds = predict_in(run.frame, predictor, shapes, samples, run.batch_size);
-    if run.selection == Selection::Slots {
-        samples
-            .par_iter()
-            .zip(preds.par_iter_mut())
-            .for_each(|(s, (scores, _))| select_by_slots(shapes, s, scores));
-    }
     if run.known_parts {
         preds = with_known_parts(shapes, samples, preds);
     }
-    let motions: Option<Vec<Vec<Option<&'static str>>>> =
-        (run.placement == Placement::Slots).then(|| {
-            samples
-                .par_iter()
-                .zip(preds.par_iter_mut())
-                .map(|(s, (scores, poses))| {
-                    let selected = select_top_k(scores, s.missing.len());
-                    place_in_slots(shapes, s, &selected, poses)
-                        .into_iter()
-                        .map(|slot| slot.map(|slot| slot.motion.name()))
-                        .collect()
-                })
-                .collect()
-        });
+    // Known parts select by the oracle: no bonus to add to its scores.
+    let select = run.selection == Selection::Slots && !run.known_parts;
+    let place = run.placement == Placement::Slots;
+    let motions: Vec<Option<Vec<Option<&'static str>>>> = samples
+        .par_iter()
+        .zip(preds.par_iter_mut())
+        .map(|(s, (scores, poses))| {
+            if !select && !place {
+                return None;
+            }
+            let assembly = slot_assembly(shapes, s);
+            if select {
+                select_by_slots(&assembly, shapes, s, scores);
+            }
+            place.then(|| {
+                let selected = select_top_k(scores, s.missing.len());
+                place_in_slots(&assembly, shapes, s, &selected, poses)
+                    .into_iter()
+                    .map(|slot| slot.map(|slot| slot.motion.name()))
+                    .collect()
+            })
+        })
+        .collect();
     let mut records = score_chunk(shapes, samples, &preds, kind);
-    if let Some(motions) = motions {
-        records
-            .iter_mut()
-            .zip(motions)
-            .for_each(|(r, m)| r.slots = Some(m));
+    for (r, m) in records.iter_mut().zip(motions) {
+        r.slots = m;
     }
     if run.known_parts {
         records.iter_mut().for_each(|r| r.metrics.ma = f64::NAN);
@@ -547,12 +538,13 @@ mod tests {
         };
         // The model prefers the block and puts the leg far from its corner.
         let mut scores = vec![0.6, 0.3];
-        select_by_slots(&shapes, &sample, &mut scores);
+        let assembly = slot_assembly(&shapes, &sample);
+        select_by_slots(&assembly, &shapes, &sample, &mut scores);
         assert_eq!(scores, vec![0.6, 0.3 + SLOT_BONUS]);
         let selected = select_top_k(&scores, 1);
         assert_eq!(selected, vec![1]);
         let mut poses = vec![Pose::IDENTITY; 2];
-        let slots = place_in_slots(&shapes, &sample, &selected, &mut poses);
+        let slots = place_in_slots(&assembly, &shapes, &sample, &selected, &mut poses);
         assert!(slots[0].is_some());
         let placed = poses[1].apply(&shapes[0].part_pcs[2]);
         let truth = shapes[0].posed_part(2);
@@ -573,7 +565,8 @@ mod tests {
             toolkit: vec![candidate(5, false), candidate(4, true)],
         };
         let mut scores = vec![0.6, 0.3];
-        select_by_slots(&shapes, &sample, &mut scores);
+        let assembly = slot_assembly(&shapes, &sample);
+        select_by_slots(&assembly, &shapes, &sample, &mut scores);
         // The spare leg gets nothing, nor does the top: it matches no given part. (Had a top
         // been given, a second top would get the bonus: its mirror image about the box's
         // horizontal mid-plane lies on the floor, where nothing is, and the rule counts that
@@ -581,7 +574,7 @@ mod tests {
         assert_eq!(scores, vec![0.6, 0.3]);
         // Chosen anyway, the spare leg keeps the pose the model gave it.
         let mut poses = vec![Pose::IDENTITY; 2];
-        let slots = place_in_slots(&shapes, &sample, &[0], &mut poses);
+        let slots = place_in_slots(&assembly, &shapes, &sample, &[0], &mut poses);
         assert_eq!(slots, vec![None]);
         assert_eq!(poses[0], Pose::IDENTITY);
     }
