@@ -146,12 +146,9 @@ pub fn geometric_classes(clouds: &[&[Point]], tol: f32, chamfer_tol: f32) -> Vec
     let mut class = Vec::with_capacity(clouds.len());
     for i in 0..clouds.len() {
         let same = |&r: &usize| {
-            identical_with_extents(
-                (clouds[r], &extents[r]),
-                (clouds[i], &extents[i]),
-                tol,
-                chamfer_tol,
-            )
+            same_geometry(&extents[r], &extents[i], tol)
+                && canonical_chamfer(clouds[r], clouds[i])
+                    <= equivalence_bound(clouds[r].len(), clouds[i].len(), chamfer_tol)
         };
         match reps.iter().position(same) {
             Some(c) => class.push(c),
@@ -162,18 +159,6 @@ pub fn geometric_classes(clouds: &[&[Point]], tol: f32, chamfer_tol: f32) -> Vec
         }
     }
     class
-}
-
-/// Whether two canonical clouds (with their canonical extents) are one part by the rule of
-/// [`geometric_classes`].
-fn identical_with_extents(
-    (a, ea): (&[Point], &[f32; 3]),
-    (b, eb): (&[Point], &[f32; 3]),
-    tol: f32,
-    chamfer_tol: f32,
-) -> bool {
-    same_geometry(ea, eb, tol)
-        && canonical_chamfer(a, b) <= equivalence_bound(a.len(), b.len(), chamfer_tol)
 }
 
 /// Part-aware position indices of a set from its class ids: `(inter, intra)`, where `inter` is
