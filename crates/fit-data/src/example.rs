@@ -118,8 +118,7 @@ pub fn example(
     boxed.extend(others.into_iter().take(foreign).map(|(_, m)| (false, m)));
     boxed.shuffle(&mut rng);
     let toolkit_index = boxed.iter().position(|(right, _)| *right).unwrap_or(0);
-    let given_meshes: Vec<TriMesh> = given.iter().map(|(_, m)| m.clone()).collect();
-    let (laid, motions) = lay_out(&given_meshes, boxed.into_iter().map(|(_, m)| m), &mut rng);
+    let (laid, motions) = lay_out(&given, boxed.into_iter().map(|(_, m)| m), &mut rng);
     let toolkit: Vec<(String, TriMesh)> = laid
         .into_iter()
         .enumerate()
@@ -148,11 +147,14 @@ pub fn example(
 /// bounding box, each turned about the vertical through its own centre by a seeded angle.
 /// Returns the laid parts and, for each, the rigid motion back to where it was.
 fn lay_out(
-    assembly: &[TriMesh],
+    assembly: &[(String, TriMesh)],
     parts: impl Iterator<Item = TriMesh>,
     rng: &mut ChaCha8Rng,
 ) -> (Vec<TriMesh>, Vec<Pose>) {
-    let all: Vec<Point> = assembly.iter().flat_map(|m| m.vertices.clone()).collect();
+    let all: Vec<Point> = assembly
+        .iter()
+        .flat_map(|(_, m)| m.vertices.iter().copied())
+        .collect();
     let (lo, hi) = if all.is_empty() {
         ([0.0; 3], [0.0; 3])
     } else {
