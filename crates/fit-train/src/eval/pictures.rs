@@ -111,11 +111,12 @@ pub fn figure2_picks(
             let mut right: Vec<usize> = of_kind()
                 .filter(|&i| records[i].metrics.ma == 1.0 && records[i].metrics.pa == 1.0)
                 .collect();
-            right.sort_by(|a, b| added(a).total_cmp(&added(b)).then(a.cmp(b)));
+            // Stable, and `min_by` keeps the first minimum: ties go to the earlier sample.
+            right.sort_by(|a, b| added(a).total_cmp(&added(b)));
             let a = (!right.is_empty()).then(|| right[(right.len() - 1) / 2]);
             let b = of_kind()
                 .filter(|&i| records[i].metrics.ma == 0.0)
-                .min_by(|a, b| added(a).total_cmp(&added(b)).then(a.cmp(b)));
+                .min_by(|a, b| added(a).total_cmp(&added(b)));
             (kind, a, b)
         })
         .collect()
