@@ -7,16 +7,7 @@ use std::path::Path;
 
 #[allow(dead_code)]
 mod util;
-use util::{RunExt, bin, fresh_run, prepared, tiny};
-
-/// Trains the tiny config on small procedural chairs into `dir/NAME` with `extra` [train] lines.
-fn trained(dir: &Path, prep: &Path, name: &str, extra: &str) -> std::path::PathBuf {
-    let run = dir.join(name);
-    let (cfg, text) = tiny(prep, &run, extra);
-    let cpu = fit_train::device::parse("cpu").unwrap();
-    fit_train::train::engine::train(&cfg, &text, std::slice::from_ref(&cpu), &fresh_run()).unwrap();
-    run
-}
+use util::{RunExt, bin, trained};
 
 fn export(run: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     bin("fit-train")
@@ -67,8 +58,8 @@ fn one_line_error(o: &std::process::Output, needles: &[&str]) {
 fn an_exported_model_completes_as_its_run_does() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let prep = prepared(dir);
-    let run = trained(dir, &prep, "run", "frame = \"given\"");
+    let trained = trained("frame = \"given\"");
+    let (run, prep) = (trained.run, trained.prep);
 
     // The example: a v1 chair of another seed with a part taken away.
     let ex = fit_data::example::example(fit_data::synth::Generator::V1, "chair", 5, 0, 4).unwrap();
@@ -170,8 +161,7 @@ fn an_exported_model_completes_as_its_run_does() {
 fn a_model_of_the_shape_frame_is_refused_unless_allowed() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
-    let prep = prepared(dir);
-    let run = trained(dir, &prep, "run", "");
+    let run = trained("").run;
     fit_data::example::example(fit_data::synth::Generator::V1, "chair", 5, 0, 4)
         .unwrap()
         .write(&dir.join("example"))
