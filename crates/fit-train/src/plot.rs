@@ -1,137 +1,92 @@
-//! Plots as PNGs: the training curves (the loss terms on a log scale, validation MA / PA per
-//! epoch) and the paper's Fig. 3(a) (MA and PA against the training negatives m2, with and
-//! without the decoder's self-attention, over seeds). Drawn directly into an RGB image with
-//! `fit_render::draw` (lines, bitmap text), so it needs no window, GPU or system font.
+//! Plots as PNGs, drawn with `plotters` into an RGB image (its bitmap backend, with DejaVu Sans
+//! embedded from the `dejavu` crate, so it needs no window, GPU or system font): the training
+//! curves (the loss terms on a log scale, validation MA / PA per epoch) and the paper's Fig.
+//! 3(a) (MA and PA against the training negatives m2, with and without the decoder's
+//! self-attention, over seeds).
 
 use std::path::Path;
+use std::sync::Once;
+
+use image::RgbImage;
+use plotters::coord::Shift;
+use plotters::prelude::*;
 
 use crate::error::{Error, Result};
-use fit_render::draw::{line, text};
-use image::{Rgb, RgbImage};
-
 use crate::eval::tables::SeedRow;
 use crate::train::run_log::EpochRow;
 
 const W: u32 = 1100;
 const H: u32 = 440;
-const WHITE: Rgb<u8> = Rgb([255, 255, 255]);
-const GREY: Rgb<u8> = Rgb([200, 200, 200]);
-const BLACK: Rgb<u8> = Rgb([0, 0, 0]);
-const COLOURS: [Rgb<u8>; 8] = [
-    Rgb([0, 0, 0]),
-    Rgb([31, 119, 180]),
-    Rgb([214, 39, 40]),
-    Rgb([44, 160, 44]),
-    Rgb([255, 127, 14]),
-    Rgb([148, 103, 189]),
-    Rgb([140, 86, 75]),
-    Rgb([227, 119, 194]),
+/// The series' colours (matplotlib's first ones after black).
+const COLOURS: [RGBColor; 8] = [
+    RGBColor(0, 0, 0),
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
 ];
+const FONT: &str = "sans-serif";
 
-/// One panel: series of (x, value), drawn in `[x0, x0 + w] × [y0, y0 + h]`; `xs` is the
-/// range of x (epochs, or m2) and `xlabel` its name.
-struct Panel {
-    x0: i64,
-    y0: i64,
-    w: i64,
-    h: i64,
-    lo: f64,
-    hi: f64,
-    xs: (f64, f64),
-    xlabel: &'static str,
+/// Registers the embedded font once per process (plotters looks fonts up by family name).
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular())
+            .unwrap_or_else(|_| unreachable!("the dejavu crate's DejaVu Sans parses"));
+    });
 }
 
-impl Panel {
-    fn map(&self, e: f64, v: f64) -> (i64, i64) {
-        let fx = if self.xs.1 > self.xs.0 {
-            (e - self.xs.0) / (self.xs.1 - self.xs.0)
-        } else {
-            0.5
-        };
-        let fy = if self.hi > self.lo {
-            (v - self.lo) / (self.hi - self.lo)
-        } else {
-            0.5
-        };
-        (
-            self.x0 + (fx * self.w as f64).round() as i64,
-            self.y0 + self.h - (fy.clamp(0.0, 1.0) * self.h as f64).round() as i64,
-        )
-    }
+type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+/// What a drawing step returns: plotters' errors as their message.
+type Drawn = std::result::Result<(), String>;
 
-    fn frame(&self, img: &mut RgbImage, title: &str, label: impl Fn(f64) -> String) {
-        for k in 0..=4 {
-            let v = self.lo + (self.hi - self.lo) * k as f64 / 4.0;
-            let (_, y) = self.map(self.xs.0, v);
-            line(img, (self.x0, y), (self.x0 + self.w, y), GREY);
-            text(
-                img,
-                self.x0 - 8 * 7,
-                y - 4,
-                &format!("{:>6}", label(v)),
-                BLACK,
-            );
-        }
-        for k in 0..=4 {
-            let e = self.xs.0 + (self.xs.1 - self.xs.0) * k as f64 / 4.0;
-            let (x, _) = self.map(e, self.lo);
-            line(img, (x, self.y0 + self.h), (x, self.y0 + self.h + 4), BLACK);
-            text(
-                img,
-                x - 12,
-                self.y0 + self.h + 10,
-                &format!("{:.0}", e),
-                BLACK,
-            );
-        }
-        line(img, (self.x0, self.y0), (self.x0, self.y0 + self.h), BLACK);
-        line(
-            img,
-            (self.x0, self.y0 + self.h),
-            (self.x0 + self.w, self.y0 + self.h),
-            BLACK,
-        );
-        text(img, self.x0, self.y0 - 20, title, BLACK);
-        text(
-            img,
-            self.x0 + self.w / 2 - 20,
-            self.y0 + self.h + 24,
-            self.xlabel,
-            BLACK,
-        );
+/// Draws `draw` on a white `W` × `H` canvas and returns it as an image; plotters' errors (a
+/// bitmap backend only fails on bad coordinates) become a message.
+fn canvas(draw: impl FnOnce(&Area) -> Drawn) -> std::result::Result<RgbImage, String> {
+    register_font();
+    let mut buf = vec![255u8; (W * H * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (W, H)).into_drawing_area();
+        draw(&root)?;
+        root.present().map_err(|e| e.to_string())?;
     }
+    Ok(RgbImage::from_raw(W, H, buf).expect("the buffer holds W × H RGB pixels"))
+}
 
-    fn series(&self, img: &mut RgbImage, points: &[(f64, f64)], c: Rgb<u8>) {
-        let pts: Vec<(i64, i64)> = points
-            .iter()
-            .filter(|(_, v)| v.is_finite())
-            .map(|&(e, v)| self.map(e, v))
-            .collect();
-        for w in pts.windows(2) {
-            line(img, w[0], w[1], c);
-        }
-        if let [p] = pts.as_slice() {
-            line(img, (p.0 - 2, p.1), (p.0 + 2, p.1), c);
-        }
+/// The range of `values` (finite ones; `fallback` when there are none), widened to a span.
+fn span(values: impl Iterator<Item = f64>, fallback: (f64, f64)) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    match (lo.is_finite(), hi > lo) {
+        (true, true) => (lo, hi),
+        (true, false) => (lo - 0.5, lo + 0.5),
+        _ => fallback,
     }
+}
 
-    /// A vertical bar from `lo` to `hi` at `x`, moved `dx` pixels sideways (so that the bars
-    /// of several series at one x stay apart), with caps.
-    fn error_bar(&self, img: &mut RgbImage, x: f64, (lo, hi): (f64, f64), c: Rgb<u8>, dx: i64) {
-        let (px, top) = self.map(x, hi);
-        let (_, bottom) = self.map(x, lo);
-        let px = px + dx;
-        line(img, (px, top), (px, bottom), c);
-        line(img, (px - 3, top), (px + 3, top), c);
-        line(img, (px - 3, bottom), (px + 3, bottom), c);
-    }
+/// One line series with its legend entry.
+fn line_series<'a, DB: DrawingBackend + 'a, CT: CoordTranslate<From = (f64, f64)>>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    points: Vec<(f64, f64)>,
+    colour: RGBColor,
+    label: &str,
+) -> Drawn {
+    chart
+        .draw_series(LineSeries::new(points, colour.stroke_width(2)))
+        .map_err(|e| e.to_string())?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+    Ok(())
 }
 
 /// Renders the curves of `rows`.
-pub fn render(rows: &[EpochRow]) -> RgbImage {
-    let mut img = RgbImage::from_pixel(W, H, WHITE);
-    let first = rows.first().map_or(0.0, |r| r.epoch as f64);
-    let last = rows.last().map_or(1.0, |r| r.epoch as f64);
+pub fn render(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> {
     type Term = (&'static str, fn(&EpochRow) -> f64);
     let terms: [Term; 8] = [
         ("total", |r| r.loss.total),
@@ -143,72 +98,91 @@ pub fn render(rows: &[EpochRow]) -> RgbImage {
         ("L_rank", |r| r.loss.ranking),
         ("L_R", |r| r.loss.rotation_matrix),
     ];
-    let logs: Vec<f64> = rows
-        .iter()
-        .flat_map(|r| terms.iter().map(move |(_, f)| f(r)))
-        .filter(|v| *v > 0.0 && v.is_finite())
-        .map(f64::log10)
-        .collect();
-    let (lo, hi) = logs
-        .iter()
-        .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(*v), b.max(*v)));
-    let (lo, hi) = if logs.is_empty() {
-        (-3.0, 1.0)
-    } else {
-        (lo.floor(), hi.ceil().max(lo.floor() + 1.0))
-    };
-    let left = Panel {
-        x0: 80,
-        y0: 50,
-        w: 420,
-        h: 320,
-        lo,
-        hi,
-        xs: (first, last),
-        xlabel: "epoch",
-    };
-    left.frame(&mut img, "training loss (log10)", |v| format!("{v:.1}"));
-    for (i, (name, f)) in terms.iter().enumerate() {
-        let pts: Vec<(f64, f64)> = rows
-            .iter()
-            .map(|r| (r.epoch as f64, f(r)))
-            .filter(|(_, v)| *v > 0.0)
-            .map(|(e, v)| (e, v.log10()))
-            .collect();
-        left.series(&mut img, &pts, COLOURS[i]);
-        line(
-            &mut img,
-            (520, 60 + 16 * i as i64),
-            (540, 60 + 16 * i as i64),
-            COLOURS[i],
-        );
-        text(&mut img, 546, 56 + 16 * i as i64, name, COLOURS[i]);
-    }
-    let right = Panel {
-        x0: 660,
-        y0: 50,
-        w: 420,
-        h: 320,
-        lo: 0.0,
-        hi: 1.0,
-        xs: (first, last),
-        xlabel: "epoch",
-    };
-    right.frame(&mut img, "validation (k = 1, original)", |v| {
-        format!("{v:.2}")
-    });
-    let ma: Vec<(f64, f64)> = rows.iter().map(|r| (r.epoch as f64, r.val.ma)).collect();
-    let pa: Vec<(f64, f64)> = rows.iter().map(|r| (r.epoch as f64, r.val.pa)).collect();
-    right.series(&mut img, &ma, COLOURS[1]);
-    right.series(&mut img, &pa, COLOURS[2]);
-    text(&mut img, 680, 60, "MA", COLOURS[1]);
-    text(&mut img, 680, 76, "PA", COLOURS[2]);
-    img
+    let epochs = span(rows.iter().map(|r| r.epoch as f64), (0.0, 1.0));
+    let positive = |v: &f64| *v > 0.0 && v.is_finite();
+    let (lo, hi) = span(
+        rows.iter()
+            .flat_map(|r| terms.iter().map(move |(_, f)| f(r)))
+            .filter(positive)
+            .map(f64::log10),
+        (-3.0, 1.0),
+    );
+    let logs = 10f64.powf(lo.floor())..10f64.powf(hi.ceil().max(lo.floor() + 1.0));
+    canvas(|root| {
+        let (left, right) = root.split_horizontally(W / 2);
+        let mut chart = ChartBuilder::on(&left)
+            .caption("training loss", (FONT, 18))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(epochs.0..epochs.1, logs.clone().log_scale())
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc("epoch")
+            .label_style((FONT, 13))
+            .light_line_style(RGBColor(238, 238, 238))
+            .x_label_formatter(&|e| format!("{e:.0}"))
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (i, (name, f)) in terms.iter().enumerate() {
+            let pts: Vec<(f64, f64)> = rows
+                .iter()
+                .map(|r| (r.epoch as f64, f(r)))
+                .filter(|(_, v)| positive(v))
+                .collect();
+            line_series(&mut chart, pts, COLOURS[i], name)?;
+        }
+        chart
+            .configure_series_labels()
+            .label_font((FONT, 13))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let mut chart = ChartBuilder::on(&right)
+            .caption("validation (k = 1, original)", (FONT, 18))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(48)
+            .build_cartesian_2d(epochs.0..epochs.1, 0.0..1.0)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc("epoch")
+            .label_style((FONT, 13))
+            .light_line_style(RGBColor(238, 238, 238))
+            .x_label_formatter(&|e| format!("{e:.0}"))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let finite = |pts: Vec<(f64, f64)>| pts.into_iter().filter(|p| p.1.is_finite()).collect();
+        line_series(
+            &mut chart,
+            finite(rows.iter().map(|r| (r.epoch as f64, r.val.ma)).collect()),
+            COLOURS[1],
+            "MA",
+        )?;
+        line_series(
+            &mut chart,
+            finite(rows.iter().map(|r| (r.epoch as f64, r.val.pa)).collect()),
+            COLOURS[2],
+            "PA",
+        )?;
+        chart
+            .configure_series_labels()
+            .label_font((FONT, 13))
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())
+    })
 }
 
 /// Writes the curves of `rows` to `path` as a PNG, atomically.
 pub fn write_png(rows: &[EpochRow], path: &Path) -> Result<()> {
-    write_image(&render(rows), path)
+    write_image(&render(rows).map_err(|e| Error::input(path, e))?, path)
 }
 
 fn write_image(img: &RgbImage, path: &Path) -> Result<()> {
@@ -257,45 +231,66 @@ fn fig3a_series(rows: &[SeedRow], metric: usize) -> Vec<(String, bool, Series)> 
 /// 3a`: MA (left) and PA (right) at k = 1 against m2, one line per toolkit and decoder (with
 /// self-attention, "w", and without, "wo"), each point the mean over seeds with a bar of ± one
 /// standard deviation.
-pub fn render_fig3a(rows: &[SeedRow]) -> RgbImage {
-    let mut img = RgbImage::from_pixel(W, H, WHITE);
+pub fn render_fig3a(rows: &[SeedRow]) -> std::result::Result<RgbImage, String> {
     let series = [fig3a_series(rows, 0), fig3a_series(rows, 3)];
-    let m2s: Vec<f64> = series
-        .iter()
-        .flatten()
-        .flat_map(|(_, _, p)| p.iter().map(|q| q.0))
-        .collect();
-    let xs = (
-        m2s.iter().copied().fold(f64::INFINITY, f64::min).min(0.0),
-        m2s.iter().copied().fold(0.0, f64::max).max(1.0),
+    let (x0, x1) = span(
+        series
+            .iter()
+            .flatten()
+            .flat_map(|(_, _, p)| p.iter().map(|q| q.0)),
+        (0.0, 1.0),
     );
-    for (i, (title, lines)) in ["MA, k = 1", "PA, k = 1"].iter().zip(&series).enumerate() {
-        let panel = Panel {
-            x0: 80 + 540 * i as i64,
-            y0: 50,
-            w: 420,
-            h: 320,
-            lo: 0.0,
-            hi: 1.0,
-            xs,
-            xlabel: "m2 (training negatives)",
-        };
-        panel.frame(&mut img, title, |v| format!("{v:.2}"));
-        for (j, (toolkit, with, pts)) in lines.iter().enumerate() {
-            let c = COLOURS[1 + j % (COLOURS.len() - 1)];
-            let means: Vec<(f64, f64)> = pts.iter().map(|&(x, (m, _))| (x, m)).collect();
-            panel.series(&mut img, &means, c);
-            for &(x, (m, d)) in pts.iter().filter(|(_, (m, _))| m.is_finite()) {
-                panel.error_bar(&mut img, x, (m - d, m + d), c, 5 * j as i64 - 7);
+    let xs = x0.min(0.0) - 1.0..x1.max(1.0) + 1.0;
+    canvas(|root| {
+        let (left, right) = root.split_horizontally(W / 2);
+        for ((area, title), lines) in [(&left, "MA, k = 1"), (&right, "PA, k = 1")]
+            .into_iter()
+            .zip(&series)
+        {
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, (FONT, 18))
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(48)
+                .build_cartesian_2d(xs.clone(), 0.0..1.0)
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .x_desc("m2 (training negatives)")
+                .label_style((FONT, 13))
+                .light_line_style(RGBColor(238, 238, 238))
+                .x_label_formatter(&|m| format!("{m:.0}"))
+                .draw()
+                .map_err(|e| e.to_string())?;
+            for (j, (toolkit, with, pts)) in lines.iter().enumerate() {
+                let c = COLOURS[1 + j % (COLOURS.len() - 1)];
+                let shown: Vec<_> = pts.iter().filter(|(_, (m, _))| m.is_finite()).collect();
+                let label = format!("{} {toolkit}", if *with { "w" } else { "wo" });
+                line_series(
+                    &mut chart,
+                    shown.iter().map(|&&(x, (m, _))| (x, m)).collect(),
+                    c,
+                    &label,
+                )?;
+                // Bars side by side: each series a little off its m2, so they stay apart.
+                let dx = 0.15 * j as f64 - 0.2;
+                chart
+                    .draw_series(shown.iter().map(|&&(x, (m, d))| {
+                        ErrorBar::new_vertical(x + dx, m - d, m, m + d, c.filled(), 6)
+                    }))
+                    .map_err(|e| e.to_string())?;
             }
-            let label = format!("{} {toolkit}", if *with { "w" } else { "wo" });
-            let y = 60 + 16 * j as i64;
-            let x = panel.x0 + panel.w - 130;
-            line(&mut img, (x, y), (x + 20, y), c);
-            text(&mut img, x + 26, y - 4, &label, c);
+            chart
+                .configure_series_labels()
+                .label_font((FONT, 13))
+                .position(SeriesLabelPosition::LowerRight)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| e.to_string())?;
         }
-    }
-    img
+        Ok(())
+    })
 }
 
 /// Writes [`render_fig3a`] of `rows` to `path` as a PNG, atomically; an error when no row is
@@ -308,7 +303,10 @@ pub fn write_fig3a_png(rows: &[SeedRow], path: &Path) -> Result<()> {
                 .to_string(),
         ));
     }
-    write_image(&render_fig3a(rows), path)
+    write_image(
+        &render_fig3a(rows).map_err(|e| Error::input(path, e))?,
+        path,
+    )
 }
 
 #[cfg(test)]
@@ -357,15 +355,56 @@ mod tests {
             [0.0, 20.0]
         );
         assert_eq!(series[1].2[1].1, (0.6, 0.05));
-        let img = render_fig3a(&rows);
-        // The MA panel maps m2 = 0 to its left edge, m2 = 20 to its right edge.
-        let (x0, y0, w, h) = (80i64, 50i64, 420i64, 320i64);
-        let at = |x: i64, v: f64| {
-            let y = y0 + h - (v * h as f64).round() as i64;
-            *img.get_pixel(x as u32, y as u32)
+        let img = render_fig3a(&rows).unwrap();
+        // In the MA panel (the left half), the line with self-attention (MA 0.9, 0.8) lies
+        // above the one without (0.7, 0.6): its pixels' median row is higher up.
+        let median_row = |c: RGBColor| {
+            let mut ys: Vec<u32> = (0..W / 2)
+                .flat_map(|x| (0..H).map(move |y| (x, y)))
+                .filter(|&(x, y)| img.get_pixel(x, y).0 == [c.0, c.1, c.2])
+                .map(|(_, y)| y)
+                .collect();
+            assert!(ys.len() > 100, "{c:?}: {} pixels", ys.len());
+            ys.sort_unstable();
+            ys[ys.len() / 2]
         };
-        assert_eq!(at(x0 + w, 0.8), COLOURS[1], "w, m2 = 20, MA 0.8");
-        assert_eq!(at(x0 + w, 0.6), COLOURS[2], "wo, m2 = 20, MA 0.6");
-        assert_eq!(at(x0 + w, 0.3), WHITE, "nothing drawn where no series is");
+        let (with, without) = (median_row(COLOURS[1]), median_row(COLOURS[2]));
+        assert!(with < without, "w at row {with}, wo at row {without}");
+    }
+
+    #[test]
+    fn curves_draw_every_term_and_the_validation_metrics() {
+        let rows: Vec<EpochRow> = (1..=5)
+            .map(|epoch| EpochRow {
+                epoch,
+                loss: fit_model::loss::LossTerms {
+                    total: 2.0 / epoch as f64,
+                    classification: 0.5 / epoch as f64,
+                    ..Default::default()
+                },
+                val: crate::eval::metrics::Summary {
+                    ma: 0.1 * epoch as f64,
+                    pa: 0.05 * epoch as f64,
+                    ..Default::default()
+                },
+                seconds: 1.0,
+            })
+            .collect();
+        let img = render(&rows).unwrap();
+        assert_eq!(img.dimensions(), (W, H));
+        let count = |c: RGBColor, half: u32| {
+            (half * W / 2..(half + 1) * W / 2)
+                .flat_map(|x| (0..H).map(move |y| (x, y)))
+                .filter(|&(x, y)| img.get_pixel(x, y).0 == [c.0, c.1, c.2])
+                .count()
+        };
+        // The loss panel: the total (black) and L_c (blue); the validation panel: MA (blue)
+        // and PA (red).
+        assert!(count(COLOURS[1], 0) > 100 && count(COLOURS[1], 1) > 100);
+        assert!(count(COLOURS[2], 1) > 100);
+        assert!(
+            count(COLOURS[3], 0) < 100,
+            "L_t is zero: no line (its legend only)"
+        );
     }
 }
