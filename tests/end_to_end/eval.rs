@@ -308,3 +308,78 @@ fn parallel_evaluation_equals_batch_by_batch_prediction() {
         assert_eq!(bits(&a.1), bits(&b.1));
     }
 }
+
+/// `fit-eval table`: a table's variants trained and put side by side; a second call reuses
+/// them, and another table's variant of the same training is copied, not trained again.
+#[test]
+fn fit_eval_table_trains_reuses_and_copies_twins() {
+    let tmp = tempfile::tempdir().unwrap();
+    let trained = trained("");
+    let out = tmp.path().join("tables");
+    let table = |args: &[&str]| {
+        let o = bin("fit-eval")
+            .current_dir(crate::util::root())
+            .arg("table")
+            .args(args)
+            .arg("--config")
+            .arg(&trained.config)
+            .arg("--out")
+            .arg(&out)
+            .succeeds();
+        (
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (stdout, stderr) = table(&["4", "--only", "concat-none,concat-both"]);
+    assert!(
+        stdout.contains("| concat-none | 1 | original |"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("| concat-both | 1 | original |"),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains("concat-encoder: left out (--only)"),
+        "{stderr}"
+    );
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("table4/meta.json")).unwrap())
+            .unwrap();
+    assert_eq!(meta["missing"], "concat-encoder,concat-memory");
+    assert!(
+        meta["command"]
+            .as_str()
+            .unwrap()
+            .starts_with("fit-eval table 4 --only")
+    );
+    let variant: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("table4/concat-none/variant.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(variant["train_seconds"].as_u64().is_some(), "{variant}");
+    // Again: nothing trained.
+    let (again, stderr) = table(&["4", "--only", "concat-none,concat-both"]);
+    assert!(
+        stderr.contains("concat-none: finished earlier, reused"),
+        "{stderr}"
+    );
+    assert_eq!(again, stdout);
+    // Table 5's all-terms is Table 4's concat-both (the tiny config as is): copied.
+    let (t5, stderr) = table(&["5", "--only", "all-terms"]);
+    assert!(
+        stderr.contains("all-terms: the same training as") && stderr.contains("its results copied"),
+        "{stderr}"
+    );
+    assert!(t5.contains("| all-terms | 1 | original |"), "{t5}");
+    assert!(!out.join("table5/all-terms/checkpoint").exists());
+    // An unknown table names the known ones.
+    let o = bin("fit-eval")
+        .current_dir(crate::util::root())
+        .args(["table", "9", "--config"])
+        .arg(&trained.config)
+        .fails();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no table '9'") && err.contains("3a"), "{err}");
+}

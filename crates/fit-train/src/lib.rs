@@ -17,6 +17,8 @@
 //! - [`mod@bench`]: the train-step benchmark (`fit-train --bench-step`).
 //! - [`allocator`]: malloc settings for tensor-sized buffers.
 //! - [`plot`]: training curves and the paper's Fig. 3(a) as PNGs.
+//! - [`table`]: the paper's comparison tables as one command (`fit-eval table N`): variants
+//!   trained, evaluated, reused and put side by side.
 
 pub mod allocator;
 pub mod bench;
@@ -27,4 +29,5 @@ pub mod device;
 pub mod error;
 pub mod eval;
 pub mod plot;
+pub mod table;
 pub mod train;

@@ -22,8 +22,15 @@ use fit_train::eval::{EvalRun, Placement, Predictor, SampleRecord, Selection, ev
 
 /// Evaluate FiT (or a reference) on every missing-part combination and toolkit.
 #[derive(Parser)]
-#[command(name = "fit-eval", version)]
+#[command(
+    name = "fit-eval",
+    version,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
 struct Cli {
+    #[command(subcommand)]
+    command: Option<Sub>,
     /// TOML configuration (data location, evaluation defaults) [default with --checkpoint:
     /// the run's own RUN/config.toml].
     #[arg(long, required_unless_present_any = ["compare", "checkpoint"])]
@@ -123,6 +130,107 @@ struct Cli {
     /// Replace an earlier table of other settings (other k or toolkits) in the output folder.
     #[arg(long)]
     force: bool,
+}
+
+#[derive(clap::Subcommand)]
+enum Sub {
+    /// One of the paper's comparison tables: trains every variant the table needs
+    /// (configs/tables/TABLE.toml: `--set` overrides of the base config), evaluates each, and
+    /// prints the table (Markdown) with a CSV beside it. Finished variants (in OUT, or kept in
+    /// results/) are reused unless --force, interrupted ones resumed, and a variant whose
+    /// training another table of OUT has finished (the same effective config, seed and
+    /// devices) is copied from it or its checkpoint evaluated again. For an OUT under runs/,
+    /// each variant's result files are kept in results/ as it finishes. Needs fit-train and
+    /// fit-data beside this binary (`cargo build --release -p fit-data -p fit-train`).
+    Table(TableArgs),
+}
+
+#[derive(clap::Args)]
+struct TableArgs {
+    /// The table: 1 (FiT on the config's data), 2 (baselines and references), 3 (Table 1's
+    /// runs at k = 2 by pair kind), 4 (pose concatenation), 5 (loss terms), 6 (tasks), 7
+    /// (layers), 3a (decoder self-attention × m2, with Fig. 3(a)).
+    table: String,
+    /// Base config; its procedural data is made and prepared first if missing (the shipped
+    /// synth-* and quickstart configs).
+    #[arg(long, default_value = "configs/quickstart.toml")]
+    config: PathBuf,
+    /// train.epochs for every variant [default: the config's].
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// Train every variant with train.seed = 0 … N−1 (runs VARIANT-seedS) and report mean ±
+    /// sample std over the seeds; the test samples (eval.seed) stay the same for every seed.
+    #[arg(long)]
+    seeds: Option<usize>,
+    /// The k values evaluated [default: the table's].
+    #[arg(long, value_delimiter = ',')]
+    k: Option<Vec<usize>>,
+    /// Where the runs and the table go.
+    #[arg(long, default_value = "runs/tables")]
+    out: PathBuf,
+    /// Train and evaluate only these variants (names as printed, with or without -seedS);
+    /// the others join the table if they finished earlier.
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<String>,
+    /// An extra override for every variant (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// fit-train's --devices for every variant (e.g. cpu:0,cpu:1).
+    #[arg(long)]
+    devices: Option<String>,
+    /// Train and evaluate N variants at a time, each with RAYON_NUM_THREADS = cores / N unless
+    /// it is set; the numbers do not depend on it.
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Train and evaluate again what has finished.
+    #[arg(long)]
+    force: bool,
+}
+
+/// `fit-eval table`: the raw arguments → a plan (what each variant needs) → its run.
+fn table(a: &TableArgs) -> Result<()> {
+    // As typed, an argument with characters a shell reads specially quoted, so that
+    // meta.json's command runs again as is.
+    let command = std::env::args()
+        .enumerate()
+        .map(|(i, a)| {
+            if i == 0 {
+                "fit-eval".to_string()
+            } else {
+                shell_word(&a)
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ");
+    let plan = fit_train::table::Plan::new(fit_train::table::Options {
+        table: a.table.clone(),
+        config: a.config.clone(),
+        epochs: a.epochs,
+        seeds: a.seeds,
+        ks: a.k.clone(),
+        out: a.out.clone(),
+        only: a.only.clone(),
+        sets: a.sets.clone(),
+        devices: a.devices.clone(),
+        jobs: a.jobs,
+        force: a.force,
+        command,
+        root: PathBuf::from("."),
+    })?;
+    plan.run()?;
+    Ok(())
+}
+
+/// `a` as a shell reads it back: as is when plain, else in single quotes.
+fn shell_word(a: &str) -> String {
+    let plain = !a.is_empty()
+        && a.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_./,=:+-".contains(c));
+    if plain {
+        a.to_string()
+    } else {
+        format!("'{}'", a.replace('\'', "'\\''"))
+    }
 }
 
 fn parse_frame(s: &str) -> Result<Frame, String> {
@@ -611,6 +719,9 @@ fn draw(
 }
 
 fn run(cli: Cli) -> Result<()> {
+    if let Some(Sub::Table(a)) = &cli.command {
+        return table(a);
+    }
     if !cli.compare.is_empty() {
         return compare(&cli);
     }

@@ -34,6 +34,7 @@ use fit_data::frame::Frame;
 use fit_data::prepared::PrepareSettings;
 use fit_model::{FitConfig, Model};
 
+pub(crate) use export::civil_date;
 pub use export::{ExportPlan, export};
 
 /// Version of the model-folder layout and card; [`load`] refuses any other.
