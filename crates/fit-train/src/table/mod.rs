@@ -413,7 +413,14 @@ impl Plan {
     pub fn run(&self) -> Result<(), TableError> {
         let start = Instant::now();
         let bin = Binaries::beside_this_one()?;
-        self.make_data(&bin)?;
+        // The data is read only by trainings, evaluations and the references.
+        let evaluates = self
+            .entries
+            .iter()
+            .any(|e| matches!(e.action, Action::Train { .. } | Action::EvaluateTwin(_)));
+        if evaluates || !self.spec.references.is_empty() {
+            self.make_data(&bin)?;
+        }
         for line in self.describe() {
             eprintln!("== {line}");
         }
