@@ -2,7 +2,8 @@
 //! embedded from the `dejavu` crate, so it needs no window, GPU or system font): the training
 //! curves (the loss terms on a log scale, validation MA / PA per epoch) and the paper's Fig.
 //! 3(a) (MA and PA against the training negatives m2, with and without the decoder's
-//! self-attention, over seeds).
+//! self-attention, over seeds) and Fig. 3(b) (validation PA by the missing part's class, per
+//! epoch).
 
 use std::path::Path;
 use std::sync::Once;
@@ -178,6 +179,65 @@ pub fn render(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> {
             .draw()
             .map_err(|e| e.to_string())
     })
+}
+
+/// Renders the paper's Fig. 3(b) from a run's rows: validation PA per epoch by the semantic
+/// class of the missing part (k = 1 samples), one line per class.
+pub fn render_fig3b(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> {
+    let mut classes: Vec<&str> = Vec::new();
+    for (c, _) in rows.iter().flat_map(|r| &r.pa_by_class) {
+        if !classes.contains(&c.as_str()) {
+            classes.push(c);
+        }
+    }
+    let epochs = span(rows.iter().map(|r| r.epoch as f64), (0.0, 1.0));
+    canvas(|root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                "part accuracy by class during training (validation, k = 1)",
+                (FONT, 18),
+            )
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(48)
+            .build_cartesian_2d(epochs.0..epochs.1, 0.0..1.0)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc("epoch")
+            .y_desc("PA")
+            .label_style((FONT, 13))
+            .light_line_style(RGBColor(238, 238, 238))
+            .x_label_formatter(&|e| format!("{e:.0}"))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (i, class) in classes.iter().enumerate() {
+            let pts = rows
+                .iter()
+                .filter_map(|r| {
+                    let (_, pa) = r.pa_by_class.iter().find(|(c, _)| c == class)?;
+                    Some((r.epoch as f64, *pa))
+                })
+                .collect();
+            line_series(&mut chart, pts, COLOURS[(1 + i) % COLOURS.len()], class)?;
+        }
+        chart
+            .configure_series_labels()
+            .label_font((FONT, 13))
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())
+    })
+}
+
+/// Writes [`render_fig3b`] of `rows` to `path` as a PNG, atomically.
+pub fn write_fig3b_png(rows: &[EpochRow], path: &Path) -> Result<()> {
+    write_image(
+        &render_fig3b(rows).map_err(|e| Error::input(path, e))?,
+        path,
+    )
 }
 
 /// Writes the curves of `rows` to `path` as a PNG, atomically.
@@ -388,6 +448,7 @@ mod tests {
                     ..Default::default()
                 },
                 seconds: 1.0,
+                pa_by_class: vec![],
             })
             .collect();
         let img = render(&rows).unwrap();

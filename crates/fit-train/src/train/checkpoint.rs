@@ -336,6 +336,7 @@ mod tests {
                 ..Default::default()
             },
             seconds: 1.0,
+            pa_by_class: vec![],
         }
     }
 

@@ -135,10 +135,11 @@ pub fn train(
     let learner = Learner::new(model, optim, scheduler);
 
     let interrupter = Interrupter::new();
+    let classes = val_data.manifest.classes.clone();
     let (train_loader, val_loader, val_shapes, n_val) =
         loaders(cfg, train_data, val_data, done, &interrupter);
 
-    let run_log = RunLog::new(&out, rows, n_val);
+    let run_log = RunLog::new(&out, rows, n_val, classes);
     let (rows, log_error) = (run_log.rows(), run_log.error.clone());
     let ckpt_dir = checkpoint::dir(&out);
     let keep = best_and_last();
@@ -159,6 +160,7 @@ pub fn train(
         .metric_valid_numeric(MeanMetric::<ValPa>::default())
         .metric_valid_numeric(MeanMetric::<ValCa>::default())
         .metric_valid_numeric(MeanMetric::<ValSelect>::default())
+        .metric_valid(ClassPa::default())
         // burn's file logger first: it answers the best-epoch queries.
         .with_metric_logger(FileMetricLogger::new(&out))
         .with_metric_logger(run_log)

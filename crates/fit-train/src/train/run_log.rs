@@ -1,5 +1,7 @@
 //! The run's own record of each epoch: `OUT/metrics.csv` (loss terms and validation metrics,
-//! one row per epoch) and `OUT/curves.png`, both rewritten atomically when an epoch ends.
+//! one row per epoch; validation PA by the missing part's semantic class in `val_pa.CLASS`
+//! columns), `OUT/curves.png` and `OUT/fig3b.png` (PA by class, the paper's Fig. 3(b)), all
+//! rewritten atomically when an epoch ends.
 //! It is a burn-train [`MetricLogger`] fed with the epoch values of `train::run_metrics`;
 //! burn's own per-iteration logs sit beside it in `OUT/train` and `OUT/valid`.
 
@@ -27,7 +29,13 @@ pub struct EpochRow {
     pub val: Summary,
     /// Wall-clock seconds of the epoch (training + validation).
     pub seconds: f64,
+    /// Validation PA by the semantic class of the missing part (k = 1 samples), in the
+    /// vocabulary's order; classes without a validation sample are left out.
+    pub pa_by_class: Vec<(String, f64)>,
 }
+
+/// The prefix of the per-class PA columns of `metrics.csv`.
+const CLASS_COLUMN: &str = "val_pa.";
 
 const CSV_HEADER: &str = "epoch,loss,l_c,l_t,l_r,l_s,l_sym,val_ma,val_scd,val_pa,val_ca,val_samples,seconds,l_rank,l_rmat";
 
@@ -55,12 +63,34 @@ impl EpochRow {
     }
 }
 
-/// Writes `rows` as `metrics.csv`.
+/// The classes of any row's PA by class, in the order they first appear.
+fn classes_of(rows: &[EpochRow]) -> Vec<&str> {
+    let mut out: Vec<&str> = Vec::new();
+    for (c, _) in rows.iter().flat_map(|r| &r.pa_by_class) {
+        if !out.contains(&c.as_str()) {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Writes `rows` as `metrics.csv`: the fixed columns, then one `val_pa.CLASS` per class any
+/// row has (empty where a row has none).
 pub fn write_rows(path: &Path, rows: &[EpochRow]) -> Result<(), fit_data::DataError> {
+    let classes = classes_of(rows);
     let mut text = String::from(CSV_HEADER);
+    for c in &classes {
+        text.push_str(&format!(",{CLASS_COLUMN}{c}"));
+    }
     text.push('\n');
     for r in rows {
         text.push_str(&r.csv());
+        for c in &classes {
+            text.push(',');
+            if let Some((_, pa)) = r.pa_by_class.iter().find(|(n, _)| n == c) {
+                text.push_str(&pa.to_string());
+            }
+        }
         text.push('\n');
     }
     fit_data::io::write_atomic(path, |w| w.write_all(text.as_bytes()))
@@ -71,18 +101,31 @@ pub fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
     let Ok(text) = std::fs::read_to_string(path) else {
         return Vec::new();
     };
-    text.lines()
-        .skip(1)
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    // The per-class columns come after the fixed ones (files from before them have none).
+    let classes: Vec<(usize, &str)> = header
+        .iter()
+        .enumerate()
+        .filter_map(|(i, h)| Some((i, h.strip_prefix(CLASS_COLUMN)?)))
+        .collect();
+    let fixed = classes.first().map_or(header.len(), |(i, _)| *i);
+    lines
         .filter_map(|line| {
             let f: Vec<f64> = line
                 .split(',')
                 .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
                 .collect();
-            // 13 or 14 columns: a file from before L_rank or L_R (each appended last so
+            // 13 or 14 fixed columns: a file from before L_rank or L_R (each appended last so
             // older readers still work).
-            if !(13..=15).contains(&f.len()) || f[0] as usize > epoch {
+            if !(13..=15).contains(&fixed) || f.len() != header.len() || f[0] as usize > epoch {
                 return None;
             }
+            let pa_by_class = classes
+                .iter()
+                .filter(|(i, _)| f[*i].is_finite())
+                .map(|(i, c)| (c.to_string(), f[*i]))
+                .collect();
             Some(EpochRow {
                 epoch: f[0] as usize,
                 loss: LossTerms {
@@ -105,6 +148,7 @@ pub fn read_rows(path: &Path, epoch: usize) -> Vec<EpochRow> {
                     samples: f[11] as usize,
                 },
                 seconds: f[12],
+                pa_by_class,
             })
         })
         .collect()
@@ -118,20 +162,27 @@ pub struct RunLog {
     finals: HashMap<(String, String), f64>,
     val_samples: usize,
     rows: Arc<Mutex<Vec<EpochRow>>>,
+    /// The validation set's semantic classes (the manifest's vocabulary).
+    classes: Vec<String>,
+    /// The last `ClassPa` text of this epoch's validation.
+    class_pa: Option<String>,
     epoch_started: Instant,
     /// First error writing the files (reported when the run ends).
     pub error: Arc<Mutex<Option<String>>>,
 }
 
 impl RunLog {
-    /// A log continuing `rows` (empty for a fresh run).
-    pub fn new(out: &Path, rows: Vec<EpochRow>, val_samples: usize) -> Self {
+    /// A log continuing `rows` (empty for a fresh run); `classes` names the validation set's
+    /// semantic classes.
+    pub fn new(out: &Path, rows: Vec<EpochRow>, val_samples: usize, classes: Vec<String>) -> Self {
         RunLog {
             out: out.to_path_buf(),
             names: HashMap::new(),
             finals: HashMap::new(),
             val_samples,
             rows: Arc::new(Mutex::new(rows)),
+            classes,
+            class_pa: None,
             epoch_started: Instant::now(),
             error: Arc::new(Mutex::new(None)),
         }
@@ -175,6 +226,16 @@ impl RunLog {
                 samples: self.val_samples,
             },
             seconds: self.epoch_started.elapsed().as_secs_f64(),
+            pa_by_class: self
+                .class_pa
+                .take()
+                .map(|t| crate::train::run_metrics::parse_class_pa(&t))
+                .unwrap_or_default()
+                .into_iter()
+                .filter_map(|(c, pa, _)| {
+                    Some((self.classes.get(usize::try_from(c).ok()?)?.clone(), pa))
+                })
+                .collect(),
         };
         self.epoch_started = Instant::now();
         self.finals.clear();
@@ -185,7 +246,12 @@ impl RunLog {
             .map_err(|e| format!("{}: {e}", self.out.join("metrics.csv").display()));
         let drawn = written.and_then(|()| {
             crate::plot::write_png(&rows, &self.out.join("curves.png"))
-                .map_err(|e| format!("{e:#}"))
+                .map_err(|e| format!("{e:#}"))?;
+            if rows.iter().any(|r| !r.pa_by_class.is_empty()) {
+                crate::plot::write_fig3b_png(&rows, &self.out.join("fig3b.png"))
+                    .map_err(|e| format!("{e:#}"))?;
+            }
+            Ok(())
         });
         if let Err(e) = drawn {
             self.error
@@ -198,6 +264,13 @@ impl RunLog {
 
 impl MetricLogger for RunLog {
     fn log(&mut self, update: MetricsUpdate, _epoch: usize, split: &Split) {
+        // Each update carries the epoch's sums so far; the last, at the epoch's end, all.
+        for u in &update.entries {
+            let name = self.names.get(&u.metric_id).map(String::as_str);
+            if *split == Split::Valid && name == Some(crate::train::run_metrics::CLASS_PA) {
+                self.class_pa = Some(u.serialized_entry.serialized.clone());
+            }
+        }
         for u in update.entries_numeric {
             if let (Some(NumericEntry::Final(value)), Some(name)) =
                 (&u.numeric_entry, self.names.get(&u.entry.metric_id))
@@ -228,5 +301,70 @@ impl MetricLogger for RunLog {
         if summary.split == Split::Valid {
             self.end_epoch(summary.epoch_number);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(epoch: usize, classes: &[(&str, f64)]) -> EpochRow {
+        EpochRow {
+            epoch,
+            loss: LossTerms {
+                total: 1.5 / epoch as f64,
+                ..Default::default()
+            },
+            val: Summary {
+                ma: 0.5,
+                scd: 0.01,
+                scd_l1: f64::NAN,
+                scd_added: f64::NAN,
+                pa: 0.25,
+                ca: 0.125,
+                samples: 40,
+            },
+            seconds: 2.5,
+            pa_by_class: classes.iter().map(|(c, v)| (c.to_string(), *v)).collect(),
+        }
+    }
+
+    /// Written and read back, PA by class included (a class a row lacks stays absent); a file
+    /// of the fixed columns alone, as older runs wrote it, reads with none.
+    #[test]
+    fn metrics_csv_reads_back_what_it_wrote() {
+        let tmp = tempfile::tempdir().unwrap();
+        let path = tmp.path().join("metrics.csv");
+        let rows = vec![
+            row(1, &[("leg", 0.5)]),
+            row(2, &[("leg", 0.75), ("back", 0.125)]),
+        ];
+        write_rows(&path, &rows).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            text.lines()
+                .next()
+                .unwrap()
+                .ends_with(",val_pa.leg,val_pa.back"),
+            "{text}"
+        );
+        let back = read_rows(&path, usize::MAX);
+        assert_eq!(back.len(), 2);
+        for (a, b) in rows.iter().zip(&back) {
+            assert_eq!((a.epoch, &a.pa_by_class), (b.epoch, &b.pa_by_class));
+            assert_eq!(
+                (a.loss.total, a.val.pa, a.seconds),
+                (b.loss.total, b.val.pa, b.seconds)
+            );
+        }
+        assert_eq!(read_rows(&path, 1).len(), 1, "up to the epoch asked for");
+        let fixed: String = text
+            .lines()
+            .map(|l| l.split(',').take(15).collect::<Vec<_>>().join(",") + "\n")
+            .collect();
+        std::fs::write(&path, fixed).unwrap();
+        let old = read_rows(&path, usize::MAX);
+        assert_eq!(old.len(), 2);
+        assert!(old.iter().all(|r| r.pa_by_class.is_empty()));
     }
 }

@@ -195,6 +195,102 @@ val_adaptor!(ValPa, |m| Some(m.pa));
 val_adaptor!(ValCa, |m| m.ca);
 val_adaptor!(ValSelect, |m| Some(selection_score(m.ma, m.pa)));
 
+/// Validation PA by the semantic class of the missing part (k = 1 samples; the paper's Fig.
+/// 3(b)): not a number but a list, carried to the run log as text, `CLASS:SUM:COUNT` per
+/// class (the PA summed over the class's samples, and their count) joined by `;`.
+#[derive(Clone, Default)]
+pub struct ClassPa {
+    sums: std::collections::BTreeMap<i64, (f64, usize)>,
+}
+
+/// `ClassPa`'s name in burn-train's logs.
+pub const CLASS_PA: &str = "val_pa_by_class";
+
+/// One validation step's `(class, PA)` of its k = 1 samples.
+pub struct ClassPaBatch(pub Vec<(i64, f64)>);
+
+impl Adaptor<ClassPaBatch> for ValStepOutput {
+    fn adapt(&self) -> ClassPaBatch {
+        ClassPaBatch(
+            self.classes
+                .iter()
+                .zip(&self.metrics)
+                .filter_map(|(c, m)| Some(((*c)?, m.pa)))
+                .collect(),
+        )
+    }
+}
+
+impl ClassPa {
+    fn entry(&self) -> SerializedEntry {
+        let serialized = self
+            .sums
+            .iter()
+            .map(|(c, (sum, n))| format!("{c}:{sum}:{n}"))
+            .collect::<Vec<_>>()
+            .join(";");
+        let formatted = self
+            .sums
+            .iter()
+            .map(|(c, (sum, n))| format!("{c} {:.3}", sum / *n as f64))
+            .collect::<Vec<_>>()
+            .join(", ");
+        SerializedEntry {
+            formatted,
+            serialized,
+        }
+    }
+}
+
+/// Reads [`ClassPa`]'s text back: `(class, mean PA, samples)` in class order; a malformed
+/// entry is left out.
+pub fn parse_class_pa(text: &str) -> Vec<(i64, f64, usize)> {
+    text.split(';')
+        .filter_map(|e| {
+            let mut f = e.split(':');
+            let (c, sum, n) = (
+                f.next()?.parse().ok()?,
+                f.next()?.parse::<f64>().ok()?,
+                f.next()?.parse::<usize>().ok()?,
+            );
+            (n > 0).then(|| (c, sum / n as f64, n))
+        })
+        .collect()
+}
+
+impl Metric for ClassPa {
+    type Input = ClassPaBatch;
+
+    fn name(&self) -> MetricName {
+        Arc::new(CLASS_PA.to_string())
+    }
+
+    fn attributes(&self) -> MetricAttributes {
+        MetricAttributes::None
+    }
+
+    fn update(
+        &mut self,
+        item: &ClassPaBatch,
+        _metadata: &MetricMetadata,
+    ) -> Result<SerializedEntry, TensorReadError> {
+        for &(c, pa) in &item.0 {
+            let e = self.sums.entry(c).or_default();
+            e.0 += pa;
+            e.1 += 1;
+        }
+        Ok(self.entry())
+    }
+
+    fn compute(&mut self) -> Result<SerializedEntry, TensorReadError> {
+        Ok(self.entry())
+    }
+
+    fn clear(&mut self) {
+        self.sums.clear()
+    }
+}
+
 /// [`ValSelect`] of one sample, or of an epoch's means (it is linear in both).
 pub(crate) fn selection_score(ma: f64, pa: f64) -> f64 {
     if ma.is_finite() { 0.5 * (ma + pa) } else { pa }
@@ -227,9 +323,11 @@ mod tests {
         let batches = [
             ValStepOutput {
                 metrics: vec![m(1.0, Some(1.0)), m(1.0, None), m(0.0, Some(0.0))],
+                classes: vec![None; 3],
             },
             ValStepOutput {
                 metrics: vec![m(0.0, None)],
+                classes: vec![None],
             },
         ];
         let mut ma = MeanMetric::<ValMa>::default();
@@ -242,5 +340,40 @@ mod tests {
         assert!((ma.final_value().current() - 0.5).abs() < 1e-12);
         // CA: only the two samples with contacts count.
         assert!((ca.final_value().current() - 0.5).abs() < 1e-12);
+    }
+
+    /// PA by class over two steps, by hand: class 3 has PA 1, 0 and 1 (mean 2/3), class 0 one
+    /// sample of PA 1; a sample without a class (k > 1) counts nowhere.
+    #[test]
+    fn pa_by_class_is_the_mean_over_each_class_samples() {
+        let m = |pa: f64| SampleMetrics {
+            ma: 1.0,
+            scd: 0.0,
+            scd_l1: 0.0,
+            scd_added: 0.0,
+            pa,
+            ca: None,
+        };
+        let batches = [
+            ValStepOutput {
+                metrics: vec![m(1.0), m(0.0), m(0.0)],
+                classes: vec![Some(3), Some(3), None],
+            },
+            ValStepOutput {
+                metrics: vec![m(1.0), m(1.0)],
+                classes: vec![Some(0), Some(3)],
+            },
+        ];
+        let mut metric = ClassPa::default();
+        for b in &batches {
+            metric.update(&b.adapt(), &meta()).unwrap();
+        }
+        let got = parse_class_pa(&metric.compute().unwrap().serialized);
+        assert_eq!(got.len(), 2);
+        assert_eq!((got[0].0, got[0].1, got[0].2), (0, 1.0, 1));
+        assert_eq!((got[1].0, got[1].2), (3, 3));
+        assert!((got[1].1 - 2.0 / 3.0).abs() < 1e-12);
+        metric.clear();
+        assert!(parse_class_pa(&metric.compute().unwrap().serialized).is_empty());
     }
 }

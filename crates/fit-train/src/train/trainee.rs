@@ -63,11 +63,14 @@ pub struct TrainStepOutput {
     pub assemblies: usize,
 }
 
-/// What one validation step reports: each sample's metrics.
+/// What one validation step reports: each sample's metrics, and for a sample with one
+/// missing part that part's semantic class (an index into the manifest's `classes`).
 #[derive(Debug, Clone, Default)]
 pub struct ValStepOutput {
     /// One entry per validation sample.
     pub metrics: Vec<SampleMetrics>,
+    /// One entry per validation sample: the missing part's class when k = 1.
+    pub classes: Vec<Option<i64>>,
 }
 
 impl ItemLazy for TrainStepOutput {
@@ -155,8 +158,17 @@ impl InferenceStep for Trainee {
             ToolkitKind::Original,
             &run,
         );
+        let classes = item
+            .samples
+            .iter()
+            .map(|s| match s.missing[..] {
+                [part] => item.shapes[s.shape].part_ids.get(part).copied(),
+                _ => None,
+            })
+            .collect();
         ValStepOutput {
             metrics: records.into_iter().map(|r| r.metrics).collect(),
+            classes,
         }
     }
 }
