@@ -49,6 +49,14 @@ pub enum Error {
         /// The folders searched.
         looked: Vec<PathBuf>,
     },
+    /// An option that cannot be used (or a missing one), named as typed.
+    #[error("{option}: {problem}")]
+    Usage {
+        /// The option (`--k 0`).
+        option: String,
+        /// Why not.
+        problem: String,
+    },
     /// A user's input file (an assembly, a toolkit, a table, a picture to write).
     #[error("{}: {problem}", path.display())]
     Input {

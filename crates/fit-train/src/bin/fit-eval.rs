@@ -16,7 +16,7 @@ use fit_data::frame::Frame;
 use fit_data::partnet::Split;
 use fit_data::prepared::Dataset;
 use fit_data::toolkit::ToolkitKind;
-use fit_train::config::Config;
+use fit_train::eval::plan::{EvalOptions, EvalPlan, Source};
 use fit_train::eval::tables;
 use fit_train::eval::{EvalRun, Placement, Predictor, SampleRecord, Selection, evaluate};
 
@@ -310,159 +310,28 @@ fn compare(cli: &Cli) -> Result<()> {
     Ok(())
 }
 
-/// Where the predictions come from.
-enum Source {
-    /// `--baseline random`.
-    Random,
-    /// `--baseline oracle`.
-    Oracle,
-    /// `--checkpoint`: a resolved run and epoch.
-    Checkpoint(fit_train::train::checkpoint::Resolved),
-}
-
-/// What one evaluation does, validated from the raw arguments before anything runs.
-struct Plan {
-    cfg: Config,
-    split: Split,
-    ks: Vec<usize>,
-    kinds: Vec<ToolkitKind>,
-    source: Source,
-    known_parts: bool,
-    /// The frame the model sees the samples in.
-    frame: Frame,
-    /// Folder of the tables (and the pictures by default).
-    out: PathBuf,
-    /// `tableN-SPLIT[-FRAME]`.
-    stem: String,
-    /// The title line of the printed table.
-    title: String,
-}
-
-/// Raw arguments → a validated plan (stage one).
-fn plan(cli: &Cli) -> Result<Plan> {
-    let resolved = match &cli.checkpoint {
-        Some(ck) if cli.baseline.is_none() => Some(fit_train::train::checkpoint::resolve(ck)?),
-        _ => None,
-    };
-    let mut cfg = load_config(cli, resolved.as_ref())?;
-    if let Some(prep) = &cli.prep {
-        cfg.data.prep = prep.clone();
+/// Raw arguments → a validated plan (stage one; `fit_train::eval::plan`).
+fn plan(cli: &Cli) -> Result<EvalPlan> {
+    let plan = EvalPlan::new(&EvalOptions {
+        config: cli.config.clone(),
+        checkpoint: cli.checkpoint.clone(),
+        baseline: cli.baseline.clone(),
+        random_seed: cli.random_seed,
+        ks: cli.k.clone(),
+        toolkits: cli.toolkit.clone(),
+        prep: cli.prep.clone(),
+        split: cli.split.clone(),
+        table: cli.table,
+        out: cli.out.clone(),
+        known_parts: cli.known_parts,
+        frame: cli.frame,
+        place: cli.place,
+        select: cli.select,
+    })?;
+    for note in &plan.notes {
+        eprintln!("note: {note}");
     }
-    let split: Split = cli.split.parse()?;
-    let ks = cli.k.clone().unwrap_or_else(|| cfg.eval.ks.clone());
-    if let Some(&bad) = ks.iter().find(|&&k| k == 0) {
-        bail!("--k {bad}: k is the number of missing parts and must be at least 1");
-    }
-    let kinds: Vec<ToolkitKind> = match &cli.toolkit {
-        Some(list) => list.iter().map(|t| t.parse()).collect::<Result<_, _>>()?,
-        None => cfg.eval.toolkit_kinds()?,
-    };
-    if cli.table != 1 && cli.table != 3 {
-        bail!(
-            "--table {} is not a table fit-eval makes (1 or 3)",
-            cli.table
-        );
-    }
-    let ks = if cli.table == 3 { vec![2] } else { ks };
-    let mut known_parts = cli.known_parts || cfg.eval.known_parts;
-    let source = match (&cli.baseline, &cli.checkpoint) {
-        (Some(b), _) if b == "random" => Source::Random,
-        (Some(b), _) if b == "oracle" => Source::Oracle,
-        (Some(b), _) => bail!("unknown baseline '{b}' (expected random or oracle)"),
-        (None, Some(_)) => {
-            let resolved = resolved.expect("resolved above for a checkpoint without baseline");
-            known_parts |= resolved.known_parts;
-            Source::Checkpoint(resolved)
-        }
-        (None, None) => bail!("give --checkpoint RUN (or --baseline random|oracle)"),
-    };
-    if cli.random_seed.is_some() && !matches!(source, Source::Random) {
-        bail!("--random-seed seeds the scores of --baseline random, and no other predictor");
-    }
-    let out = cli
-        .out
-        .clone()
-        .unwrap_or_else(|| match (&source, &cli.baseline) {
-            (Source::Checkpoint(r), _) => r.run.join("eval"),
-            (_, b) => PathBuf::from("runs/eval").join(b.clone().unwrap_or_default()),
-        });
-    // A baseline has no run, so no frame of its own: the prepared one.
-    let own_frame = match &source {
-        Source::Checkpoint(r) => r.frame,
-        _ => Frame::Shape,
-    };
-    let frame = cli.frame.unwrap_or(own_frame);
-    let suffix = match frame {
-        f if f == own_frame => "",
-        Frame::Given => "-given",
-        Frame::Shape => "-shape",
-    };
-    let place = match cli.place {
-        Placement::Model => "",
-        Placement::Slots => "-slots",
-    };
-    let select = match cli.select {
-        Selection::Model => "",
-        Selection::Slots => "-select",
-    };
-    let stem = format!("table{}-{}{suffix}{place}{select}", cli.table, split.name());
-    let title = match (&cli.baseline, cli.table) {
-        (Some(b), t) => format!("Table {t} — baseline {b}, {} split", split.name()),
-        (None, t) => format!(
-            "Table {t} — {}, {} split",
-            cli.checkpoint
-                .as_ref()
-                .map(|p| p.display().to_string())
-                .unwrap_or_default(),
-            split.name()
-        ),
-    };
-    let title = match cli.place {
-        Placement::Model => title,
-        Placement::Slots => format!("{title}, slot placement"),
-    };
-    let title = match cli.select {
-        Selection::Model => title,
-        Selection::Slots => format!("{title}, slot selection"),
-    };
-    Ok(Plan {
-        cfg,
-        split,
-        ks,
-        kinds,
-        source,
-        known_parts,
-        frame,
-        out,
-        stem,
-        title,
-    })
-}
-
-/// The evaluation's configuration: `--config`, or the checkpoint's run's own. When both are
-/// there and their data differ, both locations are printed: the numbers are of `--config`'s.
-fn load_config(
-    cli: &Cli,
-    resolved: Option<&fit_train::train::checkpoint::Resolved>,
-) -> Result<Config> {
-    let run_config = resolved.map(|r| r.run.join("config.toml"));
-    let Some(path) = cli.config.as_ref().or(run_config.as_ref()) else {
-        bail!("give --config (or --checkpoint RUN, whose RUN/config.toml is then used)");
-    };
-    let cfg = Config::load(path)?;
-    if let (Some(_), Some(run_path)) = (&cli.config, &run_config)
-        && let Ok(trained) = Config::load(run_path)
-        && trained.data.prep != cfg.data.prep
-    {
-        eprintln!(
-            "note: evaluating on {} (data.prep of {}); the run was trained on {} ({})",
-            cfg.data.prep.display(),
-            path.display(),
-            trained.data.prep.display(),
-            run_path.display()
-        );
-    }
-    Ok(cfg)
+    Ok(plan)
 }
 
 /// Fails when a k leaves no sample in the split: every sample needs k missing parts and at
@@ -568,8 +437,8 @@ fn write_table(out: &std::path::Path, stem: &str, rows: &[tables::Row], force: b
 }
 
 /// Runs a plan: evaluates, prints the table and writes what was asked (stage two).
-fn execute(cli: &Cli, plan: Plan) -> Result<()> {
-    let Plan {
+fn execute(cli: &Cli, plan: EvalPlan) -> Result<()> {
+    let EvalPlan {
         cfg,
         split,
         ks,
@@ -580,6 +449,7 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
         out,
         stem,
         title,
+        notes: _,
     } = plan;
     let data = Dataset::load(&cfg.data.prep, split)
         .with_context(|| format!("loading the {} split", split.name()))?;
@@ -594,7 +464,7 @@ fn execute(cli: &Cli, plan: Plan) -> Result<()> {
     let (device, name) = fit_train::device::select(cli.device.as_deref())?;
     let loaded;
     let predictor = match &source {
-        Source::Random => Predictor::Random(cli.random_seed.unwrap_or(cfg.eval.seed)),
+        Source::Random(seed) => Predictor::Random(seed.unwrap_or(cfg.eval.seed)),
         Source::Oracle => Predictor::Oracle,
         Source::Checkpoint(resolved) => {
             if !cli.quiet {

@@ -1,11 +1,13 @@
 //! Evaluation: every missing-part combination (≤ 500 per assembly when k > 2) with the original
 //! and blended toolkits, scored by [`metrics`]. Submodules: [`metrics`] (MA, SCD, PA, CA per
 //! sample), [`tables`] (Table 1 / 3), `references` (internal: random and oracle), [`calibration`] (the
-//! `--k auto` threshold), [`pictures`] (`--render`).
+//! `--k auto` threshold), [`pictures`] (`--render`), [`plan`] (what one `fit-eval` evaluation
+//! does, validated from its options).
 
 pub mod calibration;
 pub mod metrics;
 pub mod pictures;
+pub mod plan;
 pub(crate) mod references;
 pub mod tables;
 
