@@ -86,6 +86,49 @@ fn line_series<'a, DB: DrawingBackend + 'a, CT: CoordTranslate<From = (f64, f64)
     Ok(())
 }
 
+type Linear =
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>;
+
+/// A panel of a metric against `xs` (y from 0 to 1), with its grid and axis labels drawn.
+fn metric_panel<'a, 'b>(
+    area: &'a Area<'b>,
+    title: &str,
+    xs: std::ops::Range<f64>,
+    x_desc: &str,
+) -> std::result::Result<ChartContext<'a, BitMapBackend<'b>, Linear>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 18))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(48)
+        .build_cartesian_2d(xs, 0.0..1.0)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .label_style((FONT, 13))
+        .light_line_style(RGBColor(238, 238, 238))
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
+/// Draws the legend of the chart's labelled series at `position`.
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> Drawn {
+    chart
+        .configure_series_labels()
+        .label_font((FONT, 13))
+        .position(position)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| e.to_string())
+}
+
 /// Renders the curves of `rows`.
 pub fn render(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> {
     type Term = (&'static str, fn(&EpochRow) -> f64);
@@ -135,28 +178,13 @@ pub fn render(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> {
                 .collect();
             line_series(&mut chart, pts, COLOURS[i], name)?;
         }
-        chart
-            .configure_series_labels()
-            .label_font((FONT, 13))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| e.to_string())?;
-        let mut chart = ChartBuilder::on(&right)
-            .caption("validation (k = 1, original)", (FONT, 18))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(48)
-            .build_cartesian_2d(epochs.0..epochs.1, 0.0..1.0)
-            .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc("epoch")
-            .label_style((FONT, 13))
-            .light_line_style(RGBColor(238, 238, 238))
-            .x_label_formatter(&|e| format!("{e:.0}"))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        let mut chart = metric_panel(
+            &right,
+            "validation (k = 1, original)",
+            epochs.0..epochs.1,
+            "epoch",
+        )?;
         let finite = |pts: Vec<(f64, f64)>| pts.into_iter().filter(|p| p.1.is_finite()).collect();
         line_series(
             &mut chart,
@@ -170,14 +198,7 @@ pub fn render(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> {
             COLOURS[2],
             "PA",
         )?;
-        chart
-            .configure_series_labels()
-            .label_font((FONT, 13))
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| e.to_string())
+        legend(&mut chart, SeriesLabelPosition::LowerRight)
     })
 }
 
@@ -192,25 +213,12 @@ pub fn render_fig3b(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> 
     }
     let epochs = span(rows.iter().map(|r| r.epoch as f64), (0.0, 1.0));
     canvas(|root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(
-                "part accuracy by class during training (validation, k = 1)",
-                (FONT, 18),
-            )
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(48)
-            .build_cartesian_2d(epochs.0..epochs.1, 0.0..1.0)
-            .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc("epoch")
-            .y_desc("PA")
-            .label_style((FONT, 13))
-            .light_line_style(RGBColor(238, 238, 238))
-            .x_label_formatter(&|e| format!("{e:.0}"))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        let mut chart = metric_panel(
+            root,
+            "PA by the missing part's class during training (validation, k = 1)",
+            epochs.0..epochs.1,
+            "epoch",
+        )?;
         for (i, class) in classes.iter().enumerate() {
             let pts = rows
                 .iter()
@@ -221,14 +229,7 @@ pub fn render_fig3b(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> 
                 .collect();
             line_series(&mut chart, pts, COLOURS[(1 + i) % COLOURS.len()], class)?;
         }
-        chart
-            .configure_series_labels()
-            .label_font((FONT, 13))
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| e.to_string())
+        legend(&mut chart, SeriesLabelPosition::LowerRight)
     })
 }
 
@@ -307,21 +308,7 @@ pub fn render_fig3a(rows: &[SeedRow]) -> std::result::Result<RgbImage, String> {
             .into_iter()
             .zip(&series)
         {
-            let mut chart = ChartBuilder::on(area)
-                .caption(title, (FONT, 18))
-                .margin(12)
-                .x_label_area_size(36)
-                .y_label_area_size(48)
-                .build_cartesian_2d(xs.clone(), 0.0..1.0)
-                .map_err(|e| e.to_string())?;
-            chart
-                .configure_mesh()
-                .x_desc("m2 (training negatives)")
-                .label_style((FONT, 13))
-                .light_line_style(RGBColor(238, 238, 238))
-                .x_label_formatter(&|m| format!("{m:.0}"))
-                .draw()
-                .map_err(|e| e.to_string())?;
+            let mut chart = metric_panel(area, title, xs.clone(), "m2 (training negatives)")?;
             for (j, (toolkit, with, pts)) in lines.iter().enumerate() {
                 let c = COLOURS[1 + j % (COLOURS.len() - 1)];
                 let shown: Vec<_> = pts.iter().filter(|(_, (m, _))| m.is_finite()).collect();
@@ -340,14 +327,7 @@ pub fn render_fig3a(rows: &[SeedRow]) -> std::result::Result<RgbImage, String> {
                     }))
                     .map_err(|e| e.to_string())?;
             }
-            chart
-                .configure_series_labels()
-                .label_font((FONT, 13))
-                .position(SeriesLabelPosition::LowerRight)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|e| e.to_string())?;
+            legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         }
         Ok(())
     })
@@ -467,5 +447,32 @@ mod tests {
             count(COLOURS[3], 0) < 100,
             "L_t is zero: no line (its legend only)"
         );
+    }
+
+    #[test]
+    fn fig3b_draws_one_line_per_class_higher_for_the_better_class() {
+        let rows: Vec<EpochRow> = (1..=4)
+            .map(|epoch| EpochRow {
+                epoch,
+                loss: Default::default(),
+                val: Default::default(),
+                seconds: 1.0,
+                pa_by_class: vec![("leg".into(), 0.9), ("back".into(), 0.1 * epoch as f64)],
+            })
+            .collect();
+        let img = render_fig3b(&rows).unwrap();
+        let rows_of = |c: RGBColor| {
+            let mut ys: Vec<u32> = (0..W)
+                .flat_map(|x| (0..H).map(move |y| (x, y)))
+                .filter(|&(x, y)| img.get_pixel(x, y).0 == [c.0, c.1, c.2])
+                .map(|(_, y)| y)
+                .collect();
+            ys.sort_unstable();
+            ys
+        };
+        let (leg, back) = (rows_of(COLOURS[1]), rows_of(COLOURS[2]));
+        assert!(leg.len() > 100 && back.len() > 100);
+        // Leg at PA 0.9 throughout lies above back (0.1 … 0.4).
+        assert!(leg[leg.len() / 2] < back[back.len() / 2]);
     }
 }

@@ -500,24 +500,22 @@ impl Plan {
             }
         }
         let t = self.spec.eval_table.to_string();
-        let mut c = bin.command("fit-eval");
-        c.arg("--compare")
-            .args(&runs)
-            .arg("--out")
-            .arg(&self.dir)
-            .args(["--table", &t]);
-        if self.spec.figure.is_some() {
-            c.arg("--fig3a").arg(self.dir.join("fig3a-test.png"));
-        }
-        run(&mut c)?;
-        if self.options.seeds.is_some() {
+        let compare = || {
             let mut c = bin.command("fit-eval");
             c.arg("--compare")
                 .args(&runs)
                 .arg("--out")
                 .arg(&self.dir)
                 .args(["--table", &t]);
-            run(c.arg("--over-seeds"))?;
+            c
+        };
+        let mut c = compare();
+        if self.spec.figure.is_some() {
+            c.arg("--fig3a").arg(self.dir.join("fig3a-test.png"));
+        }
+        run(&mut c)?;
+        if self.options.seeds.is_some() {
+            run(compare().arg("--over-seeds"))?;
         }
         self.write_meta(&runs, &commit, start.elapsed().as_secs())?;
         if let Some(kept) = &self.kept {

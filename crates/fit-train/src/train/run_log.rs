@@ -63,6 +63,44 @@ impl EpochRow {
     }
 }
 
+/// The coarse class of a PartNet semantic path, the level the paper's Fig. 3(b) plots: the
+/// level below the category without its prefix (`chair/chair_base/regular_leg_base/leg` →
+/// `base`, `chair/chair_arm` → `arm`); a name without a level below is kept.
+pub fn coarse_class(name: &str) -> &str {
+    let mut levels = name.split('/');
+    let (Some(category), Some(level)) = (levels.next(), levels.next()) else {
+        return name;
+    };
+    level
+        .strip_prefix(category)
+        .and_then(|l| l.strip_prefix('_'))
+        .unwrap_or(level)
+}
+
+/// `(class index, mean PA, samples)` of the fine classes (indices into `names`) → PA by coarse
+/// class (weighted by samples), in the order the coarse classes first appear in `names`.
+fn coarse_classes(names: &[String], fine: &[(i64, f64, usize)]) -> Vec<(String, f64)> {
+    let mut out: Vec<(String, f64, usize)> = Vec::new();
+    for &(c, pa, n) in fine {
+        let Some(name) = usize::try_from(c).ok().and_then(|c| names.get(c)) else {
+            continue;
+        };
+        let coarse = coarse_class(name);
+        match out.iter_mut().find(|(k, _, _)| k == coarse) {
+            Some(e) => {
+                e.1 += pa * n as f64;
+                e.2 += n;
+            }
+            None => out.push((coarse.to_string(), pa * n as f64, n)),
+        }
+    }
+    let order = |k: &str| names.iter().position(|n| coarse_class(n) == k);
+    out.sort_by_key(|(k, _, _)| order(k));
+    out.into_iter()
+        .map(|(k, sum, n)| (k, sum / n as f64))
+        .collect()
+}
+
 /// The classes of any row's PA by class, in the order they first appear.
 fn classes_of(rows: &[EpochRow]) -> Vec<&str> {
     let mut out: Vec<&str> = Vec::new();
@@ -226,16 +264,14 @@ impl RunLog {
                 samples: self.val_samples,
             },
             seconds: self.epoch_started.elapsed().as_secs_f64(),
-            pa_by_class: self
-                .class_pa
-                .take()
-                .map(|t| crate::train::run_metrics::parse_class_pa(&t))
-                .unwrap_or_default()
-                .into_iter()
-                .filter_map(|(c, pa, _)| {
-                    Some((self.classes.get(usize::try_from(c).ok()?)?.clone(), pa))
-                })
-                .collect(),
+            pa_by_class: coarse_classes(
+                &self.classes,
+                &self
+                    .class_pa
+                    .take()
+                    .map(|t| crate::train::run_metrics::parse_class_pa(&t))
+                    .unwrap_or_default(),
+            ),
         };
         self.epoch_started = Instant::now();
         self.finals.clear();
@@ -327,6 +363,32 @@ mod tests {
             seconds: 2.5,
             pa_by_class: classes.iter().map(|(c, v)| (c.to_string(), *v)).collect(),
         }
+    }
+
+    #[test]
+    fn fine_classes_add_up_to_coarse_ones_weighted_by_samples() {
+        assert_eq!(
+            coarse_class("chair/chair_base/regular_leg_base/leg"),
+            "base"
+        );
+        assert_eq!(coarse_class("chair/chair_arm"), "arm");
+        assert_eq!(coarse_class("table/tabletop"), "tabletop");
+        assert_eq!(coarse_class("leg"), "leg");
+        let names: Vec<String> = [
+            "chair/chair_seat",
+            "chair/chair_base/leg",
+            "chair/chair_base/wheel",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        // Legs 1.0 over 3 samples and wheels 0.0 over 1: base 0.75; the seat alone 0.5; an
+        // index outside the vocabulary counts nowhere.
+        let got = coarse_classes(
+            &names,
+            &[(2, 0.0, 1), (1, 1.0, 3), (0, 0.5, 2), (7, 1.0, 9)],
+        );
+        assert_eq!(got, [("seat".to_string(), 0.5), ("base".to_string(), 0.75)]);
     }
 
     /// Written and read back, PA by class included (a class a row lacks stays absent); a file
