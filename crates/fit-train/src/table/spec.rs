@@ -67,6 +67,12 @@ impl TableSpec {
         let file = dir.join(format!("{name}.toml"));
         match std::fs::read_to_string(&file) {
             Ok(text) => Self::parse(&text, &file),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound && !dir.is_dir() => {
+                Err(TableError::io(
+                    dir,
+                    "no such folder (run fit-eval table from the repository)",
+                ))
+            }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(TableError::UnknownTable {
                 name: name.to_string(),
                 known: names(dir).join(", "),
@@ -210,5 +216,8 @@ mod tests {
             err.contains("no table '9'") && err.contains("1, 3a"),
             "{err}"
         );
+        let elsewhere = dir.path().join("configs/tables");
+        let err = TableSpec::load(&elsewhere, "1").unwrap_err().to_string();
+        assert!(err.contains("configs/tables: no such folder"), "{err}");
     }
 }
