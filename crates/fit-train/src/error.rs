@@ -114,6 +114,14 @@ impl Error {
         }
     }
 
+    /// [`Error::Usage`].
+    pub fn usage(option: impl Into<String>, problem: impl Into<String>) -> Error {
+        Error::Usage {
+            option: option.into(),
+            problem: problem.into(),
+        }
+    }
+
     /// [`Error::Input`].
     pub fn input(path: impl AsRef<Path>, problem: impl Display) -> Error {
         Error::Input {

@@ -205,12 +205,7 @@ pub fn render(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> {
 /// Renders the paper's Fig. 3(b) from a run's rows: validation PA per epoch by the semantic
 /// class of the missing part (k = 1 samples), one line per class.
 pub fn render_fig3b(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> {
-    let mut classes: Vec<&str> = Vec::new();
-    for (c, _) in rows.iter().flat_map(|r| &r.pa_by_class) {
-        if !classes.contains(&c.as_str()) {
-            classes.push(c);
-        }
-    }
+    let classes = crate::train::run_log::classes_of(rows);
     let epochs = span(rows.iter().map(|r| r.epoch as f64), (0.0, 1.0));
     canvas(|root| {
         let mut chart = metric_panel(

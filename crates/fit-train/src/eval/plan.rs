@@ -85,13 +85,6 @@ pub struct EvalPlan {
     pub notes: Vec<String>,
 }
 
-fn usage(option: impl Into<String>, problem: impl Into<String>) -> Error {
-    Error::Usage {
-        option: option.into(),
-        problem: problem.into(),
-    }
-}
-
 impl EvalPlan {
     /// Raw options → a validated plan.
     pub fn new(o: &EvalOptions) -> Result<EvalPlan> {
@@ -106,7 +99,7 @@ impl EvalPlan {
         let split: Split = o.split.parse()?;
         let ks = o.ks.clone().unwrap_or_else(|| cfg.eval.ks.clone());
         if let Some(&bad) = ks.iter().find(|&&k| k == 0) {
-            return Err(usage(
+            return Err(Error::usage(
                 format!("--k {bad}"),
                 "k is the number of missing parts and must be at least 1",
             ));
@@ -119,7 +112,7 @@ impl EvalPlan {
             None => cfg.eval.toolkit_kinds()?,
         };
         if o.table != 1 && o.table != 3 {
-            return Err(usage(
+            return Err(Error::usage(
                 format!("--table {}", o.table),
                 "not a table fit-eval makes (1 or 3)",
             ));
@@ -130,7 +123,7 @@ impl EvalPlan {
             (Some("random"), _) => Source::Random(o.random_seed),
             (Some("oracle"), _) => Source::Oracle,
             (Some(b), _) => {
-                return Err(usage(
+                return Err(Error::usage(
                     format!("--baseline {b}"),
                     "unknown baseline (expected random or oracle)",
                 ));
@@ -140,14 +133,14 @@ impl EvalPlan {
                 Source::Checkpoint(resolved)
             }
             (None, None) => {
-                return Err(usage(
+                return Err(Error::usage(
                     "--checkpoint",
                     "give --checkpoint RUN (or --baseline random|oracle)",
                 ));
             }
         };
         if o.random_seed.is_some() && !matches!(source, Source::Random(_)) {
-            return Err(usage(
+            return Err(Error::usage(
                 "--random-seed",
                 "seeds the scores of --baseline random, and no other predictor",
             ));
@@ -215,7 +208,7 @@ impl EvalPlan {
 fn load_config(o: &EvalOptions, resolved: Option<&Resolved>) -> Result<(Config, Vec<String>)> {
     let run_config = resolved.map(|r| r.run.join("config.toml"));
     let Some(path) = o.config.as_ref().or(run_config.as_ref()) else {
-        return Err(usage(
+        return Err(Error::usage(
             "--config",
             "give --config (or --checkpoint RUN, whose RUN/config.toml is then used)",
         ));

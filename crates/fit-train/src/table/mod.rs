@@ -26,6 +26,8 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use crate::config::Config;
+use crate::error::Error;
+use crate::train::checkpoint;
 
 /// What went wrong in a table's run.
 #[derive(Debug, thiserror::Error)]
@@ -54,14 +56,6 @@ pub enum TableError {
         /// What went wrong.
         problem: String,
     },
-    /// An option that cannot be used.
-    #[error("{option}: {problem}")]
-    Option {
-        /// The option as given.
-        option: String,
-        /// Why not.
-        problem: String,
-    },
     /// A binary the table runs failed (its own messages are above).
     #[error("{command} failed ({status}); its messages are above")]
     Step {
@@ -73,7 +67,7 @@ pub enum TableError {
     /// Some variants failed.
     #[error("variants failed: {0}")]
     Failed(String),
-    /// The base config or a variant's overrides.
+    /// The base config, a variant's overrides, or an option that cannot be used.
     #[error(transparent)]
     Config(#[from] crate::error::Error),
     /// Writing a result file.
@@ -158,9 +152,7 @@ pub struct Entry {
 /// A validated table run (stage one of `fit-eval table`).
 #[derive(Debug, Clone)]
 pub struct Plan {
-    /// The table's name.
-    pub table: String,
-    /// Its spec.
+    /// The table's spec.
     pub spec: TableSpec,
     /// The options.
     pub options: Options,
@@ -221,23 +213,23 @@ impl Plan {
     pub fn new(options: Options) -> Result<Plan, TableError> {
         let spec = TableSpec::load(&spec::dir(&options.root), &options.table)?;
         if options.jobs == 0 {
-            return Err(TableError::Option {
-                option: "--jobs 0".into(),
-                problem: "a positive number of variants at a time".into(),
-            });
+            return Err(TableError::from(Error::usage(
+                "--jobs 0",
+                "a positive number of variants at a time",
+            )));
         }
         if options.seeds == Some(0) {
-            return Err(TableError::Option {
-                option: "--seeds 0".into(),
-                problem: "at least one seed".into(),
-            });
+            return Err(TableError::from(Error::usage(
+                "--seeds 0",
+                "at least one seed",
+            )));
         }
         let ks = options.ks.clone().unwrap_or_else(|| spec.ks.clone());
         if let Some(bad) = ks.iter().find(|&&k| k == 0) {
-            return Err(TableError::Option {
-                option: format!("--k {bad}"),
-                problem: "k is the number of missing parts, at least 1".into(),
-            });
+            return Err(TableError::from(Error::usage(
+                format!("--k {bad}"),
+                "k is the number of missing parts, at least 1",
+            )));
         }
         let base = std::fs::read_to_string(&options.config)
             .map_err(|e| TableError::io(&options.config, e))?;
@@ -246,10 +238,10 @@ impl Plan {
         let runs = expand(&spec, options.seeds);
         for o in &options.only {
             if !runs.iter().any(|(n, _)| wanted(std::slice::from_ref(o), n)) {
-                return Err(TableError::Option {
-                    option: format!("--only {o}"),
-                    problem: format!("table {} has no such variant", options.table),
-                });
+                return Err(TableError::from(Error::usage(
+                    format!("--only {o}"),
+                    format!("table {} has no such variant", options.table),
+                )));
             }
         }
         let mut entries = Vec::new();
@@ -271,7 +263,6 @@ impl Plan {
             });
         }
         let mut plan = Plan {
-            table: options.table.clone(),
             spec,
             options,
             ks,
@@ -279,8 +270,9 @@ impl Plan {
             kept,
             entries,
         };
+        let candidates = plan.candidates();
         for i in 0..plan.entries.len() {
-            plan.entries[i].action = plan.action(&plan.entries[i]);
+            plan.entries[i].action = plan.action(&plan.entries[i], &candidates);
         }
         Ok(plan)
     }
@@ -322,8 +314,9 @@ impl Plan {
         self.options.devices.clone().unwrap_or_else(|| "cpu".into())
     }
 
-    /// What to do with `entry`, from what is on disk.
-    fn action(&self, entry: &Entry) -> Action {
+    /// What to do with `entry`, from what is on disk (`candidates`: the finished runs a twin
+    /// is looked for among).
+    fn action(&self, entry: &Entry, candidates: &[PathBuf]) -> Action {
         let t = self.spec.eval_table;
         let wanted = wanted(&self.options.only, &entry.name);
         if !self.options.force || !wanted {
@@ -343,10 +336,9 @@ impl Plan {
         if self.options.force {
             return Action::Train { resume: false };
         }
-        if twin::has_checkpoint(&entry.run) {
+        if !checkpoint::model_epochs(&entry.run).is_empty() {
             return Action::Train { resume: true };
         }
-        let candidates = self.candidates();
         let find = |what| {
             twin::find(
                 &entry.config,
@@ -355,7 +347,7 @@ impl Plan {
                 &self.spec.toolkits,
                 what,
                 &entry.run,
-                &candidates,
+                candidates,
             )
         };
         if t == 1
@@ -523,7 +515,7 @@ impl Plan {
         }
         eprintln!(
             "table {}: {} s; runs in {}",
-            self.table,
+            self.options.table,
             start.elapsed().as_secs(),
             self.dir.display()
         );
@@ -544,9 +536,8 @@ impl Plan {
             .unwrap_or_default();
         let shapes = |var: &str, default: usize| -> Result<usize, TableError> {
             match std::env::var(var) {
-                Ok(v) => v.parse().map_err(|_| TableError::Option {
-                    option: format!("{var}={v}"),
-                    problem: "a number of shapes".into(),
+                Ok(v) => v.parse().map_err(|_| {
+                    TableError::from(Error::usage(format!("{var}={v}"), "a number of shapes"))
                 }),
                 Err(_) => Ok(default),
             }
@@ -757,7 +748,7 @@ impl Plan {
             .map(|e| e.name.as_str())
             .collect();
         let meta = serde_json::json!({
-            "table": self.table,
+            "table": self.options.table,
             "command": self.options.command,
             "commit": commit,
             "config": self.options.config.display().to_string(),

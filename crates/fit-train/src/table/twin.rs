@@ -15,6 +15,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::config::Config;
+use crate::train::checkpoint;
 
 /// What a twin is wanted for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,19 +57,6 @@ pub fn covers(table: &Path, ks: &[usize], toolkits: &[String]) -> bool {
     })
 }
 
-/// Whether a run folder has a checkpoint of its own (`checkpoint/model-*.bpk`).
-pub fn has_checkpoint(run: &Path) -> bool {
-    std::fs::read_dir(crate::train::checkpoint::dir(run))
-        .into_iter()
-        .flatten()
-        .flatten()
-        .any(|e| {
-            let name = e.file_name();
-            let name = name.to_string_lossy();
-            name.starts_with("model-") && name.ends_with(".bpk")
-        })
-}
-
 /// The first of `candidates` that is a twin of `want` (its effective config) trained on
 /// `devices`, for `what`; `skip` (the variant's own folder) is never one.
 pub fn find(
@@ -90,7 +78,9 @@ pub fn find(
         .filter(|c| !same_folder(c) && c.join("config.toml").is_file())
         .filter(|c| match what {
             Want::Evaluation => covers(&c.join("eval/table1-test.json"), ks, toolkits),
-            Want::Checkpoint => c.join("variant.json").is_file() && has_checkpoint(c),
+            Want::Checkpoint => {
+                c.join("variant.json").is_file() && !checkpoint::model_epochs(c).is_empty()
+            }
         })
         .filter(|c| devices_of(c) == devices)
         // A run of an older config format does not parse, and is then no twin.
@@ -146,8 +136,8 @@ mod tests {
         )
         .unwrap();
         if checkpoint {
-            std::fs::create_dir_all(crate::train::checkpoint::dir(&run)).unwrap();
-            std::fs::write(crate::train::checkpoint::file(&run, "model", 2), "").unwrap();
+            std::fs::create_dir_all(checkpoint::dir(&run)).unwrap();
+            std::fs::write(checkpoint::file(&run, "model", 2), "").unwrap();
         }
         run
     }

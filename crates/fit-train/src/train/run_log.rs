@@ -102,7 +102,7 @@ fn coarse_classes(names: &[String], fine: &[(i64, f64, usize)]) -> Vec<(String, 
 }
 
 /// The classes of any row's PA by class, in the order they first appear.
-fn classes_of(rows: &[EpochRow]) -> Vec<&str> {
+pub(crate) fn classes_of(rows: &[EpochRow]) -> Vec<&str> {
     let mut out: Vec<&str> = Vec::new();
     for (c, _) in rows.iter().flat_map(|r| &r.pa_by_class) {
         if !out.contains(&c.as_str()) {
