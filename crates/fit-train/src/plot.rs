@@ -202,38 +202,135 @@ pub fn render(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> {
     })
 }
 
-/// Renders the paper's Fig. 3(b) from a run's rows: validation PA per epoch by the semantic
-/// class of the missing part (k = 1 samples), one line per class.
-pub fn render_fig3b(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> {
-    let classes = crate::train::run_log::classes_of(rows);
-    let epochs = span(rows.iter().map(|r| r.epoch as f64), (0.0, 1.0));
-    canvas(|root| {
-        let mut chart = metric_panel(
-            root,
-            "PA by the missing part's class during training (validation, k = 1)",
-            epochs.0..epochs.1,
-            "epoch",
-        )?;
-        for (i, class) in classes.iter().enumerate() {
-            let pts = rows
+/// Mean and sample standard deviation (0 for a single value) of `values`.
+fn mean_std(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    if values.len() < 2 {
+        return (mean, 0.0);
+    }
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, var.sqrt())
+}
+
+/// Fig. 3(b)'s series over runs (seeds): for each class, in order of first appearance,
+/// `(epoch, (mean, std))` over the runs that logged the class at that epoch, in epoch order.
+pub fn fig3b_series(runs: &[Vec<EpochRow>]) -> Vec<(String, Series)> {
+    let all: Vec<EpochRow> = runs.iter().flatten().cloned().collect();
+    let classes = crate::train::run_log::classes_of(&all);
+    let mut epochs: Vec<usize> = all.iter().map(|r| r.epoch).collect();
+    epochs.sort_unstable();
+    epochs.dedup();
+    classes
+        .iter()
+        .map(|class| {
+            let pts = epochs
                 .iter()
-                .filter_map(|r| {
-                    let (_, pa) = r.pa_by_class.iter().find(|(c, _)| c == class)?;
-                    Some((r.epoch as f64, *pa))
+                .filter_map(|&e| {
+                    let vals: Vec<f64> = runs
+                        .iter()
+                        .filter_map(|run| {
+                            let row = run.iter().find(|r| r.epoch == e)?;
+                            let (_, pa) = row.pa_by_class.iter().find(|(c, _)| c == class)?;
+                            Some(*pa)
+                        })
+                        .collect();
+                    (!vals.is_empty()).then(|| (e as f64, mean_std(&vals)))
                 })
                 .collect();
-            line_series(&mut chart, pts, COLOURS[(1 + i) % COLOURS.len()], class)?;
+            (class.to_string(), pts)
+        })
+        .collect()
+}
+
+/// Renders the paper's Fig. 3(b) from one run's rows or several runs' (seeds): validation PA
+/// per epoch by the semantic class of the missing part (k = 1 samples), one line per class,
+/// the mean over the runs with a band of ± one standard deviation when there are several.
+pub fn render_fig3b(runs: &[Vec<EpochRow>]) -> std::result::Result<RgbImage, String> {
+    let series = fig3b_series(runs);
+    let epochs = span(runs.iter().flatten().map(|r| r.epoch as f64), (0.0, 1.0));
+    let title = match runs.len() {
+        1 => "PA by the missing part's class during training (validation, k = 1)".to_string(),
+        n => format!(
+            "PA by the missing part's class during training (validation, k = 1; mean ± std, {n} seeds)"
+        ),
+    };
+    canvas(|root| {
+        let mut chart = metric_panel(root, &title, epochs.0..epochs.1, "epoch")?;
+        for (i, (class, pts)) in series.iter().enumerate() {
+            let c = COLOURS[(1 + i) % COLOURS.len()];
+            if pts.iter().any(|(_, (_, d))| *d > 0.0) {
+                let band: Vec<(f64, f64)> = pts
+                    .iter()
+                    .map(|&(x, (m, d))| (x, m + d))
+                    .chain(pts.iter().rev().map(|&(x, (m, d))| (x, m - d)))
+                    .collect();
+                chart
+                    .draw_series(std::iter::once(Polygon::new(band, c.mix(0.15).filled())))
+                    .map_err(|e| e.to_string())?;
+            }
+            line_series(
+                &mut chart,
+                pts.iter().map(|&(x, (m, _))| (x, m)).collect(),
+                c,
+                class,
+            )?;
         }
         legend(&mut chart, SeriesLabelPosition::LowerRight)
     })
 }
 
-/// Writes [`render_fig3b`] of `rows` to `path` as a PNG, atomically.
-pub fn write_fig3b_png(rows: &[EpochRow], path: &Path) -> Result<()> {
+/// Writes [`render_fig3b`] of `runs` to `path` as a PNG, atomically.
+pub fn write_fig3b_png(runs: &[Vec<EpochRow>], path: &Path) -> Result<()> {
     write_image(
-        &render_fig3b(rows).map_err(|e| Error::input(path, e))?,
+        &render_fig3b(runs).map_err(|e| Error::input(path, e))?,
         path,
     )
+}
+
+/// `fit-eval fig3b`: reads each run's `metrics.csv`, draws Fig. 3(b) over them (mean ± std)
+/// into `out` and returns a Markdown table of each class's PA at each run's last epoch, mean ±
+/// sample std over the runs. A run without the per-class columns is an error naming it.
+pub fn fig3b_report(runs: &[std::path::PathBuf], out: &Path) -> Result<String> {
+    let mut all = Vec::new();
+    for run in runs {
+        let csv = run.join("metrics.csv");
+        if !csv.is_file() {
+            return Err(Error::input(
+                &csv,
+                "not found (not a fit-train run folder?)",
+            ));
+        }
+        let rows = crate::train::run_log::read_rows(&csv, usize::MAX);
+        if !rows.iter().any(|r| !r.pa_by_class.is_empty()) {
+            return Err(Error::input(
+                &csv,
+                "no per-class PA columns (val_pa.CLASS): trained before they were logged",
+            ));
+        }
+        all.push(rows);
+    }
+    write_fig3b_png(&all, out)?;
+    let mut text = format!(
+        "| class | PA at the last epoch, mean ± std over {} run(s) | each run |\n|---|---|---|\n",
+        all.len()
+    );
+    let last: Vec<&EpochRow> = all.iter().filter_map(|r| r.last()).collect();
+    for (class, _) in fig3b_series(&all) {
+        let vals: Vec<f64> = last
+            .iter()
+            .filter_map(|r| r.pa_by_class.iter().find(|(c, _)| *c == class).map(|p| p.1))
+            .collect();
+        let (m, d) = mean_std(&vals);
+        let each: Vec<String> = vals.iter().map(|v| format!("{:.1}", 100.0 * v)).collect();
+        text.push_str(&format!(
+            "| {class} | {:.1} ± {:.1} | {} |\n",
+            100.0 * m,
+            100.0 * d,
+            each.join(" / ")
+        ));
+    }
+    Ok(text)
 }
 
 /// Writes the curves of `rows` to `path` as a PNG, atomically.
@@ -444,6 +541,68 @@ mod tests {
         );
     }
 
+    fn class_row(epoch: usize, pa: &[(&str, f64)]) -> EpochRow {
+        EpochRow {
+            epoch,
+            loss: Default::default(),
+            val: Default::default(),
+            seconds: 1.0,
+            pa_by_class: pa.iter().map(|(c, v)| (c.to_string(), *v)).collect(),
+        }
+    }
+
+    #[test]
+    fn fig3b_series_are_the_mean_and_sample_std_over_the_runs_that_have_the_class() {
+        let a = vec![
+            class_row(1, &[("leg", 0.2)]),
+            class_row(2, &[("leg", 0.4), ("arm", 0.5)]),
+        ];
+        let b = vec![class_row(1, &[("leg", 0.4)]), class_row(2, &[("leg", 0.8)])];
+        let series = fig3b_series(&[a, b]);
+        assert_eq!(series.len(), 2);
+        let (class, leg) = &series[0];
+        assert_eq!(class, "leg");
+        assert_eq!(leg.len(), 2);
+        // Epoch 1: 0.2 and 0.4 → mean 0.3, sample std √((0.01 + 0.01) / 1) = 0.1414….
+        assert_eq!(leg[0].0, 1.0);
+        assert!((leg[0].1.0 - 0.3).abs() < 1e-12);
+        assert!((leg[0].1.1 - 0.02f64.sqrt()).abs() < 1e-12);
+        // Epoch 2: 0.4 and 0.8 → 0.6 ± 0.2828….
+        assert!((leg[1].1.0 - 0.6).abs() < 1e-12);
+        assert!((leg[1].1.1 - 0.08f64.sqrt()).abs() < 1e-12);
+        // Arm only in one run at one epoch: that value, std 0.
+        assert_eq!(series[1], ("arm".to_string(), vec![(2.0, (0.5, 0.0))]));
+    }
+
+    #[test]
+    fn fig3b_report_names_a_run_without_per_class_columns() {
+        let dir = std::env::temp_dir().join(format!("fit-fig3b-{}", std::process::id()));
+        let (with, without) = (dir.join("with"), dir.join("without"));
+        for d in [&with, &without] {
+            std::fs::create_dir_all(d).unwrap();
+        }
+        let rows = vec![
+            class_row(1, &[("leg", 0.25)]),
+            class_row(2, &[("leg", 0.5)]),
+        ];
+        crate::train::run_log::write_rows(&with.join("metrics.csv"), &rows).unwrap();
+        let bare = vec![class_row(1, &[])];
+        crate::train::run_log::write_rows(&without.join("metrics.csv"), &bare).unwrap();
+        let png = dir.join("f.png");
+        let text = fig3b_report(std::slice::from_ref(&with), &png).unwrap();
+        assert!(text.contains("| leg | 50.0 ± 0.0 | 50.0 |"), "{text}");
+        assert!(png.is_file());
+        let err = fig3b_report(&[with.clone(), without.clone()], &png).unwrap_err();
+        let msg = format!("{err:#}");
+        assert!(
+            msg.contains("without") && msg.contains("per-class"),
+            "{msg}"
+        );
+        let missing = fig3b_report(&[dir.join("none")], &png).unwrap_err();
+        assert!(format!("{missing:#}").contains("not found"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn fig3b_draws_one_line_per_class_higher_for_the_better_class() {
         let rows: Vec<EpochRow> = (1..=4)
@@ -455,7 +614,7 @@ mod tests {
                 pa_by_class: vec![("leg".into(), 0.9), ("back".into(), 0.1 * epoch as f64)],
             })
             .collect();
-        let img = render_fig3b(&rows).unwrap();
+        let img = render_fig3b(&[rows]).unwrap();
         let rows_of = |c: RGBColor| {
             let mut ys: Vec<u32> = (0..W)
                 .flat_map(|x| (0..H).map(move |y| (x, y)))

@@ -143,6 +143,20 @@ enum Sub {
     /// each variant's result files are kept in results/ as it finishes. Needs fit-train and
     /// fit-data beside this binary (`cargo build --release -p fit-data -p fit-train`).
     Table(TableArgs),
+    /// The paper's Fig. 3(b) over seeds: validation PA per epoch by the missing part's class,
+    /// the mean over the runs with a band of ± one standard deviation, from each RUN's
+    /// metrics.csv; prints each class's PA at the last epoch (mean ± std, and each run's).
+    Fig3b(Fig3bArgs),
+}
+
+#[derive(clap::Args)]
+struct Fig3bArgs {
+    /// fit-train run folders (one per seed).
+    #[arg(required = true, value_name = "RUN")]
+    runs: Vec<PathBuf>,
+    /// The PNG written.
+    #[arg(long, value_name = "FILE.png")]
+    out: PathBuf,
 }
 
 #[derive(clap::Args)]
@@ -589,8 +603,14 @@ fn draw(
 }
 
 fn run(cli: Cli) -> Result<()> {
-    if let Some(Sub::Table(a)) = &cli.command {
-        return table(a);
+    match &cli.command {
+        Some(Sub::Table(a)) => return table(a),
+        Some(Sub::Fig3b(a)) => {
+            print!("{}", fit_train::plot::fig3b_report(&a.runs, &a.out)?);
+            println!("\nwrote {}", a.out.display());
+            return Ok(());
+        }
+        None => {}
     }
     if !cli.compare.is_empty() {
         return compare(&cli);
