@@ -145,7 +145,8 @@ enum Sub {
     Table(TableArgs),
     /// The paper's Fig. 3(b) over seeds: validation PA per epoch by the missing part's class,
     /// the mean over the runs with a band of ± one standard deviation, from each RUN's
-    /// metrics.csv; prints each class's PA at the last epoch (mean ± std, and each run's).
+    /// metrics.csv; prints each class's PA at the last epoch (mean ± std, and each run's) as a
+    /// Markdown table on stdout.
     Fig3b(Fig3bArgs),
 }
 
@@ -607,7 +608,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Sub::Table(a)) => return table(a),
         Some(Sub::Fig3b(a)) => {
             print!("{}", fit_train::plot::fig3b_report(&a.runs, &a.out)?);
-            println!("\nwrote {}", a.out.display());
+            eprintln!("wrote {}", a.out.display());
             return Ok(());
         }
         None => {}
