@@ -101,6 +101,39 @@ fn fit_eval_prints_table_1_and_dumps_predictions() {
     assert!(!fig.exists());
 }
 
+/// Fig. 2 (c) evaluates each ablation on the checkpoint's samples: the run against itself has
+/// no sample it places right and the "ablation" wrong, which is said, and nothing is drawn; an
+/// ablation not given as NAME=RUN is named.
+#[test]
+fn figure2c_evaluates_the_ablations_on_the_same_samples() {
+    let tmp = tempfile::tempdir().unwrap();
+    let trained = trained("");
+    let png = tmp.path().join("fig2c.png");
+    let run = |ablation: String| {
+        bin("fit-eval")
+            .args(["--quiet", "--k", "1", "--toolkit", "original", "--out"])
+            .arg(tmp.path().join("eval"))
+            .arg("--force")
+            .arg("--checkpoint")
+            .arg(&trained.run)
+            .arg("--figure2c")
+            .arg(&png)
+            .arg("--ablation")
+            .arg(ablation)
+            .fails()
+    };
+    let itself = run(format!("same={}", trained.run.display()));
+    let msg = String::from_utf8_lossy(&itself.stderr);
+    assert!(
+        msg.contains("no sample that the checkpoint places right and every ablation"),
+        "{msg}"
+    );
+    let bad = run(trained.run.display().to_string());
+    let msg = String::from_utf8_lossy(&bad.stderr);
+    assert!(msg.contains("expected NAME=RUN"), "{msg}");
+    assert!(!png.exists());
+}
+
 /// The references run through the same code: Table 3 with random scores, the oracle (the right
 /// parts at the ground-truth poses bound the metrics), and `--random-seed`, which reseeds the
 /// random reference's scores only.

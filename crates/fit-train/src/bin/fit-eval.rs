@@ -118,6 +118,16 @@ struct Cli {
     /// placed right, beside the wrong pick of lowest "SCD added" (a plausible wrong one).
     #[arg(long, value_name = "PNG")]
     figure2: Option<PathBuf>,
+    /// Draw the paper's Fig. 2 (c) into this PNG: one k = 1 sample completed by --checkpoint
+    /// and by each --ablation, beside the ground truth. The sample: of those the checkpoint
+    /// picks and places right while every ablation picks right and places wrong, the one of
+    /// median "SCD added" summed over the ablations (first toolkit evaluated).
+    #[arg(long, value_name = "PNG", requires_all = ["ablation", "checkpoint"])]
+    figure2c: Option<PathBuf>,
+    /// With --figure2c: NAME=RUN, a run trained without one component (for example
+    /// no-concat=runs/fig2c/concat-none); evaluated on the same samples (repeatable).
+    #[arg(long, value_name = "NAME=RUN", requires = "figure2c")]
+    ablation: Vec<String>,
     /// Folder for the --render pictures [default: OUT/render].
     #[arg(long)]
     render_dir: Option<PathBuf>,
@@ -505,18 +515,18 @@ fn execute(cli: &Cli, plan: EvalPlan) -> Result<()> {
         !cli.quiet,
         "evaluate [{bar:30}] {pos}/{len} samples ({per_sec}, eta {eta})",
     );
+    let run = EvalRun {
+        seed: cfg.eval.seed,
+        batch_size: cfg.eval.batch_size,
+        limit: cli.max_samples,
+        known_parts,
+        frame,
+        placement: cli.place,
+        selection: cli.select,
+    };
     let mut records: Vec<SampleRecord> = Vec::new();
     for &k in &ks {
         for &kind in &kinds {
-            let run = EvalRun {
-                seed: cfg.eval.seed,
-                batch_size: cfg.eval.batch_size,
-                limit: cli.max_samples,
-                known_parts,
-                frame,
-                placement: cli.place,
-                selection: cli.select,
-            };
             records.extend(evaluate(&predictor, &data.shapes, k, kind, run, &progress));
         }
     }
@@ -537,6 +547,37 @@ fn execute(cli: &Cli, plan: EvalPlan) -> Result<()> {
     }
     if let Some(png) = &cli.figure2 {
         figure2(&data.shapes, &records, png)?;
+    }
+    if let Some(png) = &cli.figure2c {
+        let k1: Vec<SampleRecord> = records.iter().filter(|r| r.k == 1).cloned().collect();
+        if k1.is_empty() {
+            bail!("--figure2c draws a k = 1 sample: evaluate with --k 1");
+        }
+        let mut ablations = Vec::new();
+        for spec in &cli.ablation {
+            let Some((name, path)) = spec.split_once('=') else {
+                bail!("--ablation {spec}: expected NAME=RUN");
+            };
+            let resolved = fit_train::train::checkpoint::resolve(std::path::Path::new(path))?;
+            if resolved.frame != frame || resolved.known_parts != known_parts {
+                bail!(
+                    "--ablation {spec}: trained in another frame or task than the checkpoint; \
+                     the samples would not compare"
+                );
+            }
+            let model = fit_train::train::checkpoint::load(&resolved, &device)?;
+            let predictor = Predictor::Model(&model, &device);
+            let hidden = fit_data::cli::progress_bar(0, false, "");
+            let mut theirs = Vec::new();
+            for &kind in &kinds {
+                theirs.extend(evaluate(&predictor, &data.shapes, 1, kind, run, &hidden));
+            }
+            if !fit_train::eval::pictures::same_samples(&k1, &theirs) {
+                bail!("--ablation {spec}: evaluated other samples than the checkpoint");
+            }
+            ablations.push((name.to_string(), theirs));
+        }
+        figure2c(&data.shapes, &k1, &ablations, png)?;
     }
     eprintln!("wrote {}/{stem}.{{json,csv}}", out.display());
     Ok(())
@@ -560,6 +601,49 @@ fn figure2(
     for p in picked {
         eprintln!("figure 2: {p}");
     }
+    eprintln!("drew {}", png.display());
+    Ok(())
+}
+
+/// `--figure2c PNG`: Fig. 2 (c) by the rule of `pictures::figure2c_pick`.
+fn figure2c(
+    shapes: &[fit_data::PreparedShape],
+    full: &[SampleRecord],
+    ablations: &[(String, Vec<SampleRecord>)],
+    png: &std::path::Path,
+) -> Result<()> {
+    use fit_train::eval::pictures;
+    let by_id: std::collections::HashMap<&str, &fit_data::PreparedShape> =
+        shapes.iter().map(|s| (s.id.as_str(), s)).collect();
+    let lists: Vec<&[SampleRecord]> = ablations.iter().map(|(_, r)| r.as_slice()).collect();
+    let Some(i) = pictures::figure2c_pick(full, &lists) else {
+        bail!(
+            "--figure2c: no sample that the checkpoint places right and every ablation picks \
+             right and places wrong"
+        );
+    };
+    let named: Vec<(String, &[SampleRecord])> = ablations
+        .iter()
+        .map(|(n, r)| (n.clone(), r.as_slice()))
+        .collect();
+    let img = pictures::figure2c(&by_id, full, &named, i, 360)
+        .with_context(|| format!("--figure2c: sample {} not in the split", full[i].shape))?;
+    fit_data::io::write_atomic(png, |w| {
+        w.write_all(&fit_render::png_bytes(&img).map_err(std::io::Error::other)?)
+    })?;
+    let r = &full[i];
+    eprintln!(
+        "figure 2 (c): {} missing {:?} ({}, SCD added {:.4}; {})",
+        r.shape,
+        r.missing,
+        r.toolkit_kind,
+        r.metrics.scd_added,
+        ablations
+            .iter()
+            .map(|(n, x)| format!("{n} {:.4}", x[i].metrics.scd_added))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     eprintln!("drew {}", png.display());
     Ok(())
 }

@@ -270,7 +270,7 @@ pub struct SampleRecord {
 }
 
 /// A candidate's source.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CandidateRecord {
     /// Source shape id.
     pub shape: String,

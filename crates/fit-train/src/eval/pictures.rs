@@ -41,12 +41,14 @@ fn cloud(points: &[[f32; 3]], pose: &Pose, colour: Rgb<u8>) -> Item {
     }
 }
 
-/// The two-tile picture of one evaluated sample; `None` if its shapes are not in `shapes`.
-pub fn render_sample(
+/// The prediction of one evaluated sample (given parts grey at their true poses, the picks at
+/// their predicted poses, green when right, red when not) and the ground truth (missing parts
+/// blue), each rendered at `size`; `None` if its shapes are not in `shapes`.
+fn prediction_and_truth(
     shapes: &HashMap<&str, &PreparedShape>,
     r: &SampleRecord,
     size: u32,
-) -> Option<RgbImage> {
+) -> Option<(RgbImage, RgbImage)> {
     let own = shapes.get(r.shape.as_str())?;
     let given: Vec<usize> = (0..own.num_parts())
         .filter(|i| !r.missing.contains(i))
@@ -70,18 +72,91 @@ pub fn render_sample(
             if *ok { GREEN } else { RED },
         ));
     }
+    Some((predicted.render(size, size), truth.render(size, size)))
+}
+
+/// The two-tile picture of one evaluated sample; `None` if its shapes are not in `shapes`.
+pub fn render_sample(
+    shapes: &HashMap<&str, &PreparedShape>,
+    r: &SampleRecord,
+    size: u32,
+) -> Option<RgbImage> {
+    let (predicted, truth) = prediction_and_truth(shapes, r, size)?;
     let m = &r.metrics;
     let caption = format!(
         "{} k={} {}: MA {:.2} PA {:.2}",
         r.shape, r.k, r.toolkit_kind, m.ma, m.pa
     );
     Some(fit_render::sheet::sheet(
-        &[
-            (predicted.render(size, size), caption),
-            (truth.render(size, size), "ground truth".into()),
-        ],
+        &[(predicted, caption), (truth, "ground truth".into())],
         2,
     ))
+}
+
+/// Whether two evaluations' records are of the same samples, in the same order (the same
+/// assembly, missing parts and toolkit at every index).
+pub fn same_samples(a: &[SampleRecord], b: &[SampleRecord]) -> bool {
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(x, y)| {
+            x.shape == y.shape
+                && x.k == y.k
+                && x.toolkit_kind == y.toolkit_kind
+                && x.missing == y.missing
+                && x.toolkit == y.toolkit
+        })
+}
+
+/// The paper's Fig. 2 (c) pick, from the full model's records and each ablation's on the same
+/// samples ([`same_samples`]): among the k = 1 samples of the first toolkit kind met, those the
+/// full model picks and places right (MA = PA = 1) while every ablation picks right and places
+/// wrong (MA = 1, PA = 0) — what the component adds is the pose —, the one of median "SCD
+/// added" summed over the ablations (the lower of two middle ones; ties to the earlier
+/// sample). `None` when no sample qualifies.
+pub fn figure2c_pick(full: &[SampleRecord], ablations: &[&[SampleRecord]]) -> Option<usize> {
+    let kind = full.iter().find(|r| r.k == 1)?.toolkit_kind;
+    let added = |i: usize| -> f64 { ablations.iter().map(|a| a[i].metrics.scd_added).sum() };
+    let mut qualify: Vec<usize> = (0..full.len())
+        .filter(|&i| {
+            let r = &full[i];
+            r.k == 1
+                && r.toolkit_kind == kind
+                && r.metrics.ma == 1.0
+                && r.metrics.pa == 1.0
+                && ablations.iter().all(|a| {
+                    a.get(i)
+                        .is_some_and(|x| x.metrics.ma == 1.0 && x.metrics.pa == 0.0)
+                })
+        })
+        .collect();
+    // Stable: equal sums keep the earlier sample first.
+    qualify.sort_by(|&a, &b| added(a).total_cmp(&added(b)));
+    (!qualify.is_empty()).then(|| qualify[(qualify.len() - 1) / 2])
+}
+
+/// Fig. 2 (c) as one picture: sample `i` completed by the full model and by each ablation
+/// (`(name, records)`), beside the ground truth; `None` if its shapes are not in `shapes`.
+pub fn figure2c(
+    shapes: &HashMap<&str, &PreparedShape>,
+    full: &[SampleRecord],
+    ablations: &[(String, &[SampleRecord])],
+    i: usize,
+    size: u32,
+) -> Option<RgbImage> {
+    let caption = |name: &str, r: &SampleRecord| {
+        format!(
+            "{name}: PA {:.0}, SCD added {:.4}",
+            r.metrics.pa, r.metrics.scd_added
+        )
+    };
+    let (predicted, truth) = prediction_and_truth(shapes, &full[i], size)?;
+    let mut tiles = vec![(predicted, caption("FiT", &full[i]))];
+    for (name, records) in ablations {
+        let (p, _) = prediction_and_truth(shapes, &records[i], size)?;
+        tiles.push((p, caption(name, &records[i])));
+    }
+    tiles.push((truth, format!("ground truth ({})", full[i].shape)));
+    let columns = tiles.len();
+    Some(fit_render::sheet::sheet(&tiles, columns))
 }
 
 /// The paper's Fig. 2, panels (a) and (b), picked by a fixed rule from evaluated k = 1
@@ -89,8 +164,7 @@ pub fn render_sample(
 /// "SCD added" among those picked and placed right (MA = 1, PA = 1; the lower of the two
 /// middle ones); (b) a plausible wrong one, the sample of lowest "SCD added" among those picked
 /// wrong (MA = 0). Returns the indices into `records`, `(kind, a, b)`, `None` where a group is
-/// empty. Panel (c), pose concatenation and L_sym against their ablations, needs two more
-/// trained models and is not drawn.
+/// empty. Panel (c) is [`figure2c_pick`].
 pub fn figure2_picks(
     records: &[SampleRecord],
 ) -> Vec<(&'static str, Option<usize>, Option<usize>)> {
@@ -213,6 +287,58 @@ mod tests {
             figure2_picks(&records),
             vec![("original", Some(4), Some(5)), ("blended", Some(6), None)]
         );
+    }
+
+    #[test]
+    fn figure2c_picks_the_median_sample_every_ablation_places_wrong() {
+        let rec = |shape: &str, kind: &'static str, ma: f64, pa: f64, added: f64| SampleRecord {
+            shape: shape.into(),
+            k: 1,
+            toolkit_kind: kind,
+            missing: vec![0],
+            toolkit: Vec::new(),
+            scores: Vec::new(),
+            selected: Vec::new(),
+            poses: Vec::new(),
+            slots: None,
+            identical: false,
+            metrics: SampleMetrics {
+                ma,
+                scd: 0.0,
+                scd_l1: 0.0,
+                scd_added: added,
+                pa,
+                ca: None,
+            },
+        };
+        let full = vec![
+            rec("s0", "original", 1.0, 1.0, 0.0),
+            rec("s1", "original", 1.0, 1.0, 0.0),
+            rec("s2", "original", 1.0, 0.0, 0.0), // the full model places it wrong
+            rec("s3", "original", 1.0, 1.0, 0.0),
+            rec("s4", "original", 1.0, 1.0, 0.0),
+            rec("s5", "blended", 1.0, 1.0, 0.0), // another toolkit
+        ];
+        let a = vec![
+            rec("s0", "original", 1.0, 0.0, 0.03),
+            rec("s1", "original", 1.0, 0.0, 0.01),
+            rec("s2", "original", 1.0, 0.0, 0.02),
+            rec("s3", "original", 0.0, 0.0, 0.02), // a wrong pick: not the pose's doing
+            rec("s4", "original", 1.0, 0.0, 0.05),
+            rec("s5", "blended", 1.0, 0.0, 0.02),
+        ];
+        let mut b = a.clone();
+        b[4].metrics.pa = 1.0; // the second ablation places s4 right
+        // With `a` alone s1 (0.01), s0 (0.03) and s4 (0.05) qualify: the median is s0.
+        assert_eq!(figure2c_pick(&full, &[&a]), Some(0));
+        // With both: s1 (0.02), s0 (0.06) → the lower middle one, s1.
+        assert_eq!(figure2c_pick(&full, &[&a, &b]), Some(1));
+        assert!(same_samples(&full, &a));
+        let mut other = a.clone();
+        other[1].missing = vec![1];
+        assert!(!same_samples(&full, &other));
+        assert!(!same_samples(&full, &a[..5]));
+        assert_eq!(figure2c_pick(&full[2..3], &[&a[2..3]]), None);
     }
 
     #[test]
