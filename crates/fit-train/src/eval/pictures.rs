@@ -251,47 +251,9 @@ mod tests {
         }
     }
 
-    #[test]
-    fn figure2_picks_the_median_right_sample_and_the_nearest_wrong_one() {
-        let rec = |kind: &'static str, ma: f64, pa: f64, added: f64| SampleRecord {
-            shape: "a".into(),
-            k: 1,
-            toolkit_kind: kind,
-            missing: vec![0],
-            toolkit: Vec::new(),
-            scores: Vec::new(),
-            selected: Vec::new(),
-            poses: Vec::new(),
-            slots: None,
-            identical: false,
-            metrics: SampleMetrics {
-                ma,
-                scd: 0.0,
-                scd_l1: 0.0,
-                scd_added: added,
-                pa,
-                ca: None,
-            },
-        };
-        let records = vec![
-            rec("original", 1.0, 1.0, 0.004), // 0
-            rec("original", 1.0, 0.0, 0.001), // 1: right part, wrong place: neither panel
-            rec("original", 1.0, 1.0, 0.002), // 2
-            rec("original", 0.0, 0.0, 0.09),  // 3
-            rec("original", 1.0, 1.0, 0.003), // 4: the median of 0.002, 0.003, 0.004
-            rec("original", 0.0, 0.0, 0.05),  // 5: the nearest wrong one
-            rec("blended", 1.0, 1.0, 0.01),   // 6
-            rec("blended", 1.0, 1.0, 0.02),   // 7: (a) the lower of the two middle ones is 6
-        ];
-        assert_eq!(
-            figure2_picks(&records),
-            vec![("original", Some(4), Some(5)), ("blended", Some(6), None)]
-        );
-    }
-
-    #[test]
-    fn figure2c_picks_the_median_sample_every_ablation_places_wrong() {
-        let rec = |shape: &str, kind: &'static str, ma: f64, pa: f64, added: f64| SampleRecord {
+    /// A k = 1 sample of `shape` with these metrics and nothing else.
+    fn record(shape: &str, kind: &'static str, ma: f64, pa: f64, added: f64) -> SampleRecord {
+        SampleRecord {
             shape: shape.into(),
             k: 1,
             toolkit_kind: kind,
@@ -310,22 +272,45 @@ mod tests {
                 pa,
                 ca: None,
             },
-        };
+        }
+    }
+
+    #[test]
+    fn figure2_picks_the_median_right_sample_and_the_nearest_wrong_one() {
+        let rec = |kind, ma, pa, added| record("a", kind, ma, pa, added);
+        let records = vec![
+            rec("original", 1.0, 1.0, 0.004), // 0
+            rec("original", 1.0, 0.0, 0.001), // 1: right part, wrong place: neither panel
+            rec("original", 1.0, 1.0, 0.002), // 2
+            rec("original", 0.0, 0.0, 0.09),  // 3
+            rec("original", 1.0, 1.0, 0.003), // 4: the median of 0.002, 0.003, 0.004
+            rec("original", 0.0, 0.0, 0.05),  // 5: the nearest wrong one
+            rec("blended", 1.0, 1.0, 0.01),   // 6
+            rec("blended", 1.0, 1.0, 0.02),   // 7: (a) the lower of the two middle ones is 6
+        ];
+        assert_eq!(
+            figure2_picks(&records),
+            vec![("original", Some(4), Some(5)), ("blended", Some(6), None)]
+        );
+    }
+
+    #[test]
+    fn figure2c_picks_the_median_sample_every_ablation_places_wrong() {
         let full = vec![
-            rec("s0", "original", 1.0, 1.0, 0.0),
-            rec("s1", "original", 1.0, 1.0, 0.0),
-            rec("s2", "original", 1.0, 0.0, 0.0), // the full model places it wrong
-            rec("s3", "original", 1.0, 1.0, 0.0),
-            rec("s4", "original", 1.0, 1.0, 0.0),
-            rec("s5", "blended", 1.0, 1.0, 0.0), // another toolkit
+            record("s0", "original", 1.0, 1.0, 0.0),
+            record("s1", "original", 1.0, 1.0, 0.0),
+            record("s2", "original", 1.0, 0.0, 0.0), // the full model places it wrong
+            record("s3", "original", 1.0, 1.0, 0.0),
+            record("s4", "original", 1.0, 1.0, 0.0),
+            record("s5", "blended", 1.0, 1.0, 0.0), // another toolkit
         ];
         let a = vec![
-            rec("s0", "original", 1.0, 0.0, 0.03),
-            rec("s1", "original", 1.0, 0.0, 0.01),
-            rec("s2", "original", 1.0, 0.0, 0.02),
-            rec("s3", "original", 0.0, 0.0, 0.02), // a wrong pick: not the pose's doing
-            rec("s4", "original", 1.0, 0.0, 0.05),
-            rec("s5", "blended", 1.0, 0.0, 0.02),
+            record("s0", "original", 1.0, 0.0, 0.03),
+            record("s1", "original", 1.0, 0.0, 0.01),
+            record("s2", "original", 1.0, 0.0, 0.02),
+            record("s3", "original", 0.0, 0.0, 0.02), // a wrong pick: not the pose's doing
+            record("s4", "original", 1.0, 0.0, 0.05),
+            record("s5", "blended", 1.0, 0.0, 0.02),
         ];
         let mut b = a.clone();
         b[4].metrics.pa = 1.0; // the second ablation places s4 right
