@@ -13,7 +13,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::eval::tables::SeedRow;
+use crate::eval::tables::{SeedRow, mean_std};
 use crate::train::run_log::EpochRow;
 
 const W: u32 = 1100;
@@ -200,17 +200,6 @@ pub fn render(rows: &[EpochRow]) -> std::result::Result<RgbImage, String> {
         )?;
         legend(&mut chart, SeriesLabelPosition::LowerRight)
     })
-}
-
-/// Mean and sample standard deviation (0 for a single value) of `values`.
-fn mean_std(values: &[f64]) -> (f64, f64) {
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    if values.len() < 2 {
-        return (mean, 0.0);
-    }
-    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    (mean, var.sqrt())
 }
 
 /// Fig. 3(b)'s series over runs (seeds): for each class, in order of first appearance,

@@ -549,7 +549,16 @@ fn execute(cli: &Cli, plan: EvalPlan) -> Result<()> {
         figure2(&data.shapes, &records, png)?;
     }
     if let Some(png) = &cli.figure2c {
-        let k1: Vec<SampleRecord> = records.iter().filter(|r| r.k == 1).cloned().collect();
+        // The panel is drawn from the first toolkit's k = 1 samples: only those are compared,
+        // and only those the ablations evaluate.
+        let Some(&kind) = kinds.first() else {
+            bail!("--figure2c draws a sample of a toolkit: evaluate with --toolkit");
+        };
+        let k1: Vec<SampleRecord> = records
+            .iter()
+            .filter(|r| r.k == 1 && r.toolkit_kind == kind.name())
+            .cloned()
+            .collect();
         if k1.is_empty() {
             bail!("--figure2c draws a k = 1 sample: evaluate with --k 1");
         }
@@ -568,10 +577,7 @@ fn execute(cli: &Cli, plan: EvalPlan) -> Result<()> {
             let model = fit_train::train::checkpoint::load(&resolved, &device)?;
             let predictor = Predictor::Model(&model, &device);
             let hidden = fit_data::cli::progress_bar(0, false, "");
-            let mut theirs = Vec::new();
-            for &kind in &kinds {
-                theirs.extend(evaluate(&predictor, &data.shapes, 1, kind, run, &hidden));
-            }
+            let theirs = evaluate(&predictor, &data.shapes, 1, kind, run, &hidden);
             if !fit_train::eval::pictures::same_samples(&k1, &theirs) {
                 bail!("--ablation {spec}: evaluated other samples than the checkpoint");
             }

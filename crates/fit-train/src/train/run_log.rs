@@ -284,8 +284,11 @@ impl RunLog {
             crate::plot::write_png(&rows, &self.out.join("curves.png"))
                 .map_err(|e| format!("{e:#}"))?;
             if rows.iter().any(|r| !r.pa_by_class.is_empty()) {
-                crate::plot::write_fig3b_png(&[rows.to_vec()], &self.out.join("fig3b.png"))
-                    .map_err(|e| format!("{e:#}"))?;
+                crate::plot::write_fig3b_png(
+                    std::slice::from_ref(&*rows),
+                    &self.out.join("fig3b.png"),
+                )
+                .map_err(|e| format!("{e:#}"))?;
             }
             Ok(())
         });
